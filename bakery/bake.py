@@ -1,0 +1,73 @@
+"""Encode: high-mesh normals into the low mesh's tangent space, the exact inverse of the
+per-pixel MikkTSpace decode.
+
+A renderer decodes a tangent-space vector c as n = normalize(c.x T + c.y B + c.z N), with the
+interpolated, unnormalized T and N and B = sign * cross(N, T). Writing M = [T B N] (columns),
+the baker must store c = M^-1 n / |M^-1 n|: then decode gives normalize(M c) = n exactly.
+M^-1 has rows (B x N, N x T, T x B) / det(M).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, int]:
+    """Tangent-space unit vectors of world normals.
+
+    Parameters
+    ----------
+    n_world : (n, 3) float64 unit target normals (the high mesh's)
+    N : (n, 3) float64 interpolated low normals, unnormalized
+    T : (n, 3) float64 interpolated low tangents, unnormalized
+    sign : (n,) float64 bitangent sign (+1 / -1)
+
+    Returns
+    -------
+    c : (n, 3) float64 unit vectors
+    singular : number of samples whose frame was singular and was orthonormalized instead
+    """
+    B = sign[:, None] * np.cross(N, T)
+    r0 = np.cross(B, N)
+    r1 = np.cross(N, T)
+    r2 = np.cross(T, B)
+    det = np.einsum("ij,ij->i", T, r0)
+    scale = np.linalg.norm(T, axis=1) * np.linalg.norm(B, axis=1) * np.linalg.norm(N, axis=1)
+    singular = ~(np.abs(det) > 1e-9 * np.maximum(scale, 1e-300))
+    c = np.stack(
+        [np.einsum("ij,ij->i", r0, n_world), np.einsum("ij,ij->i", r1, n_world), np.einsum("ij,ij->i", r2, n_world)],
+        axis=1,
+    )
+    c *= np.sign(np.where(singular, 1.0, det))[:, None]  # divide by det up to a positive factor
+    if singular.any():
+        c[singular] = _orthonormal_fallback(n_world[singular], N[singular], T[singular], sign[singular])
+    length = np.linalg.norm(c, axis=1)
+    bad = ~(length > 0)
+    c[bad] = (0.0, 0.0, 1.0)
+    length[bad] = 1.0
+    return c / length[:, None], int(singular.sum())
+
+
+def _orthonormal_fallback(n, N, T, sign):
+    """Gram-Schmidt frame where M is singular (zero tangent or normal)."""
+    Nn = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    zero_n = np.linalg.norm(N, axis=1) == 0
+    Nn[zero_n] = (0.0, 0.0, 1.0)
+    Tp = T - np.einsum("ij,ij->i", T, Nn)[:, None] * Nn
+    tl = np.linalg.norm(Tp, axis=1)
+    # any perpendicular where T is zero or parallel to N
+    alt = np.cross(Nn, np.where(np.abs(Nn[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
+    Tp = np.where((tl > 1e-12)[:, None], Tp / np.maximum(tl, 1e-300)[:, None], alt / np.linalg.norm(alt, axis=1, keepdims=True))
+    Bn = sign[:, None] * np.cross(Nn, Tp)
+    return np.stack([np.einsum("ij,ij->i", Tp, n), np.einsum("ij,ij->i", Bn, n), np.einsum("ij,ij->i", Nn, n)], axis=1)
+
+
+def decode(c: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """The renderer's decode: normalize(c.x T + c.y B + c.z N), B = sign * cross(N, T).
+
+    c, N, T : (n, 3) float64; sign : (n,). Returns (n, 3) float64 unit vectors.
+    """
+    B = sign[:, None] * np.cross(N, T)
+    v = c[:, :1] * T + c[:, 1:2] * B + c[:, 2:3] * N
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    return v / np.where(length > 0, length, 1.0)

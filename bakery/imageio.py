@@ -1,0 +1,130 @@
+"""Image files through OpenImageIO, written atomically (temporary file, then rename).
+
+Contract: images come in as float32 (H, W, C) arrays, row 0 at the top of the image.
+Normal maps are tagged linear; PNG 8-bit output is dithered deterministically.
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import tempfile
+
+import numpy as np
+
+from .errors import OutputError
+
+
+class Format(enum.Enum):
+    """Normal-map file format."""
+
+    PNG16 = "png16"
+    PNG8 = "png8"
+    EXR = "exr"
+
+    @property
+    def suffix(self) -> str:
+        return ".exr" if self is Format.EXR else ".png"
+
+
+def _dither_noise(shape: tuple[int, ...]) -> np.ndarray:
+    """Deterministic uniform [0, 1) noise of a given shape (same image, same noise)."""
+    rng = np.random.default_rng(0x62616B65)  # fixed seed: outputs are byte-identical run to run
+    return rng.random(shape, dtype=np.float32)
+
+
+def quantize(image: np.ndarray, bits: int, *, dither: bool = False) -> np.ndarray:
+    """Float [0, 1] to uint8 / uint16 codes; dithered (8-bit) adds uniform noise before floor."""
+    top = (1 << bits) - 1
+    x = np.clip(np.asarray(image, dtype=np.float32), 0.0, 1.0) * top
+    if dither:
+        x = np.floor(x + _dither_noise(x.shape))
+    else:
+        x = np.rint(x)
+    return np.clip(x, 0, top).astype(np.uint8 if bits == 8 else np.uint16)
+
+
+def write_image(
+    path: str | os.PathLike,
+    image: np.ndarray,
+    *,
+    bits: int | str = 16,
+    linear: bool = True,
+    dither: bool = False,
+    metadata: dict | None = None,
+) -> None:
+    """Write an image atomically.
+
+    Parameters
+    ----------
+    path : target file; the format follows the suffix (.png, .exr, .tif)
+    image : (H, W) or (H, W, C) float32 in [0, 1] (PNG/TIFF) or any finite value (EXR)
+    bits : 8 or 16 for PNG/TIFF; "half" or "float" for EXR
+    linear : tag the data as linear (normal maps, heights) rather than sRGB
+    metadata : extra string/number attributes stored in the file's header
+    """
+    import OpenImageIO as oiio
+
+    path = os.fspath(path)
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    h, w, c = img.shape
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix == ".exr":
+        data = np.ascontiguousarray(img, dtype=np.float32)
+        fmt = oiio.HALF if bits == "half" else oiio.FLOAT
+    else:
+        b = 16 if bits not in (8, "8") else 8
+        data = quantize(img, b, dither=dither)
+        fmt = oiio.UINT8 if b == 8 else oiio.UINT16
+    if not np.isfinite(np.asarray(data, dtype=np.float64)).all():
+        raise OutputError(f"refusing to write {path}: image holds NaN or Inf")
+    spec = oiio.ImageSpec(w, h, c, fmt)
+    spec.attribute("oiio:ColorSpace", "lin_rec709" if linear else "srgb_rec709_scene")
+    spec.attribute("Software", "bakery")
+    spec.attribute("DateTime", "")  # no timestamp: same inputs, byte-identical files
+    if suffix == ".exr":
+        spec.attribute("compression", "zip")
+    if suffix == ".png":
+        spec.attribute("png:compressionLevel", 3)
+    for key, value in (metadata or {}).items():
+        spec.attribute(str(key), value if isinstance(value, (int, float)) else str(value))
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=suffix, dir=directory)
+    os.close(fd)
+    try:
+        out = oiio.ImageOutput.create(tmp)
+        if out is None or not out.open(tmp, spec):
+            raise OutputError(f"cannot write {path}: {oiio.geterror() or 'unknown OpenImageIO error'}")
+        ok = out.write_image(data)
+        err = out.geterror()
+        out.close()
+        if not ok:
+            raise OutputError(f"cannot write {path}: {err}")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def read_image(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
+    """Read an image as float32 (H, W, C) (integer formats scaled to [0, 1]) and its attributes."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(os.fspath(path))
+    if inp is None:
+        from .errors import InputError
+
+        raise InputError(f"cannot read image {path}: {oiio.geterror()}")
+    try:
+        spec = inp.spec()
+        data = inp.read_image(oiio.FLOAT)
+        attrs = {a.name: a.value for a in spec.extra_attribs}
+    finally:
+        inp.close()
+    return np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels), attrs

@@ -1,0 +1,301 @@
+"""Meshes: the array container every stage uses, loading through trimesh, validation.
+
+A :class:`Mesh` is indexed triangles with optional per-vertex attributes. Vertices are
+split wherever an attribute is discontinuous (as OBJ and glTF loaders deliver them), so an
+attribute array has one row per vertex. UVs follow the OBJ convention (origin bottom-left);
+glTF's flipped V is converted by the loader (trimesh does it) and nowhere else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+from typing import Optional
+
+import numpy as np
+
+from .errors import InputError
+
+log = logging.getLogger(__name__)
+
+SUPPORTED_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
+
+
+@dataclasses.dataclass(frozen=True)
+class Mesh:
+    """Indexed triangle mesh.
+
+    Attributes
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64, indices into vertices
+    normals : (V, 3) float64 unit vectors, or None when the file had none
+    uv : (V, 2) float64, OBJ convention (v up), or None
+    tangents : (V, 4) float64 xyz + sign, only when the file supplied them (glTF TANGENT)
+    name : where it came from, for messages
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: Optional[np.ndarray] = None
+    uv: Optional[np.ndarray] = None
+    tangents: Optional[np.ndarray] = None
+    name: str = "mesh"
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+    def corners(self, attr: np.ndarray) -> np.ndarray:
+        """Per-corner view of a per-vertex attribute: (F, 3, k)."""
+        return attr[self.faces]
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64 min and max corner of the bounding box of referenced vertices."""
+        used = self.vertices[np.unique(self.faces)] if self.faces.size else self.vertices
+        return np.stack([used.min(axis=0), used.max(axis=0)])
+
+    def diagonal(self) -> float:
+        b = self.bounds()
+        return float(np.linalg.norm(b[1] - b[0]))
+
+
+def weld_positions(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of identical positions.
+
+    Returns
+    -------
+    unique : (U, 3) float64 the distinct positions
+    inverse : (V,) int64 index of each vertex's position in unique
+    """
+    # +0.0 turns -0.0 into 0.0 so that both weld
+    unique, inverse = np.unique(np.asarray(vertices, dtype=np.float64) + 0.0, axis=0, return_inverse=True)
+    return unique, inverse.reshape(-1)
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit face normals (F, 3) float64 (zero for degenerate faces) and twice the areas (F,)."""
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    safe = np.where(length > 0, length, 1.0)
+    return n / safe[:, None], length
+
+
+def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Angle-weighted vertex normals over welded positions (as Blender computes them).
+
+    vertices : (V, 3) float64, faces : (F, 3) int; returns (V, 3) float64 unit normals
+    (a vertex whose faces are all degenerate gets +Z).
+    """
+    _, weld = weld_positions(vertices)
+    fn, _ = face_normals(vertices, faces)
+    tri = vertices[faces]
+    # interior angle at each corner from the two edges leaving it
+    e1 = np.roll(tri, -1, axis=1) - tri
+    e2 = np.roll(tri, 1, axis=1) - tri
+    l1 = np.linalg.norm(e1, axis=2)
+    l2 = np.linalg.norm(e2, axis=2)
+    denom = l1 * l2
+    cos = np.einsum("fck,fck->fc", e1, e2) / np.where(denom > 0, denom, 1.0)
+    angle = np.where(denom > 0, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+    acc = np.zeros((int(weld.max()) + 1 if weld.size else 0, 3))
+    contrib = angle[:, :, None] * fn[:, None, :]
+    np.add.at(acc, weld[faces].reshape(-1), contrib.reshape(-1, 3))
+    n = acc[weld]
+    length = np.linalg.norm(n, axis=1)
+    out = np.zeros_like(n)
+    out[:, 2] = 1.0
+    ok = length > 0
+    out[ok] = n[ok] / length[ok, None]
+    return out
+
+
+def _normalize_rows(a: np.ndarray) -> tuple[np.ndarray, int]:
+    """Unit rows and the number of rows that were zero (left as +Z)."""
+    length = np.linalg.norm(a, axis=1)
+    bad = ~(length > 0)
+    out = a / np.where(bad, 1.0, length)[:, None]
+    out[bad] = (0.0, 0.0, 1.0)
+    return out, int(bad.sum())
+
+
+def validate(mesh: Mesh, *, need_uv: bool = False, what: str = "mesh") -> Mesh:
+    """Check a mesh at the boundary; raise InputError naming what is wrong."""
+    v, f = mesh.vertices, mesh.faces
+    name = mesh.name
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise InputError(f"{what} {name}: vertices must have shape (n, 3), got {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise InputError(f"{what} {name}: faces must have shape (n, 3), got {f.shape}")
+    if f.shape[0] == 0 or v.shape[0] == 0:
+        raise InputError(f"{what} {name}: has no triangles")
+    if f.min() < 0 or f.max() >= v.shape[0]:
+        raise InputError(
+            f"{what} {name}: face indices out of range [0, {v.shape[0]}): found {int(f.min())}..{int(f.max())}"
+        )
+    if not np.isfinite(v).all():
+        raise InputError(f"{what} {name}: {int((~np.isfinite(v)).any(axis=1).sum())} vertices have NaN or Inf coordinates")
+    if mesh.uv is not None and not np.isfinite(mesh.uv).all():
+        raise InputError(f"{what} {name}: UVs contain NaN or Inf")
+    if need_uv and mesh.uv is None:
+        raise InputError(f"{what} {name}: has no UV coordinates (texture coordinates are required)")
+    if mesh.normals is not None and not np.isfinite(mesh.normals).all():
+        raise InputError(f"{what} {name}: normals contain NaN or Inf")
+    return mesh
+
+
+def _trimesh_parts(path: str):
+    """Load a file with trimesh and yield (geometry, 4x4 transform) for every mesh instance."""
+    import trimesh  # heavy import, only when loading
+
+    try:
+        loaded = trimesh.load(path, force="scene", process=False)
+    except Exception as exc:  # trimesh raises many kinds; all mean "could not read it"
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"cannot read {path}: {msg}") from exc
+    graph = loaded.graph
+    for node in graph.nodes_geometry:
+        transform, geom_name = graph[node]
+        geom = loaded.geometry.get(geom_name)
+        if isinstance(geom, trimesh.Trimesh):
+            yield geom, np.asarray(transform, dtype=np.float64)
+
+
+def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
+    """Load OBJ, GLB/glTF, PLY (and STL, OFF) into one Mesh: scene nodes flattened with their
+    transforms, polygons triangulated by trimesh, per-vertex normals and UVs kept as stored.
+
+    Raises InputError for a missing, unreadable, empty or invalid file.
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise InputError(f"{what} file not found: {path}")
+    if os.path.splitext(path)[1].lower() not in SUPPORTED_SUFFIXES:
+        raise InputError(f"{what} {path}: unsupported format (expected one of {', '.join(SUPPORTED_SUFFIXES)})")
+    verts, faces, norms, uvs, tans = [], [], [], [], []
+    offset = 0
+    have_normals = have_uv = have_tangents = True
+    for geom, transform in _trimesh_parts(path):
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        f = np.asarray(geom.faces, dtype=np.int64)
+        if f.size == 0:
+            continue
+        if f.min() < 0 or f.max() >= len(v):
+            raise InputError(f"{what} {path}: face indices out of range [0, {len(v)})")
+        lin = transform[:3, :3]
+        v = v @ lin.T + transform[:3, 3]
+        flip = np.linalg.det(lin) < 0
+        # normals as the file stored them; trimesh keeps loaded normals in its cache
+        n = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
+        if n is not None and len(n) == len(v):
+            n = np.asarray(n, dtype=np.float64) @ np.linalg.inv(lin)  # inverse-transpose, row form
+            norms.append(n)
+        else:
+            have_normals = False
+        uv = getattr(geom.visual, "uv", None) if geom.visual is not None else None
+        if uv is not None and len(uv) == len(v):
+            uvs.append(np.asarray(uv, dtype=np.float64)[:, :2])
+        else:
+            have_uv = False
+        t = geom.vertex_attributes.get("tangent") if hasattr(geom, "vertex_attributes") else None
+        if t is not None and np.shape(t) == (len(v), 4):
+            t = np.asarray(t, dtype=np.float64).copy()
+            t[:, :3] = t[:, :3] @ lin.T
+            if flip:
+                t[:, 3] = -t[:, 3]
+            tans.append(t)
+        else:
+            have_tangents = False
+        if flip:
+            f = f[:, ::-1]
+        verts.append(v)
+        faces.append(f + offset)
+        offset += len(v)
+    if not faces:
+        raise InputError(f"{what} {path}: contains no triangles")
+    vertices = np.concatenate(verts)
+    mesh = Mesh(
+        vertices=vertices,
+        faces=np.concatenate(faces),
+        normals=_normalize_rows(np.concatenate(norms))[0] if have_normals and norms else None,
+        uv=np.concatenate(uvs) if have_uv and uvs else None,
+        tangents=np.concatenate(tans) if have_tangents and tans else None,
+        name=path,
+    )
+    return validate(mesh, what=what)
+
+
+def with_normals(mesh: Mesh) -> tuple[Mesh, int]:
+    """The mesh with unit normals: its own when present, else angle-weighted smooth normals.
+
+    Returns the mesh and the number of zero-length normals replaced by +Z.
+    """
+    if mesh.normals is not None:
+        n, bad = _normalize_rows(mesh.normals)
+        return dataclasses.replace(mesh, normals=n), bad
+    return dataclasses.replace(mesh, normals=smooth_vertex_normals(mesh.vertices, mesh.faces)), 0
+
+
+def save_ply(path: str | os.PathLike, mesh: Mesh) -> None:
+    """Write a binary little-endian PLY with positions, normals (if any) and UVs (if any), atomically."""
+    path = os.fspath(path)
+    v = mesh.vertices.astype("<f4")
+    cols = [v]
+    props = ["property float x", "property float y", "property float z"]
+    if mesh.normals is not None:
+        cols.append(mesh.normals.astype("<f4"))
+        props += ["property float nx", "property float ny", "property float nz"]
+    if mesh.uv is not None:
+        cols.append(mesh.uv.astype("<f4"))
+        props += ["property float s", "property float t"]
+    vert = np.ascontiguousarray(np.concatenate(cols, axis=1))
+    faces = np.empty(len(mesh.faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    faces["n"] = 3
+    faces["i"] = mesh.faces
+    header = "\n".join(
+        ["ply", "format binary_little_endian 1.0", f"element vertex {len(v)}", *props,
+         f"element face {len(mesh.faces)}", "property list uchar int vertex_indices", "end_header"]
+    ) + "\n"
+    _atomic_write(path, [header.encode("ascii"), vert.tobytes(), faces.tobytes()])
+
+
+def save_obj(path: str | os.PathLike, mesh: Mesh) -> None:
+    """Write an OBJ with v / vt / vn (as present), one index per vertex for all three, atomically."""
+    path = os.fspath(path)
+    parts = [f"# written by bakery\no {os.path.splitext(os.path.basename(path))[0]}\n".encode()]
+
+    def block(prefix: str, arr: np.ndarray) -> bytes:
+        fmt = prefix + " " + " ".join(["%.9g"] * arr.shape[1])
+        return ("\n".join(fmt % tuple(r) for r in arr.tolist()) + "\n").encode() if len(arr) else b""
+
+    parts.append(block("v", mesh.vertices))
+    if mesh.uv is not None:
+        parts.append(block("vt", mesh.uv))
+    if mesh.normals is not None:
+        parts.append(block("vn", mesh.normals))
+    f = mesh.faces + 1
+    if mesh.uv is not None and mesh.normals is not None:
+        fmt, cols = "f %d/%d/%d %d/%d/%d %d/%d/%d", np.repeat(f, 3, axis=1)
+    elif mesh.uv is not None:
+        fmt, cols = "f %d/%d %d/%d %d/%d", np.repeat(f, 2, axis=1)
+    elif mesh.normals is not None:
+        fmt, cols = "f %d//%d %d//%d %d//%d", np.repeat(f, 2, axis=1)
+    else:
+        fmt, cols = "f %d %d %d", f
+    parts.append(("\n".join(fmt % tuple(r) for r in cols.tolist()) + "\n").encode())
+    _atomic_write(path, parts)
+
+
+def _atomic_write(path: str, chunks: list[bytes]) -> None:
+    tmp = f"{path}.tmp-{os.getpid()}"
+    try:
+        with open(tmp, "wb") as fh:
+            for c in chunks:
+                fh.write(c)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

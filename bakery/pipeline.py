@@ -1,0 +1,365 @@
+"""Plan and run a bake: load -> tangents -> (per tile: sample -> raycast -> encode) -> dilate -> write.
+
+Only the stages the requested maps need are run: a height-only bake computes no tangents.
+The library never prints; it logs and reports progress through a callback
+``progress(stage, done, total)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import bake as encode_mod
+from .config import BakeOptions, MapKind
+from .conventions import FLAT_NORMAL, encode_normal, resolve_distance
+from .dilate import nearest_fill
+from .errors import BakeryError, InputError, OutputError
+from .imageio import Format, write_image
+from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
+from .rays import RayCaster
+from .tangents import mesh_tangents
+from .texels import iter_tiles
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[str, int, int], None]
+
+
+def _no_progress(stage: str, done: int, total: int) -> None:
+    pass
+
+
+@dataclasses.dataclass
+class BakeResult:
+    """Maps and diagnostics of a bake (arrays row 0 = top of the image).
+
+    normal : (H, W, 3) float32 tangent-space unit vectors (not encoded), or None
+    height : (H, W) float32 signed distance in mesh units, or None
+    coverage : (H, W) bool texels inside a chart
+    hit : (H, W) bool texels with at least one ray hit
+    report : dict, the JSON report
+    """
+
+    normal: Optional[np.ndarray]
+    height: Optional[np.ndarray]
+    coverage: np.ndarray
+    hit: np.ndarray
+    report: dict
+
+
+class _Timer:
+    def __init__(self):
+        self.t: dict[str, float] = {}
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.t[stage] = self.t.get(stage, 0.0) + seconds
+
+    def stage(self, name: str):
+        timer = self
+
+        class _Ctx:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+
+            def __exit__(self, *exc):
+                timer.add(name, time.perf_counter() - self.t0)
+
+        return _Ctx()
+
+
+def output_paths(outdir: str, options: BakeOptions) -> dict[str, str]:
+    """Files a bake writes in outdir, by map name."""
+    out = {}
+    if MapKind.NORMAL in options.maps:
+        out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
+    if MapKind.HEIGHT in options.maps:
+        out["height"] = os.path.join(outdir, "height.exr")
+    out["report"] = os.path.join(outdir, "report.json")
+    return out
+
+
+def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = _no_progress, timer: _Timer | None = None) -> BakeResult:
+    """Bake maps of `high` onto `low` (which must have UVs). Pure: no files touched."""
+    timer = timer or _Timer()
+    warnings: list[str] = []
+    validate(high, what="high mesh")
+    validate(low, need_uv=True, what="low mesh")
+    want_normal = MapKind.NORMAL in options.maps
+    H, W, K = options.height, options.width, options.supersample
+
+    if low.normals is None:
+        warnings.append(
+            "low mesh has no normals: computed angle-weighted smooth normals; export the low with these normals "
+            "so the engine shades with the same ones"
+        )
+    low, bad_low_n = with_normals(low)
+    high, bad_high_n = with_normals(high)
+    if bad_low_n or bad_high_n:
+        warnings.append(f"{bad_low_n + bad_high_n} zero-length vertex normals replaced")
+
+    # degenerate triangles: zero 3D area, or zero UV area on the low (nothing to rasterize)
+    _, low_area = face_normals(low.vertices, low.faces)
+    uvt = low.uv[low.faces]
+    uv_area = (uvt[:, 1, 0] - uvt[:, 0, 0]) * (uvt[:, 2, 1] - uvt[:, 0, 1]) - (uvt[:, 2, 0] - uvt[:, 0, 0]) * (uvt[:, 1, 1] - uvt[:, 0, 1])
+    low_deg = ~(low_area > 0) | ~(np.abs(uv_area) > 0)
+    high_fn, high_area = face_normals(high.vertices, high.faces)
+    high_deg = ~(high_area > 0)
+    counts = {
+        "texels": 0,
+        "samples": 0,
+        "rays": 0,
+        "misses": 0,
+        "miss_texels": 0,
+        "backface_hits": 0,
+        "degenerate_triangles": int(low_deg.sum() + high_deg.sum()),
+        "degenerate_low_triangles": int(low_deg.sum()),
+        "degenerate_high_triangles": int(high_deg.sum()),
+        "singular_frames": 0,
+        "uv_overlap_samples": 0,
+        "low_triangles": low.n_faces,
+        "high_triangles": high.n_faces,
+    }
+
+    tangent = sign = None
+    if want_normal:
+        progress("tangents", 0, 1)
+        with timer.stage("tangents"):
+            frames = mesh_tangents(low)
+            tangent, sign = frames.tangent, frames.sign
+            counts["tangent_fallback_corners"] = frames.fallback_corners
+        progress("tangents", 1, 1)
+
+    diag = high.diagonal()
+    front = resolve_distance(options.front, diag)
+    rear = resolve_distance(options.rear, diag)
+
+    progress("raycast", 0, 1)
+    with timer.stage("raycast"):
+        caster = RayCaster(high.vertices, high.faces, threads=options.threads)
+    try:
+        normal_img = np.zeros((H, W, 3), np.float32) if want_normal else None
+        height_img = np.zeros((H, W), np.float32)
+        coverage = np.zeros(H * W, bool)
+        hit_mask = np.zeros(H * W, bool)
+        lowP = low.vertices[low.faces]
+        lowN = low.normals[low.faces]
+        highN = high.normals
+        rows_done = 0
+        for tile in _tiles(low, options, timer, progress_fn=None):
+            _bake_tile(
+                tile, lowP, lowN, tangent, sign, highN, high_fn, high.faces, caster, front, rear, want_normal,
+                normal_img, height_img, coverage, hit_mask, counts, timer, W, K,
+            )
+            rows_done = tile.row1
+            progress("bake", rows_done, H)
+    finally:
+        caster.close()
+
+    coverage = coverage.reshape(H, W)
+    hit_mask = hit_mask.reshape(H, W)
+    counts["texels"] = int(coverage.sum())
+    counts["miss_texels"] = int((coverage & ~hit_mask).sum())
+    if counts["texels"] == 0:
+        raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
+    if not hit_mask.any():
+        raise BakeryError(
+            f"no ray hit the high mesh ({counts['samples']} samples, front {front:g}, rear {rear:g} mesh units): "
+            "are HIGH and LOW aligned? try larger --front/--rear"
+        )
+    if counts["miss_texels"]:
+        warnings.append(f"{counts['miss_texels']} texels inside charts had no hit and were filled from neighbours")
+    if counts["uv_overlap_samples"]:
+        warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
+
+    hvals = height_img[hit_mask]
+    height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
+
+    progress("dilate", 0, 1)
+    with timer.stage("dilate"):
+        must = coverage & ~hit_mask
+        if want_normal:
+            normal_img, _ = nearest_fill(normal_img, hit_mask, radius=options.padding, must_fill=must, background=FLAT_NORMAL)
+        height_out, _ = nearest_fill(height_img[:, :, None], hit_mask, radius=options.padding, must_fill=must, background=0.0)
+        height_img = height_out[:, :, 0]
+    progress("dilate", 1, 1)
+
+    report = {
+        "settings": options.to_dict() | {"front_units": front, "rear_units": rear, "high_diagonal": diag},
+        "timings": dict(timer.t),
+        "counts": counts,
+        "height": height_stats,
+        "warnings": warnings,
+    }
+    return BakeResult(
+        normal=normal_img,
+        height=height_img if MapKind.HEIGHT in options.maps else None,
+        coverage=coverage,
+        hit=hit_mask,
+        report=report,
+    )
+
+
+def _tiles(low: Mesh, options: BakeOptions, timer: _Timer, progress_fn=None):
+    """Sample tiles, timing the rasterization as the 'sample' stage."""
+    it = iter_tiles(
+        low.uv[low.faces], options.height, options.width, supersample=options.supersample,
+        max_samples=options.tile_samples,
+    )
+    while True:
+        t0 = time.perf_counter()
+        try:
+            tile = next(it)
+        except StopIteration:
+            timer.add("sample", time.perf_counter() - t0)
+            return
+        timer.add("sample", time.perf_counter() - t0)
+        yield tile
+
+
+def _interp(corner: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Barycentric interpolation of per-corner attributes (F, 3, k) at samples -> (n, k)."""
+    c = corner[face]
+    return c[:, 0] * bary[:, 0:1] + c[:, 1] * bary[:, 1:2] + c[:, 2] * bary[:, 2:3]
+
+
+def _bake_tile(tile, lowP, lowN, tangent, sign, highN, high_fn, high_faces, caster, front, rear, want_normal,
+               normal_img, height_img, coverage, hit_mask, counts, timer, W, K):
+    t0 = time.perf_counter()
+    n = len(tile.face)
+    counts["samples"] += n
+    counts["uv_overlap_samples"] += tile.overlaps
+    if n == 0:
+        return
+    f, b = tile.face, tile.bary
+    P = _interp(lowP, f, b)
+    N = _interp(lowN, f, b)
+    nlen = np.linalg.norm(N, axis=1)
+    dirs = N / np.where(nlen > 0, nlen, 1.0)[:, None]
+    timer.add("sample", time.perf_counter() - t0)
+
+    t0 = time.perf_counter()
+    hits = caster.closest_hits(P, dirs, front, rear)
+    timer.add("raycast", time.perf_counter() - t0)
+    counts["rays"] += hits.rays
+
+    t0 = time.perf_counter()
+    ok = hits.hit & (nlen > 0)
+    counts["misses"] += int(n - ok.sum())
+    # high normal at the hit: its vertex normals interpolated, face normal if they cancel
+    hf = hits.face[ok]
+    hn = _interp(highN[high_faces], hf, hits.bary[ok])
+    hl = np.linalg.norm(hn, axis=1)
+    zero = ~(hl > 1e-12)
+    hn[zero] = high_fn[hf[zero]]
+    hn /= np.maximum(np.linalg.norm(hn, axis=1), 1e-300)[:, None]
+    counts["backface_hits"] += int((np.einsum("ij,ij->i", hn, dirs[ok]) < 0).sum())
+
+    # per-texel accumulation: every texel of the tile's rows has all its samples here
+    base = tile.row0 * W
+    size = (tile.row1 - tile.row0) * W
+    tex = tile.texel - base
+    covered = np.bincount(tex, minlength=size) > 0
+    tex_ok = tex[ok]
+    nhit = np.bincount(tex_ok, minlength=size)
+    got = nhit > 0
+    coverage[base:base + size] |= covered
+    hit_mask[base:base + size] |= got
+    hsum = np.bincount(tex_ok, weights=hits.distance[ok], minlength=size)
+    hrow = np.zeros(size, np.float32)
+    hrow[got] = hsum[got] / nhit[got]
+    height_img.reshape(-1)[base:base + size] = hrow
+    if want_normal:
+        T = _interp(tangent, f[ok], b[ok])
+        Nk = N[ok]
+        s = _interp(sign[:, :, None], f[ok], b[ok])[:, 0]
+        s = np.where(s >= 0, 1.0, -1.0)
+        c, singular = encode_mod.tangent_space(hn, Nk, T, s)
+        counts["singular_frames"] += singular
+        acc = np.zeros((size, 3))
+        for k in range(3):
+            acc[:, k] = np.bincount(tex_ok, weights=c[:, k], minlength=size)
+        length = np.linalg.norm(acc, axis=1)
+        good = got & (length > 0)
+        acc[good] /= length[good, None]
+        acc[~good] = FLAT_NORMAL
+        normal_img.reshape(-1, 3)[base:base + size] = acc
+    timer.add("encode", time.perf_counter() - t0)
+
+
+def check_outputs(outdir: str, options: BakeOptions, overwrite: bool) -> dict[str, str]:
+    """Paths to write; raises OutputError if any exists and overwrite is off."""
+    paths = output_paths(outdir, options)
+    if os.path.exists(outdir) and not os.path.isdir(outdir):
+        raise OutputError(f"output {outdir} exists and is not a directory")
+    existing = [p for p in paths.values() if os.path.exists(p)]
+    if existing and not overwrite:
+        raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")
+    return paths
+
+
+def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: _Timer) -> None:
+    """Write maps and the report; every file atomically."""
+    os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
+    with timer.stage("write"):
+        if result.normal is not None:
+            rgb = encode_normal(result.normal, options.convention)
+            fmt = options.format
+            write_image(
+                paths["normal"], rgb,
+                bits="half" if fmt is Format.EXR else (8 if fmt is Format.PNG8 else 16),
+                linear=True, dither=fmt is Format.PNG8,
+                metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
+            )
+        if result.height is not None:
+            write_image(
+                paths["height"], result.height, bits="float", linear=True,
+                metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
+                          "bakery:max": result.report["height"]["max"]},
+            )
+    result.report["timings"] = dict(timer.t)
+    result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
+    write_json(paths["report"], result.report)
+
+
+def write_json(path: str, data: dict) -> None:
+    """Write JSON atomically."""
+    tmp = f"{path}.tmp-{os.getpid()}"
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def bake_files(high_path: str, low_path: str, outdir: str, options: BakeOptions, *, overwrite: bool = False,
+               progress: Progress = _no_progress) -> dict:
+    """The `bakery bake` job: load both meshes, bake, write the maps and report.json.
+
+    Returns the report. Nothing is written unless the whole bake succeeded.
+    """
+    paths = check_outputs(outdir, options, overwrite)
+    timer = _Timer()
+    progress("load", 0, 2)
+    with timer.stage("load"):
+        high = load_mesh(high_path, what="high mesh")
+        progress("load", 1, 2)
+        low = load_mesh(low_path, what="low mesh")
+        if low.uv is None:
+            raise InputError(f"low mesh {low_path}: has no UV coordinates (UVs are required for a bake onto it)")
+    progress("load", 2, 2)
+    result = bake_meshes(high, low, options, progress=progress, timer=timer)
+    progress("write", 0, 1)
+    write_result(result, paths, options, timer)
+    progress("write", 1, 1)
+    return result.report

@@ -1,0 +1,1 @@
+"""bakery's command-line front end (click): parsing, progress, exit codes; the work is in bakery/."""

@@ -1,0 +1,146 @@
+"""The `bakery` command: bake, demo."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import traceback
+
+import click
+
+from .progress import StageBars
+
+
+class _Ctx:
+    verbose = False
+
+
+def _fail(exc: BaseException, verbose: bool) -> None:
+    """One line on stderr and exit 1 (traceback only with --verbose)."""
+    from bakery.errors import BakeryError
+
+    if verbose:
+        traceback.print_exception(exc, file=sys.stderr)
+    if isinstance(exc, BakeryError):
+        click.echo(f"bakery: error: {exc}", err=True)
+    elif isinstance(exc, MemoryError):
+        click.echo("bakery: error: out of memory (try a smaller --res or --supersample)", err=True)
+    elif isinstance(exc, OSError):
+        click.echo(f"bakery: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), err=True)
+    else:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        click.echo(f"bakery: internal error: {type(exc).__name__}: {first} (run with --verbose for details)", err=True)
+    sys.exit(1)
+
+
+def _summary(report: dict, outdir: str) -> str:
+    c = report["counts"]
+    total = sum(report["timings"].values())
+    lines = [
+        f"baked {c['texels']} texels ({c['samples']} samples, {c['rays']} rays) in {total:.2f}s -> {outdir}",
+        f"  misses {c['misses']}, back-face hits {c['backface_hits']}, degenerate triangles {c['degenerate_triangles']}",
+        f"  height {report['height']['min']:.6g} .. {report['height']['max']:.6g} mesh units",
+    ]
+    lines += [f"  warning: {w}" for w in report["warnings"]]
+    return "\n".join(lines)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("--verbose", is_flag=True, help="Show tracebacks and debug logging.")
+@click.version_option(package_name="bakery")
+def cli(verbose: bool) -> None:
+    """bakery: bake tangent-space normal and height maps from a high mesh onto a low mesh."""
+    _Ctx.verbose = verbose
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING, format="%(name)s: %(message)s")
+
+
+def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention):
+    from bakery.config import BakeOptions, parse_maps, parse_resolution
+    from bakery.conventions import Convention, parse_distance
+    from bakery.imageio import Format
+
+    w, h = parse_resolution(res)
+    return BakeOptions(
+        width=w, height=h, maps=parse_maps(maps), front=parse_distance(front), rear=parse_distance(rear),
+        supersample=supersample, padding=padding, format=Format(fmt), convention=Convention(convention),
+    )
+
+
+def bake_options(f):
+    """The options `bake` and `demo` share."""
+    decorators = [
+        click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
+        click.option("--maps", default="normal,height", show_default=True, help="Comma-separated maps: normal, height."),
+        click.option("--front", default="5%", show_default=True,
+                     help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box diagonal."),
+        click.option("--rear", default="5%", show_default=True, help="Search distance inside the low surface (same units)."),
+        click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
+                     help="K: K x K samples per texel, averaged as vectors."),
+        click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,
+                     help="Texels of edge padding around charts."),
+        click.option("--format", "fmt", type=click.Choice(["png16", "png8", "exr"]), default="png16", show_default=True,
+                     help="Normal-map file: 16-bit PNG, dithered 8-bit PNG, or half-float EXR."),
+        click.option("--convention", type=click.Choice(["gl", "dx"]), default="gl", show_default=True,
+                     help="Green up (OpenGL, Blender, glTF, Unity) or down (DirectX, Unreal)."),
+        click.option("--overwrite", is_flag=True, help="Replace existing output files."),
+        click.option("--quiet", "-q", is_flag=True, help="No progress bars or summary."),
+        click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout."),
+    ]
+    for d in reversed(decorators):
+        f = d(f)
+    return f
+
+
+def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, fmt, convention, overwrite, quiet, as_json):
+    from bakery.errors import BakeryError
+    from bakery.pipeline import bake_files
+
+    bars = StageBars(enabled=not quiet)
+    try:
+        options = _bake_options(res, maps, front, rear, supersample, padding, fmt, convention)
+        report = bake_files(high, low, outdir, options, overwrite=overwrite, progress=bars)
+    except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
+        bars.close()
+        _fail(exc, _Ctx.verbose)
+    bars.close()
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    elif not quiet:
+        click.echo(_summary(report, outdir), err=True)
+
+
+@cli.command()
+@click.argument("high", type=click.Path(dir_okay=False))
+@click.option("--low", required=True, type=click.Path(dir_okay=False), help="The low-poly mesh with UVs to bake onto.")
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False), help="Output folder.")
+@bake_options
+def bake(high, low, outdir, **kw):
+    """Bake normal and height maps of HIGH onto the UVs of --low."""
+    _run_bake(high, low, outdir, **kw)
+
+
+@cli.command()
+@click.argument("outdir", type=click.Path(file_okay=False))
+@bake_options
+def demo(outdir, **kw):
+    """Generate the built-in sample scene (a noise-displaced sphere over its low-poly) in OUTDIR/scene and bake it."""
+    from bakery.errors import BakeryError
+    from bakery.samples import write_demo_scene
+
+    try:
+        high, low = write_demo_scene(os.path.join(outdir, "scene"), overwrite=kw["overwrite"])
+    except (BakeryError, Exception) as exc:  # noqa: B014
+        _fail(exc, _Ctx.verbose)
+    _run_bake(high, low, outdir, **kw)
+    if not kw["quiet"] and not kw["as_json"]:
+        click.echo(f"scene: {high} (high), {low} (low); maps and report.json in {outdir}", err=True)
+
+
+def main() -> None:
+    cli(prog_name="bakery")
+
+
+if __name__ == "__main__":
+    main()
