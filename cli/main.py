@@ -97,9 +97,14 @@ def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, f
     from bakery.errors import BakeryError
     from bakery.pipeline import bake_files
 
-    bars = StageBars(enabled=not quiet)
+    from bakery.errors import OptionError
+
     try:
         options = _bake_options(res, maps, front, rear, supersample, padding, fmt, convention)
+    except OptionError as exc:
+        raise click.UsageError(str(exc)) from None
+    bars = StageBars(enabled=not quiet)
+    try:
         report = bake_files(high, low, outdir, options, overwrite=overwrite, progress=bars)
     except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
         bars.close()

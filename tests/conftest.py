@@ -1,0 +1,23 @@
+import os
+
+import numpy as np
+import pytest
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+
+
+def angle_deg(a, b):
+    """Angle in degrees between unit vectors along the last axis."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
+
+
+@pytest.fixture(scope="session")
+def high_plane():
+    """The analytic height field on a 512 x 512 grid: 524,288 triangles, exact vertex normals."""
+    from bakery.scenes import heightfield_high
+
+    return heightfield_high(512)
