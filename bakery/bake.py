@@ -12,6 +12,19 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross without its axis juggling)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", a, b)
+
+
 def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, int]:
     """Tangent-space unit vectors of world normals.
 
@@ -27,21 +40,21 @@ def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.nd
     c : (n, 3) float64 unit vectors
     singular : number of samples whose frame was singular and was orthonormalized instead
     """
-    B = sign[:, None] * np.cross(N, T)
-    r0 = np.cross(B, N)
-    r1 = np.cross(N, T)
-    r2 = np.cross(T, B)
-    det = np.einsum("ij,ij->i", T, r0)
-    scale = np.linalg.norm(T, axis=1) * np.linalg.norm(B, axis=1) * np.linalg.norm(N, axis=1)
+    r1 = cross(N, T)
+    B = sign[:, None] * r1
+    r0 = cross(B, N)
+    r2 = cross(T, B)
+    det = _dot(T, r0)
+    scale = np.sqrt(_dot(T, T) * _dot(B, B) * _dot(N, N))
     singular = ~(np.abs(det) > 1e-9 * np.maximum(scale, 1e-300))
-    c = np.stack(
-        [np.einsum("ij,ij->i", r0, n_world), np.einsum("ij,ij->i", r1, n_world), np.einsum("ij,ij->i", r2, n_world)],
-        axis=1,
-    )
+    c = np.empty_like(n_world)
+    c[:, 0] = _dot(r0, n_world)
+    c[:, 1] = _dot(r1, n_world)
+    c[:, 2] = _dot(r2, n_world)
     c *= np.sign(np.where(singular, 1.0, det))[:, None]  # divide by det up to a positive factor
     if singular.any():
         c[singular] = _orthonormal_fallback(n_world[singular], N[singular], T[singular], sign[singular])
-    length = np.linalg.norm(c, axis=1)
+    length = np.sqrt(_dot(c, c))
     bad = ~(length > 0)
     c[bad] = (0.0, 0.0, 1.0)
     length[bad] = 1.0

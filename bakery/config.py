@@ -72,7 +72,7 @@ class BakeOptions:
     padding: int = 16
     format: Format = Format.PNG16
     convention: Convention = Convention.GL
-    tile_samples: int = 1 << 20
+    tile_samples: int = 1 << 17
     threads: int | None = None
 
     def __post_init__(self):

@@ -25,7 +25,7 @@ from .imageio import Format, write_image
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
 from .rays import RayCaster
 from .tangents import mesh_tangents
-from .texels import iter_tiles
+from .texels import UVRaster
 
 log = logging.getLogger(__name__)
 
@@ -148,17 +148,16 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         height_img = np.zeros((H, W), np.float32)
         coverage = np.zeros(H * W, bool)
         hit_mask = np.zeros(H * W, bool)
-        lowP = low.vertices[low.faces]
-        lowN = low.normals[low.faces]
-        highN = high.normals
-        rows_done = 0
-        for tile in _tiles(low, options, timer, progress_fn=None):
-            _bake_tile(
-                tile, lowP, lowN, tangent, sign, highN, high_fn, high.faces, caster, front, rear, want_normal,
-                normal_img, height_img, coverage, hit_mask, counts, timer, W, K,
-            )
-            rows_done = tile.row1
-            progress("bake", rows_done, H)
+        # per-corner attributes gathered once: low P | N (| T | sign), high normals
+        low_parts = [low.vertices[low.faces], low.normals[low.faces]]
+        if want_normal:
+            low_parts += [tangent, sign[:, :, None]]
+        low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
+        high_corners = high.normals[high.faces]
+        raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
+        ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
+                           normal_img, height_img, coverage, hit_mask, W)
+        _run_tiles(raster, ctx, options.threads, counts, timer, progress)
     finally:
         caster.close()
 
@@ -206,91 +205,143 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     )
 
 
-def _tiles(low: Mesh, options: BakeOptions, timer: _Timer, progress_fn=None):
-    """Sample tiles, timing the rasterization as the 'sample' stage."""
-    it = iter_tiles(
-        low.uv[low.faces], options.height, options.width, supersample=options.supersample,
-        max_samples=options.tile_samples,
-    )
-    while True:
-        t0 = time.perf_counter()
-        try:
-            tile = next(it)
-        except StopIteration:
-            timer.add("sample", time.perf_counter() - t0)
-            return
-        timer.add("sample", time.perf_counter() - t0)
-        yield tile
-
-
 def _interp(corner: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation of per-corner attributes (F, 3, k) at samples -> (n, k)."""
-    c = corner[face]
-    return c[:, 0] * bary[:, 0:1] + c[:, 1] * bary[:, 1:2] + c[:, 2] * bary[:, 2:3]
+    """Barycentric interpolation of per-corner attributes (F, 3, k) at samples -> (n, k) float64."""
+    F, _, k = corner.shape
+    rows = np.take(corner.reshape(F, 3 * k), face, axis=0).reshape(-1, 3, k)
+    return np.einsum("nc,nck->nk", bary, rows)
 
 
-def _bake_tile(tile, lowP, lowN, tangent, sign, highN, high_fn, high_faces, caster, front, rear, want_normal,
-               normal_img, height_img, coverage, hit_mask, counts, timer, W, K):
+@dataclasses.dataclass
+class _TileContext:
+    """What every tile reads (meshes, caster) and writes (disjoint rows of the images)."""
+
+    low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
+    high_corners: np.ndarray  # (Fh, 3, 3) vertex normals
+    high_fn: np.ndarray  # (Fh, 3) face normals
+    caster: RayCaster
+    front: float
+    rear: float
+    want_normal: bool
+    normal_img: Optional[np.ndarray]
+    height_img: np.ndarray
+    coverage: np.ndarray
+    hit_mask: np.ndarray
+    W: int
+
+
+_TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
+_TILE_STAGES = ("sample", "raycast", "encode")
+
+
+def _run_tiles(raster, ctx: _TileContext, threads, counts: dict, timer: _Timer, progress: Progress) -> None:
+    """Bake every band; bands run in parallel threads (numpy and Embree release the GIL).
+
+    Stage times are thread-seconds scaled to the wall time of the whole tile phase, so the
+    report's timings add up to the run's duration.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    workers = max(1, min(threads or os.cpu_count() or 1, len(raster.bands)))
     t0 = time.perf_counter()
+    stage_cpu = dict.fromkeys(_TILE_STAGES, 0.0)
+    done = 0
+    total = raster.H
+
+    def merge(result):
+        nonlocal done
+        c, t, rows = result
+        for key in _TILE_COUNTS:
+            counts[key] += c[key]
+        for key in _TILE_STAGES:
+            stage_cpu[key] += t[key]
+        done += rows
+        progress("bake", done, total)
+
+    progress("bake", 0, total)
+    if workers == 1:
+        for band in raster.bands:
+            merge(_bake_tile(raster, band, ctx, parallel_rays=True))
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            for result in pool.map(lambda band: _bake_tile(raster, band, ctx, parallel_rays=False), raster.bands):
+                merge(result)
+    wall = time.perf_counter() - t0
+    cpu = sum(stage_cpu.values()) or 1.0
+    for key in _TILE_STAGES:
+        timer.add(key, wall * stage_cpu[key] / cpu)
+
+
+def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
+    """Rasterize, cast and encode one band of texel rows; returns (counts, thread-seconds, rows)."""
+    counts = dict.fromkeys(_TILE_COUNTS, 0)
+    times = dict.fromkeys(_TILE_STAGES, 0.0)
+    t0 = time.perf_counter()
+    tile = raster.rasterize(*band)
     n = len(tile.face)
-    counts["samples"] += n
-    counts["uv_overlap_samples"] += tile.overlaps
+    counts["samples"] = n
+    counts["uv_overlap_samples"] = tile.overlaps
+    W = ctx.W
     if n == 0:
-        return
-    f, b = tile.face, tile.bary
-    P = _interp(lowP, f, b)
-    N = _interp(lowN, f, b)
-    nlen = np.linalg.norm(N, axis=1)
+        times["sample"] = time.perf_counter() - t0
+        return counts, times, band[1] - band[0]
+    attrs = _interp(ctx.low_corners, tile.face, tile.bary)  # (n, 6 or 10): P, N, T, sign
+    P, N = attrs[:, 0:3], attrs[:, 3:6]
+    nlen = np.sqrt(np.einsum("ij,ij->i", N, N))
     dirs = N / np.where(nlen > 0, nlen, 1.0)[:, None]
-    timer.add("sample", time.perf_counter() - t0)
+    t1 = time.perf_counter()
+    times["sample"] = t1 - t0
 
-    t0 = time.perf_counter()
-    hits = caster.closest_hits(P, dirs, front, rear)
-    timer.add("raycast", time.perf_counter() - t0)
-    counts["rays"] += hits.rays
+    hits = ctx.caster.closest_hits(P, dirs, ctx.front, ctx.rear, parallel=parallel_rays)
+    t2 = time.perf_counter()
+    times["raycast"] = t2 - t1
+    counts["rays"] = hits.rays
 
-    t0 = time.perf_counter()
     ok = hits.hit & (nlen > 0)
-    counts["misses"] += int(n - ok.sum())
-    # high normal at the hit: its vertex normals interpolated, face normal if they cancel
-    hf = hits.face[ok]
-    hn = _interp(highN[high_faces], hf, hits.bary[ok])
-    hl = np.linalg.norm(hn, axis=1)
+    n_ok = int(ok.sum())
+    counts["misses"] = n - n_ok
+    if n_ok < n:
+        attrs, dirs = attrs[ok], dirs[ok]
+        hf, hb, hd = hits.face[ok], hits.bary[ok], hits.distance[ok]
+        tex = tile.texel[ok]
+    else:
+        hf, hb, hd, tex = hits.face, hits.bary, hits.distance, tile.texel
+    # high normal at the hit: its vertex normals interpolated, the face normal if they cancel
+    hn = _interp(ctx.high_corners, hf, hb)
+    hl = np.sqrt(np.einsum("ij,ij->i", hn, hn))
     zero = ~(hl > 1e-12)
-    hn[zero] = high_fn[hf[zero]]
-    hn /= np.maximum(np.linalg.norm(hn, axis=1), 1e-300)[:, None]
-    counts["backface_hits"] += int((np.einsum("ij,ij->i", hn, dirs[ok]) < 0).sum())
+    if zero.any():
+        hn[zero] = ctx.high_fn[hf[zero]]
+        hl[zero] = 1.0
+    hn /= hl[:, None]
+    counts["backface_hits"] = int((np.einsum("ij,ij->i", hn, dirs) < 0).sum())
 
-    # per-texel accumulation: every texel of the tile's rows has all its samples here
+    # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
-    tex = tile.texel - base
-    covered = np.bincount(tex, minlength=size) > 0
-    tex_ok = tex[ok]
-    nhit = np.bincount(tex_ok, minlength=size)
+    ctx.coverage[base:base + size] = np.bincount(tile.texel - base, minlength=size) > 0
+    tex = tex - base
+    nhit = np.bincount(tex, minlength=size)
     got = nhit > 0
-    coverage[base:base + size] |= covered
-    hit_mask[base:base + size] |= got
-    hsum = np.bincount(tex_ok, weights=hits.distance[ok], minlength=size)
+    ctx.hit_mask[base:base + size] = got
+    hsum = np.bincount(tex, weights=hd, minlength=size)
     hrow = np.zeros(size, np.float32)
     hrow[got] = hsum[got] / nhit[got]
-    height_img.reshape(-1)[base:base + size] = hrow
-    if want_normal:
-        T = _interp(tangent, f[ok], b[ok])
-        Nk = N[ok]
-        s = _interp(sign[:, :, None], f[ok], b[ok])[:, 0]
-        s = np.where(s >= 0, 1.0, -1.0)
-        c, singular = encode_mod.tangent_space(hn, Nk, T, s)
-        counts["singular_frames"] += singular
-        acc = np.zeros((size, 3))
+    ctx.height_img.reshape(-1)[base:base + size] = hrow
+    if ctx.want_normal:
+        s = np.where(attrs[:, 9] >= 0, 1.0, -1.0)
+        c, singular = encode_mod.tangent_space(hn, attrs[:, 3:6], attrs[:, 6:9], s)
+        counts["singular_frames"] = singular
+        acc = np.empty((size, 3))
         for k in range(3):
-            acc[:, k] = np.bincount(tex_ok, weights=c[:, k], minlength=size)
-        length = np.linalg.norm(acc, axis=1)
+            acc[:, k] = np.bincount(tex, weights=c[:, k], minlength=size)
+        length = np.sqrt(np.einsum("ij,ij->i", acc, acc))
         good = got & (length > 0)
         acc[good] /= length[good, None]
         acc[~good] = FLAT_NORMAL
-        normal_img.reshape(-1, 3)[base:base + size] = acc
-    timer.add("encode", time.perf_counter() - t0)
+        ctx.normal_img.reshape(-1, 3)[base:base + size] = acc
+    times["encode"] = time.perf_counter() - t2
+    return counts, times, band[1] - band[0]
 
 
 def check_outputs(outdir: str, options: BakeOptions, overwrite: bool) -> dict[str, str]:

@@ -28,7 +28,7 @@ class SampleTile:
     """Samples of one band of texel rows.
 
     row0, row1 : texel rows [row0, row1) of the image this tile covers
-    texel : (n,) int64 flat texel index in the whole image (row * W + col)
+    texel : (n,) int64 flat texel index in the whole image (row * W + col), in no particular order
     face : (n,) int64 low-mesh triangle of each sample
     bary : (n, 3) float64 barycentric coordinates of each sample in its triangle
     overlaps : samples that more than one triangle's interior covered
@@ -47,16 +47,8 @@ def triangle_pixel_coords(uv_tri: np.ndarray, height: int, width: int, k: int) -
     return uv_to_pixel(uv_tri, height * k, width * k)
 
 
-def iter_tiles(
-    uv_tri: np.ndarray,
-    height: int,
-    width: int,
-    *,
-    supersample: int = 1,
-    max_samples: int = 1 << 21,
-    usable: np.ndarray | None = None,
-) -> Iterator[SampleTile]:
-    """Yield the covered samples band by band.
+class UVRaster:
+    """The low mesh's triangles prepared for rasterization in bands of texel rows.
 
     Parameters
     ----------
@@ -67,38 +59,52 @@ def iter_tiles(
     supersample : int
         K, samples per texel along each axis (K * K per texel).
     max_samples : int
-        Upper bound on candidate samples held at once (sets the band height).
+        Upper bound on the samples of one band (sets the band height) and on the candidate
+        samples tested at once.
     usable : (F,) bool, optional
-        Triangles that may be rasterized (others, e.g. zero UV area, are skipped).
+        Triangles that may be rasterized (others are skipped).
     """
-    k = int(supersample)
-    H, W = int(height), int(width)
-    pix = triangle_pixel_coords(np.asarray(uv_tri, dtype=np.float64), H, W, k)
-    F = pix.shape[0]
-    ok = np.ones(F, dtype=bool) if usable is None else np.asarray(usable, dtype=bool).copy()
-    x, y = pix[..., 0], pix[..., 1]
-    # sample centres J + 0.5 inside [min, max]: J from ceil(min - 0.5) to floor(max - 0.5)
-    jmin = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, W * k).astype(np.int64)
-    jmax = np.clip(np.floor(x.max(axis=1) - 0.5), -1, W * k - 1).astype(np.int64)
-    imin = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, H * k).astype(np.int64)
-    imax = np.clip(np.floor(y.max(axis=1) - 0.5), -1, H * k - 1).astype(np.int64)
-    ok &= (jmax >= jmin) & (imax >= imin)
-    # signed doubled area in pixel space; mirrored charts are negative
-    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
-    ok &= np.abs(area) > 0
-    tris = np.flatnonzero(ok)
-    # texel rows per band so that one band's samples fit the budget
-    rows_per_tile = max(1, max_samples // max(1, W * k * k))
-    order = np.argsort(imin[tris], kind="stable")
-    tris = tris[order]
-    t_imin, t_imax = imin[tris], imax[tris]
-    for row0 in range(0, H, rows_per_tile):
-        row1 = min(H, row0 + rows_per_tile)
+
+    def __init__(self, uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usable=None):
+        k = self.k = int(supersample)
+        H, W = self.H, self.W = int(height), int(width)
+        self.budget = int(max_samples)
+        pix = self.pix = triangle_pixel_coords(np.asarray(uv_tri, dtype=np.float64), H, W, k)
+        F = pix.shape[0]
+        ok = np.ones(F, dtype=bool) if usable is None else np.asarray(usable, dtype=bool).copy()
+        x, y = pix[..., 0], pix[..., 1]
+        # sample centres J + 0.5 inside [min, max]: J from ceil(min - 0.5) to floor(max - 0.5)
+        self.jmin = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, W * k).astype(np.int64)
+        self.jmax = np.clip(np.floor(x.max(axis=1) - 0.5), -1, W * k - 1).astype(np.int64)
+        self.imin = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, H * k).astype(np.int64)
+        self.imax = np.clip(np.floor(y.max(axis=1) - 0.5), -1, H * k - 1).astype(np.int64)
+        ok &= (self.jmax >= self.jmin) & (self.imax >= self.imin)
+        # signed doubled area in pixel space; mirrored charts are negative
+        self.area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+        ok &= np.abs(self.area) > 0
+        tris = np.flatnonzero(ok)
+        self.tris = tris[np.argsort(self.imin[tris], kind="stable")]
+        self._t_imin, self._t_imax = self.imin[self.tris], self.imax[self.tris]
+        # texel rows per band so that one band's samples fit the budget
+        rows = max(1, self.budget // max(1, W * k * k))
+        self.bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
+
+    def rasterize(self, row0: int, row1: int) -> SampleTile:
+        """The covered samples of texel rows [row0, row1)."""
+        k = self.k
         s0, s1 = row0 * k, row1 * k  # sample rows of this band
         # triangles whose row span meets the band
-        hi = np.searchsorted(t_imin, s1, side="left")
-        cand = tris[:hi][t_imax[:hi] >= s0]
-        yield _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0, row1, max_samples)
+        hi = np.searchsorted(self._t_imin, s1, side="left")
+        cand = self.tris[:hi][self._t_imax[:hi] >= s0]
+        return _rasterize_band(self.pix, self.area, cand, self.jmin, self.jmax, self.imin, self.imax,
+                               s0, s1, self.W, k, row0, row1, self.budget)
+
+
+def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usable=None) -> Iterator[SampleTile]:
+    """Yield the covered samples band by band (see :class:`UVRaster` for the parameters)."""
+    r = UVRaster(uv_tri, height, width, supersample=supersample, max_samples=max_samples, usable=usable)
+    for row0, row1 in r.bands:
+        yield r.rasterize(row0, row1)
 
 
 def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0, row1, budget):
@@ -130,25 +136,21 @@ def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0,
         sample = np.zeros(0, np.int64)
         face = np.zeros(0, np.int64)
         bary = np.zeros((0, 3))
-    # one triangle per sample: sort by (sample, face), keep the first
-    order = np.lexsort((face, sample))
-    sample, face, bary = sample[order], face[order], bary[order]
-    first = np.ones(len(sample), dtype=bool)
-    first[1:] = sample[1:] != sample[:-1]
-    # overlaps: a sample strictly inside more than one triangle (not a shared edge)
+    # one triangle per sample, the lowest index (no sort: a scatter-min over the band)
+    band = (s1 - s0) * W * k
+    local = sample - s0 * W * k
+    winner = np.full(band, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(winner, local, face)
+    keep = winner[local] == face
+    # overlaps: samples strictly inside more than one triangle (not just on a shared edge)
     inner = (bary > 1e-7).all(axis=1)
-    if len(sample):
-        n_inner = np.bincount(np.cumsum(first) - 1, weights=inner)
-        overlaps = int((n_inner > 1).sum())
-    else:
-        overlaps = 0
-    sample, face, bary = sample[first], face[first], bary[first]
-    # sample index (I, J) in the K-grid -> texel index in the image
-    I = sample // (W * k)
-    J = sample % (W * k)
+    overlaps = int((np.bincount(local[inner], minlength=band) > 1).sum()) if len(sample) else 0
+    local, face, bary = local[keep], face[keep], bary[keep]
+    # sample (I, J) of the band's K-grid -> texel index in the whole image
+    I = local // (W * k) + s0
+    J = local % (W * k)
     texel = (I // k) * W + (J // k)
-    order = np.argsort(texel, kind="stable")
-    return SampleTile(row0, row1, texel[order], face[order], bary[order], overlaps)
+    return SampleTile(row0, row1, texel, face, bary, overlaps)
 
 
 def _cover(pix, area, tri, j0, i0, nx, counts, row_len):
