@@ -40,18 +40,21 @@ def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.nd
     c : (n, 3) float64 unit vectors
     singular : number of samples whose frame was singular and was orthonormalized instead
     """
-    r1 = cross(N, T)
-    B = sign[:, None] * r1
-    r0 = cross(B, N)
-    r2 = cross(T, B)
-    det = _dot(T, r0)
-    scale = np.sqrt(_dot(T, T) * _dot(B, B) * _dot(N, N))
-    singular = ~(np.abs(det) > 1e-9 * np.maximum(scale, 1e-300))
+    # With B = s (N x T), the rows of det(M) M^-1 reduce by the vector triple product to
+    #   B x N = s (T |N|^2 - N (N.T)),  N x T,  T x B = s (N |T|^2 - T (N.T)),
+    # and det(M) = s (|T|^2 |N|^2 - (N.T)^2), whose sign is s: so c is, up to a positive factor,
+    #   ((T.n)|N|^2 - (N.n)(N.T),  s (N x T).n,  (N.n)|T|^2 - (T.n)(N.T)).
+    tn = _dot(T, n_world)
+    nn_ = _dot(N, n_world)
+    nt = _dot(N, T)
+    NN = _dot(N, N)
+    TT = _dot(T, T)
     c = np.empty_like(n_world)
-    c[:, 0] = _dot(r0, n_world)
-    c[:, 1] = _dot(r1, n_world)
-    c[:, 2] = _dot(r2, n_world)
-    c *= np.sign(np.where(singular, 1.0, det))[:, None]  # divide by det up to a positive factor
+    c[:, 0] = tn * NN - nn_ * nt
+    c[:, 1] = sign * _dot(cross(N, T), n_world)
+    c[:, 2] = nn_ * TT - tn * nt
+    gram = TT * NN - nt * nt  # |N x T|^2
+    singular = ~(gram > 1e-18 * TT * NN) | ~(NN > 0) | ~(TT > 0)
     if singular.any():
         c[singular] = _orthonormal_fallback(n_world[singular], N[singular], T[singular], sign[singular])
     length = np.sqrt(_dot(c, c))

@@ -29,25 +29,35 @@ def nearest_fill(
 
     Returns
     -------
-    out : (H, W, C) float32 new image
+    out : (H, W, C) float32 filled image (a new array, or `image` itself when nothing was empty)
     padded : (H, W) bool texels that received a copied value
     """
     from scipy import ndimage
 
     H, W = filled.shape
-    out = np.empty_like(image)
-    out[...] = np.asarray(background, dtype=image.dtype)
-    out[filled] = image[filled]
     padded = np.zeros((H, W), dtype=bool)
-    if not filled.any():
-        return out, padded
     want = ~filled
-    if must_fill is None:
-        must_fill = np.zeros((H, W), dtype=bool)
     if not want.any():
+        return image, padded  # nothing to fill: the input itself (never modified here)
+    out = image.copy()
+    if not filled.any():
+        out[...] = np.asarray(background, dtype=image.dtype)
         return out, padded
-    dist, (ri, ci) = ndimage.distance_transform_edt(want, return_indices=True)
-    take = want & ((dist <= radius) | must_fill)
-    out[take] = image[ri[take], ci[take]]
-    padded = take
+    # work only inside the box of empty texels grown by the radius (plus must-fill texels)
+    rows = np.flatnonzero(want.any(axis=1))
+    cols = np.flatnonzero(want.any(axis=0))
+    r0, r1 = max(0, rows[0] - radius - 1), min(H, rows[-1] + radius + 2)
+    c0, c1 = max(0, cols[0] - radius - 1), min(W, cols[-1] + radius + 2)
+    if must_fill is not None and must_fill.any():
+        r0, r1, c0, c1 = 0, H, 0, W
+    sub_want = want[r0:r1, c0:c1]
+    dist, (ri, ci) = ndimage.distance_transform_edt(sub_want, return_indices=True)
+    take = sub_want & (dist <= radius)
+    if must_fill is not None:
+        take |= sub_want & must_fill[r0:r1, c0:c1]
+    sub = out[r0:r1, c0:c1]
+    src = image[r0:r1, c0:c1]
+    sub[sub_want] = np.asarray(background, dtype=image.dtype)
+    sub[take] = src[ri[take], ci[take]]
+    padded[r0:r1, c0:c1] = take
     return out, padded

@@ -87,7 +87,10 @@ def write_image(
     if suffix == ".exr":
         spec.attribute("compression", "zip")
     if suffix == ".png":
-        spec.attribute("png:compressionLevel", 3)
+        # zlib level 2 with the SUB filter: about 3x faster than the default level 6 on
+        # normal maps for files about 1.5x larger (measured in samples/bench_bake.py)
+        spec.attribute("png:compressionLevel", 2)
+        spec.attribute("png:filter", 16)
     for key, value in (metadata or {}).items():
         spec.attribute(str(key), value if isinstance(value, (int, float)) else str(value))
     directory = os.path.dirname(os.path.abspath(path))

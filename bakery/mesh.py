@@ -53,7 +53,12 @@ class Mesh:
 
     def bounds(self) -> np.ndarray:
         """(2, 3) float64 min and max corner of the bounding box of referenced vertices."""
-        used = self.vertices[np.unique(self.faces)] if self.faces.size else self.vertices
+        if self.faces.size:
+            mask = np.zeros(len(self.vertices), dtype=bool)
+            mask[self.faces.reshape(-1)] = True
+            used = self.vertices if mask.all() else self.vertices[mask]
+        else:
+            used = self.vertices
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
     def diagonal(self) -> float:
@@ -76,9 +81,13 @@ def weld_positions(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit face normals (F, 3) float64 (zero for degenerate faces) and twice the areas (F,)."""
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = np.linalg.norm(n, axis=1)
+    v0, v1, v2 = (np.take(vertices, faces[:, k], axis=0) for k in range(3))
+    a, b = v1 - v0, v2 - v0
+    n = np.empty_like(a)
+    n[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    n[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    n[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    length = np.sqrt(np.einsum("ij,ij->i", n, n))
     safe = np.where(length > 0, length, 1.0)
     return n / safe[:, None], length
 

@@ -94,38 +94,40 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     want_normal = MapKind.NORMAL in options.maps
     H, W, K = options.height, options.width, options.supersample
 
-    if low.normals is None:
-        warnings.append(
-            "low mesh has no normals: computed angle-weighted smooth normals; export the low with these normals "
-            "so the engine shades with the same ones"
-        )
-    low, bad_low_n = with_normals(low)
-    high, bad_high_n = with_normals(high)
-    if bad_low_n or bad_high_n:
-        warnings.append(f"{bad_low_n + bad_high_n} zero-length vertex normals replaced")
+    # preparing the meshes (normals, degenerate faces) is part of loading them
+    with timer.stage("load"):
+        if low.normals is None:
+            warnings.append(
+                "low mesh has no normals: computed angle-weighted smooth normals; export the low with these normals "
+                "so the engine shades with the same ones"
+            )
+        low, bad_low_n = with_normals(low)
+        high, bad_high_n = with_normals(high)
+        if bad_low_n or bad_high_n:
+            warnings.append(f"{bad_low_n + bad_high_n} zero-length vertex normals replaced")
 
-    # degenerate triangles: zero 3D area, or zero UV area on the low (nothing to rasterize)
-    _, low_area = face_normals(low.vertices, low.faces)
-    uvt = low.uv[low.faces]
-    uv_area = (uvt[:, 1, 0] - uvt[:, 0, 0]) * (uvt[:, 2, 1] - uvt[:, 0, 1]) - (uvt[:, 2, 0] - uvt[:, 0, 0]) * (uvt[:, 1, 1] - uvt[:, 0, 1])
-    low_deg = ~(low_area > 0) | ~(np.abs(uv_area) > 0)
-    high_fn, high_area = face_normals(high.vertices, high.faces)
-    high_deg = ~(high_area > 0)
-    counts = {
-        "texels": 0,
-        "samples": 0,
-        "rays": 0,
-        "misses": 0,
-        "miss_texels": 0,
-        "backface_hits": 0,
-        "degenerate_triangles": int(low_deg.sum() + high_deg.sum()),
-        "degenerate_low_triangles": int(low_deg.sum()),
-        "degenerate_high_triangles": int(high_deg.sum()),
-        "singular_frames": 0,
-        "uv_overlap_samples": 0,
-        "low_triangles": low.n_faces,
-        "high_triangles": high.n_faces,
-    }
+        # degenerate triangles: zero 3D area, or zero UV area on the low (nothing to rasterize)
+        _, low_area = face_normals(low.vertices, low.faces)
+        uvt = low.uv[low.faces]
+        uv_area = (uvt[:, 1, 0] - uvt[:, 0, 0]) * (uvt[:, 2, 1] - uvt[:, 0, 1]) - (uvt[:, 2, 0] - uvt[:, 0, 0]) * (uvt[:, 1, 1] - uvt[:, 0, 1])
+        low_deg = ~(low_area > 0) | ~(np.abs(uv_area) > 0)
+        high_fn, high_area = face_normals(high.vertices, high.faces)
+        high_deg = ~(high_area > 0)
+        counts = {
+            "texels": 0,
+            "samples": 0,
+            "rays": 0,
+            "misses": 0,
+            "miss_texels": 0,
+            "backface_hits": 0,
+            "degenerate_triangles": int(low_deg.sum() + high_deg.sum()),
+            "degenerate_low_triangles": int(low_deg.sum()),
+            "degenerate_high_triangles": int(high_deg.sum()),
+            "singular_frames": 0,
+            "uv_overlap_samples": 0,
+            "low_triangles": low.n_faces,
+            "high_triangles": high.n_faces,
+        }
 
     tangent = sign = None
     if want_normal:
@@ -136,25 +138,29 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
             counts["tangent_fallback_corners"] = frames.fallback_corners
         progress("tangents", 1, 1)
 
-    diag = high.diagonal()
+    with timer.stage("load"):
+        diag = high.diagonal()
     front = resolve_distance(options.front, diag)
     rear = resolve_distance(options.rear, diag)
 
     progress("raycast", 0, 1)
-    with timer.stage("raycast"):
-        caster = RayCaster(high.vertices, high.faces, threads=options.threads)
+    t_bvh = time.perf_counter()
+    caster = RayCaster(high.vertices, high.faces, threads=options.threads)
+    bvh_s = time.perf_counter() - t_bvh
+    timer.add("raycast", bvh_s)
     try:
         normal_img = np.zeros((H, W, 3), np.float32) if want_normal else None
         height_img = np.zeros((H, W), np.float32)
         coverage = np.zeros(H * W, bool)
         hit_mask = np.zeros(H * W, bool)
-        # per-corner attributes gathered once: low P | N (| T | sign), high normals
-        low_parts = [low.vertices[low.faces], low.normals[low.faces]]
-        if want_normal:
-            low_parts += [tangent, sign[:, :, None]]
-        low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-        high_corners = high.normals[high.faces]
-        raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
+        with timer.stage("sample"):
+            # per-corner attributes gathered once: low P | N (| T | sign), high normals
+            low_parts = [low.vertices[low.faces], low.normals[low.faces]]
+            if want_normal:
+                low_parts += [tangent, sign[:, :, None]]
+            low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
+            high_corners = high.normals[high.faces]
+            raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
         ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
                            normal_img, height_img, coverage, hit_mask, W)
         _run_tiles(raster, ctx, options.threads, counts, timer, progress)
@@ -189,8 +195,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         height_img = height_out[:, :, 0]
     progress("dilate", 1, 1)
 
+    cast_s = timer.t["raycast"] - bvh_s
     report = {
         "settings": options.to_dict() | {"front_units": front, "rear_units": rear, "high_diagonal": diag},
+        "rays": {"bvh_build_s": bvh_s, "cast_s": cast_s, "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
         "timings": dict(timer.t),
         "counts": counts,
         "height": height_stats,
@@ -358,22 +366,29 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool) -> dict[st
 def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: _Timer) -> None:
     """Write maps and the report; every file atomically."""
     os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
+    jobs = []
+    if result.normal is not None:
+        rgb = encode_normal(result.normal, options.convention)
+        fmt = options.format
+        jobs.append(dict(
+            path=paths["normal"], image=rgb,
+            bits="half" if fmt is Format.EXR else (8 if fmt is Format.PNG8 else 16),
+            linear=True, dither=fmt is Format.PNG8,
+            metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
+        ))
+    if result.height is not None:
+        jobs.append(dict(
+            path=paths["height"], image=result.height, bits="float", linear=True,
+            metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
+                      "bakery:max": result.report["height"]["max"]},
+        ))
     with timer.stage("write"):
-        if result.normal is not None:
-            rgb = encode_normal(result.normal, options.convention)
-            fmt = options.format
-            write_image(
-                paths["normal"], rgb,
-                bits="half" if fmt is Format.EXR else (8 if fmt is Format.PNG8 else 16),
-                linear=True, dither=fmt is Format.PNG8,
-                metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
-            )
-        if result.height is not None:
-            write_image(
-                paths["height"], result.height, bits="float", linear=True,
-                metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
-                          "bakery:max": result.report["height"]["max"]},
-            )
+        # files are encoded in parallel (OpenImageIO releases the GIL)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max(1, len(jobs))) as pool:
+            for f in [pool.submit(lambda j: write_image(j.pop("path"), j.pop("image"), **j), dict(j)) for j in jobs]:
+                f.result()
     result.report["timings"] = dict(timer.t)
     result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
     write_json(paths["report"], result.report)
