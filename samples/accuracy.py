@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Accuracy of bakery's bakes against known answers; prints the tables in the README.
+
+1. MikkTSpace tangents vs Blender 4.2's on the three oracle meshes (tests/data).
+2. The height-field plane (524,288-triangle high over a unit quad, analytic normals):
+   angular error of the baked map per resolution and supersampling, one chart and mirrored.
+3. The curved round trip: a 320-triangle xatlas-unwrapped sphere over a displaced sphere
+   (327,680 triangles); the map decoded with the low's own frames vs the analytic normals,
+   and the same for a flat map.
+
+Run by hand: python samples/accuracy.py
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.join(HERE, "..", "tests", "data")
+
+
+def angle(a, b):
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))
+
+
+def tangents_table():
+    from bakery.tangents import mikktspace
+
+    print("| mesh | corners | max angle (deg) | corners < 0.1 deg | sign mismatches |")
+    print("|---|---|---|---|---|")
+    for name in ["NormalTangentTest", "xatlas_sphere_low", "spot_triangulated"]:
+        d = np.load(os.path.join(DATA, f"{name}.mikktspace.npz"))
+        r = mikktspace(d["corner_position"], d["corner_normal"], d["corner_uv"])
+        a = angle(r.tangent, d["corner_tangent"])
+        print(f"| {name} | {a.size} | {a.max():.4f} | {(a < 0.1).mean():.2%} | {int((r.sign != d['corner_sign']).sum())} |")
+
+
+def plane_table():
+    from bakery.config import BakeOptions
+    from bakery.conventions import texel_centers_uv
+    from bakery.pipeline import bake_meshes
+    from bakery.scenes import HeightField, heightfield_high, unit_quad
+
+    field = HeightField()
+    high = heightfield_high(512)
+    print("| res | supersample | chart | mean (deg) | p99 (deg) | max (deg) | max height err | bake s (in-process) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for res, k, mirror in [(256, 1, False), (512, 1, False), (512, 1, True), (512, 2, False), (512, 4, False),
+                           (1024, 1, False), (1024, 1, True), (1024, 2, False), (2048, 1, False)]:
+        t0 = time.perf_counter()
+        r = bake_meshes(high, unit_quad(mirror), BakeOptions(width=res, height=res, supersample=k,
+                                                             front=(0.1, False), rear=(0.1, False)))
+        dt = time.perf_counter() - t0
+        u, v = texel_centers_uv(res, res)
+        U, V = np.meshgrid(u, v)
+        X = np.where(U < 0.5, 0.5 - U, U) if mirror else U
+        n = field.normal(X, V)
+        if mirror:
+            n[..., 0] = np.where(U < 0.5, -n[..., 0], n[..., 0])
+        e = angle(r.normal.astype(np.float64), n)
+        # supersampled texels average the normal over the texel: compare with the texel-centre
+        # truth anyway, which is what a reader of the map assumes
+        he = np.abs(r.height - field.h(X, V)).max()
+        print(f"| {res} | {k} | {'mirrored' if mirror else 'one'} | {e.mean():.4f} | {np.percentile(e, 99):.4f} | "
+              f"{e.max():.4f} | {he:.1e} | {dt:.2f} |")
+
+
+def sphere_table():
+    sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+    import trimesh
+
+    from bakery import bake as enc
+    from bakery.config import BakeOptions
+    from bakery.mesh import Mesh, load_mesh, with_normals
+    from bakery.pipeline import _interp, bake_meshes
+    from bakery.tangents import mesh_tangents
+    from bakery.texels import iter_tiles
+    from test_bake_sphere import gradient, implicit, radius
+
+    ico = trimesh.creation.icosphere(subdivisions=7)
+    d = np.asarray(ico.vertices, dtype=np.float64)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    v = d * radius(d)[:, None]
+    high = Mesh(vertices=v, faces=np.asarray(ico.faces, dtype=np.int64), normals=gradient(v))
+    low, _ = with_normals(load_mesh(os.path.join(DATA, "xatlas_sphere_low.obj")))
+    frames = mesh_tangents(low)
+    print("| res | baked mean (deg) | baked p99 | flat mean (deg) | flat p99 | ratio flat/baked |")
+    print("|---|---|---|---|---|---|")
+    for res in (256, 512, 1024):
+        r = bake_meshes(high, low, BakeOptions(width=res, height=res, front=(0.1, False), rear=(0.1, False)))
+        tiles = list(iter_tiles(low.uv[low.faces], res, res))
+        texel = np.concatenate([t.texel for t in tiles])
+        face = np.concatenate([t.face for t in tiles])
+        bary = np.concatenate([t.bary for t in tiles])
+        P = _interp(low.vertices[low.faces], face, bary)
+        N = _interp(low.normals[low.faces], face, bary)
+        T = _interp(frames.tangent, face, bary)
+        s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
+        dn = N / np.linalg.norm(N, axis=1, keepdims=True)
+        lo, hi = np.full(len(P), -0.1), np.full(len(P), 0.1)
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            out = implicit(P + mid[:, None] * dn) > 0
+            hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
+        truth = gradient(P + ((lo + hi) / 2)[:, None] * dn)
+        baked = angle(enc.decode(r.normal.reshape(-1, 3)[texel].astype(np.float64), N, T, s), truth)
+        flat = angle(enc.decode(np.tile([0.0, 0, 1], (len(N), 1)), N, T, s), truth)
+        print(f"| {res} | {baked.mean():.4f} | {np.percentile(baked, 99):.4f} | {flat.mean():.3f} | "
+              f"{np.percentile(flat, 99):.3f} | {flat.mean() / baked.mean():.0f}x |")
+
+
+if __name__ == "__main__":
+    print("## MikkTSpace tangents vs Blender 4.2\n")
+    tangents_table()
+    print("\n## Height-field plane\n")
+    plane_table()
+    print("\n## Curved round trip\n")
+    sphere_table()
