@@ -36,12 +36,15 @@ def _dither_noise(shape: tuple[int, ...]) -> np.ndarray:
 def quantize(image: np.ndarray, bits: int, *, dither: bool = False) -> np.ndarray:
     """Float [0, 1] to uint8 / uint16 codes; dithered (8-bit) adds uniform noise before floor."""
     top = (1 << bits) - 1
-    x = np.clip(np.asarray(image, dtype=np.float32), 0.0, 1.0) * top
+    x = np.clip(np.asarray(image, dtype=np.float32), 0.0, 1.0)
+    x *= top
     if dither:
-        x = np.floor(x + _dither_noise(x.shape))
+        x += _dither_noise(x.shape)
+        np.floor(x, out=x)
+        np.minimum(x, top, out=x)
     else:
-        x = np.rint(x)
-    return np.clip(x, 0, top).astype(np.uint8 if bits == 8 else np.uint16)
+        np.rint(x, out=x)
+    return x.astype(np.uint8 if bits == 8 else np.uint16)
 
 
 def write_image(
@@ -67,6 +70,8 @@ def write_image(
 
     path = os.fspath(path)
     img = np.asarray(image)
+    if not np.isfinite(img).all():
+        raise OutputError(f"refusing to write {path}: image holds NaN or Inf")
     if img.ndim == 2:
         img = img[:, :, None]
     h, w, c = img.shape
@@ -78,8 +83,6 @@ def write_image(
         b = 16 if bits not in (8, "8") else 8
         data = quantize(img, b, dither=dither)
         fmt = oiio.UINT8 if b == 8 else oiio.UINT16
-    if not np.isfinite(np.asarray(data, dtype=np.float64)).all():
-        raise OutputError(f"refusing to write {path}: image holds NaN or Inf")
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.attribute("oiio:ColorSpace", "lin_rec709" if linear else "srgb_rec709_scene")
     spec.attribute("Software", "bakery")

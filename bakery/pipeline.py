@@ -162,7 +162,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
             high_corners = high.normals[high.faces]
             raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
         ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
-                           normal_img, height_img, coverage, hit_mask, W)
+                           normal_img, height_img, coverage, hit_mask, W, K)
         _run_tiles(raster, ctx, options.threads, counts, timer, progress)
     finally:
         caster.close()
@@ -236,6 +236,7 @@ class _TileContext:
     coverage: np.ndarray
     hit_mask: np.ndarray
     W: int
+    supersample: int
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
@@ -327,27 +328,40 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
-    ctx.coverage[base:base + size] = np.bincount(tile.texel - base, minlength=size) > 0
+    cov = np.zeros(size, bool)
+    cov[tile.texel - base] = True
+    ctx.coverage[base:base + size] = cov
     tex = tex - base
-    nhit = np.bincount(tex, minlength=size)
-    got = nhit > 0
+    one_per_texel = ctx.supersample == 1  # then every texel has at most one sample: plain scatter
+    if one_per_texel:
+        got = np.zeros(size, bool)
+        got[tex] = True
+        hrow = np.zeros(size, np.float32)
+        hrow[tex] = hd
+    else:
+        nhit = np.bincount(tex, minlength=size)
+        got = nhit > 0
+        hsum = np.bincount(tex, weights=hd, minlength=size)
+        hrow = np.zeros(size, np.float32)
+        hrow[got] = hsum[got] / nhit[got]
     ctx.hit_mask[base:base + size] = got
-    hsum = np.bincount(tex, weights=hd, minlength=size)
-    hrow = np.zeros(size, np.float32)
-    hrow[got] = hsum[got] / nhit[got]
     ctx.height_img.reshape(-1)[base:base + size] = hrow
     if ctx.want_normal:
         s = np.where(attrs[:, 9] >= 0, 1.0, -1.0)
         c, singular = encode_mod.tangent_space(hn, attrs[:, 3:6], attrs[:, 6:9], s)
         counts["singular_frames"] = singular
-        acc = np.empty((size, 3))
-        for k in range(3):
-            acc[:, k] = np.bincount(tex, weights=c[:, k], minlength=size)
-        length = np.sqrt(np.einsum("ij,ij->i", acc, acc))
-        good = got & (length > 0)
-        acc[good] /= length[good, None]
-        acc[~good] = FLAT_NORMAL
-        ctx.normal_img.reshape(-1, 3)[base:base + size] = acc
+        out = ctx.normal_img.reshape(-1, 3)[base:base + size]
+        out[...] = FLAT_NORMAL
+        if one_per_texel:
+            out[tex] = c
+        else:
+            # supersamples averaged as vectors, then renormalized
+            acc = np.empty((size, 3))
+            for k in range(3):
+                acc[:, k] = np.bincount(tex, weights=c[:, k], minlength=size)
+            length = np.sqrt(np.einsum("ij,ij->i", acc, acc))
+            good = got & (length > 0)
+            out[good] = acc[good] / length[good, None]
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 

@@ -108,28 +108,44 @@ def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usa
 
 
 def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0, row1, budget):
-    texels, faces, barys = [], [], []
+    """Scanline rasterization of the candidate triangles over sample rows [s0, s1)."""
+    row_len = W * k
+    samples, faces, barys = [], [], []
     if cand.size:
+        # one span per (triangle, sample row): where the row's centre line is inside
         r_lo = np.maximum(imin[cand], s0)
         r_hi = np.minimum(imax[cand], s1 - 1)
-        nx = jmax[cand] - jmin[cand] + 1
         ny = r_hi - r_lo + 1
-        counts = nx * ny
-        # split the candidate triangles into chunks of bounded candidate-sample count
-        csum = np.cumsum(counts)
+        tri = np.repeat(cand, ny)
+        first = np.repeat(np.cumsum(ny) - ny, ny)
+        I = np.repeat(r_lo, ny) + (np.arange(len(tri)) - first)
+        j0, j1, base, slope = _spans(pix, area, tri, I + 0.5, jmin, jmax)
+        count = np.maximum(j1 - j0 + 1, 0)
+        keep = count > 0
+        tri, I, j0, count, base, slope = tri[keep], I[keep], j0[keep], count[keep], base[keep], slope[keep]
+        # expand spans into samples, in chunks of at most `budget` samples
+        csum = np.cumsum(count)
         start = 0
-        while start < len(cand):
-            base = csum[start - 1] if start else 0
-            stop = int(np.searchsorted(csum, base + budget, side="right"))
-            stop = max(stop, start + 1)
+        while start < len(tri):
+            done = csum[start - 1] if start else 0
+            stop = max(int(np.searchsorted(csum, done + budget, side="right")), start + 1)
             sl = slice(start, stop)
-            t, b, fidx = _cover(pix, area, cand[sl], jmin[cand[sl]], r_lo[sl], nx[sl], counts[sl], W * k)
-            texels.append(t)
-            barys.append(b)
-            faces.append(fidx)
+            c = count[sl]
+            n = int(c.sum())
+            offset = np.arange(n) - np.repeat(np.cumsum(c) - c, c)
+            J = np.repeat(j0[sl], c) + offset
+            # barycentrics are affine along the row: w = base + slope * (x - x0)
+            dx = (J + 0.5) - np.repeat(pix[tri[sl], 0, 0], c)
+            w = np.repeat(base[sl], c, axis=0)
+            w += np.repeat(slope[sl], c, axis=0) * dx[:, None]
+            np.clip(w, 0.0, 1.0, out=w)
+            w /= w.sum(axis=1, keepdims=True)
+            samples.append(np.repeat(I[sl] * row_len, c) + J)
+            faces.append(np.repeat(tri[sl], c))
+            barys.append(w)
             start = stop
-    if texels:
-        sample = np.concatenate(texels)
+    if samples:
+        sample = np.concatenate(samples)
         face = np.concatenate(faces)
         bary = np.concatenate(barys)
     else:
@@ -137,48 +153,57 @@ def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0,
         face = np.zeros(0, np.int64)
         bary = np.zeros((0, 3))
     # one triangle per sample, the lowest index (no sort: a scatter-min over the band)
-    band = (s1 - s0) * W * k
-    local = sample - s0 * W * k
-    winner = np.full(band, np.iinfo(np.int64).max, dtype=np.int64)
-    np.minimum.at(winner, local, face)
-    keep = winner[local] == face
-    # overlaps: samples strictly inside more than one triangle (not just on a shared edge)
-    inner = (bary > 1e-7).all(axis=1)
-    overlaps = int((np.bincount(local[inner], minlength=band) > 1).sum()) if len(sample) else 0
-    local, face, bary = local[keep], face[keep], bary[keep]
+    band = (s1 - s0) * row_len
+    local = sample - s0 * row_len
+    hits = np.bincount(local, minlength=band)
+    overlaps = 0
+    if len(local) and hits.max() > 1:
+        dup = hits[local] > 1
+        winner = np.full(band, np.iinfo(np.int64).max, dtype=np.int64)
+        np.minimum.at(winner, local[dup], face[dup])
+        keep = ~dup | (winner[local] == face)
+        # overlaps: samples strictly inside more than one triangle (not just on a shared edge)
+        inner = dup & (bary > 1e-7).all(axis=1)
+        overlaps = int((np.bincount(local[inner], minlength=band) > 1).sum())
+        local, face, bary = local[keep], face[keep], bary[keep]
     # sample (I, J) of the band's K-grid -> texel index in the whole image
-    I = local // (W * k) + s0
-    J = local % (W * k)
+    I = local // row_len + s0
+    J = local % row_len
     texel = (I // k) * W + (J // k)
     return SampleTile(row0, row1, texel, face, bary, overlaps)
 
 
-def _cover(pix, area, tri, j0, i0, nx, counts, row_len):
-    """Candidate samples of the bounding boxes of `tri`; keep those inside.
+def _spans(pix, area, tri, y, jmin, jmax):
+    """Covered sample columns [j0, j1] of each triangle `tri` on the line y, and the
+    barycentrics there as base + slope * (x - x0).
 
-    Returns flat sample index (I * W * k + J), barycentrics (n, 3), triangle index.
+    In coordinates relative to corner 0, (dx, dy) = w1 e1 + w2 e2 with e1 = p1 - p0,
+    e2 = p2 - p0, so w1 = (dx e2y - dy e2x) / A, w2 = (dy e1x - dx e1y) / A, w0 = 1 - w1 - w2.
+    Each w_k >= -eps bounds dx from one side (or not at all when its slope is 0).
     """
-    total = int(counts.sum())
-    owner = np.repeat(np.arange(len(tri)), counts)
-    # position of each candidate inside its triangle's box
-    local = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
-    nxo = nx[owner]
-    I = i0[owner] + local // nxo
-    J = j0[owner] + local % nxo
-    px = J + 0.5
-    py = I + 0.5
-    f = tri[owner]
-    p = pix[f]  # (n, 3, 2)
-    a = area[f]
-    # edge functions: barycentric of corner c is the area opposite it over the total
-    x0, y0 = p[:, 0, 0], p[:, 0, 1]
-    x1, y1 = p[:, 1, 0], p[:, 1, 1]
-    x2, y2 = p[:, 2, 0], p[:, 2, 1]
-    w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) / a
-    w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) / a
-    w2 = 1.0 - w0 - w1
-    inside = (w0 >= -_EDGE_EPS) & (w1 >= -_EDGE_EPS) & (w2 >= -_EDGE_EPS)
-    bary = np.stack([w0[inside], w1[inside], w2[inside]], axis=1)
-    bary = np.clip(bary, 0.0, 1.0)
-    bary /= bary.sum(axis=1, keepdims=True)
-    return I[inside] * row_len + J[inside], bary, f[inside]
+    p = pix[tri]
+    e1 = p[:, 1] - p[:, 0]
+    e2 = p[:, 2] - p[:, 0]
+    A = area[tri]
+    dy = y - p[:, 0, 1]
+    s1, s2 = e2[:, 1] / A, -e1[:, 1] / A
+    slope = np.stack([-(s1 + s2), s1, s2], axis=1)
+    b1, b2 = -dy * e2[:, 0] / A, dy * e1[:, 0] / A
+    base = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+    lo = np.full(len(tri), -np.inf)
+    hi = np.full(len(tri), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = (-_EDGE_EPS - base) / slope  # where w_k crosses -eps
+    for c in range(3):
+        a = slope[:, c]
+        lo = np.where(a > 0, np.maximum(lo, bound[:, c]), lo)
+        hi = np.where(a < 0, np.minimum(hi, bound[:, c]), hi)
+        hi = np.where((a == 0) & (base[:, c] < -_EDGE_EPS), -np.inf, hi)
+    x0 = p[:, 0, 0]
+    # sample centres J + 0.5 in [x0 + lo, x0 + hi], within the triangle's box
+    with np.errstate(invalid="ignore"):
+        j0 = np.ceil(np.maximum(x0 + lo - 0.5, jmin[tri] - 1.0))
+        j1 = np.floor(np.minimum(x0 + hi - 0.5, jmax[tri] + 1.0))
+    j0 = np.maximum(np.nan_to_num(j0, nan=1.0, posinf=1.0, neginf=0.0), jmin[tri]).astype(np.int64)
+    j1 = np.minimum(np.nan_to_num(j1, nan=0.0, posinf=0.0, neginf=-1.0), jmax[tri]).astype(np.int64)
+    return j0, j1, base, slope
