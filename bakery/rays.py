@@ -115,27 +115,26 @@ class RayCaster:
         several threads).
         """
         n = len(origins)
-        o32 = np.empty((2 * n, 3), np.float32)
-        d32 = np.empty((2 * n, 3), np.float32)
         # into the scene's frame: recentred and scaled, then float32
-        np.multiply(np.subtract(origins, self.center), 1.0 / self.scale, out=o32[:n], casting="same_kind")
-        o32[n:] = o32[:n]
-        d32[:n] = dirs
-        np.negative(d32[:n], out=d32[n:])
-        tmax = np.empty(2 * n, np.float32)
+        o32 = np.empty((n, 3), np.float32)
+        np.multiply(np.subtract(origins, self.center), 1.0 / self.scale, out=o32, casting="same_kind")
+        d32 = np.asarray(dirs, dtype=np.float32)
         # a zero-length search still reports a surface exactly at the origin
-        tmax[:n] = max(front / self.scale, 1e-7)
-        tmax[n:] = max(rear / self.scale, 1e-7)
-        prim, tfar, u, v = self.raw(o32, d32, tmax, parallel=parallel)
-        out_hit, in_hit = prim[:n] >= 0, prim[n:] >= 0
-        t_out = np.where(out_hit, tfar[:n], np.inf)
-        t_in = np.where(in_hit, tfar[n:], np.inf)
+        front_l, rear_l = max(front / self.scale, 1e-7), max(rear / self.scale, 1e-7)
+        # outward first; the inward ray then only needs to look closer than the outward hit
+        prim_o, t_o, u_o, v_o = self.raw(o32, d32, np.full(n, front_l, np.float32), parallel=parallel)
+        out_hit = prim_o >= 0
+        t_out = np.where(out_hit, t_o, np.inf)
+        reach = np.minimum(np.float32(rear_l), t_out).astype(np.float32)
+        prim_i, t_i, u_i, v_i = self.raw(o32, np.negative(d32), reach, parallel=parallel)
+        in_hit = prim_i >= 0
+        t_in = np.where(in_hit, t_i, np.inf)
         use_out = t_out <= t_in
         hit = out_hit | in_hit
-        face = np.where(use_out, prim[:n], prim[n:]).astype(np.int64)
+        face = np.where(use_out, prim_o, prim_i).astype(np.int64)
         face[~hit] = -1
-        bu = np.where(use_out, u[:n], u[n:]).astype(np.float64)
-        bv = np.where(use_out, v[:n], v[n:]).astype(np.float64)
+        bu = np.where(use_out, u_o, u_i).astype(np.float64)
+        bv = np.where(use_out, v_o, v_i).astype(np.float64)
         bary = np.stack([1.0 - bu - bv, bu, bv], axis=1)
         dist = np.where(use_out, t_out, -t_in).astype(np.float64) * self.scale
         dist[~hit] = 0.0

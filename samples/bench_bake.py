@@ -57,7 +57,11 @@ def run_bake(high: str, low: str, out: str, res: int) -> tuple[float, float, dic
 
 
 def raw_embree(high: str, res: int) -> tuple[float, float, int]:
-    """Raw embreex throughput (rays/s) on the bake's rays: 1 thread, all threads."""
+    """Raw embreex throughput (rays/s) on the bake's own rays, one thread and all threads.
+
+    The bake casts each texel's ray outward (up to --front) and then inward, only as far as
+    the outward hit (or --rear); the same two batches are cast here with bare embreex calls.
+    """
     from bakery.mesh import load_mesh
     from bakery.rays import RayCaster
 
@@ -68,18 +72,23 @@ def raw_embree(high: str, res: int) -> tuple[float, float, int]:
     n = res * res
     o = np.stack([U.ravel(), V.ravel(), np.zeros(n)], axis=1)
     o32 = ((o - caster.center) / caster.scale).astype(np.float32)
-    o2 = np.concatenate([o32, o32])
-    d2 = np.concatenate([np.tile(np.float32([0, 0, 1]), (n, 1)), np.tile(np.float32([0, 0, -1]), (n, 1))])
-    tmax = np.full(2 * n, 0.1 / caster.scale, np.float32)
-    # one thread: a single embreex call over all rays
-    t0 = time.perf_counter()
-    caster._scene.run(o2, d2, dists=tmax.copy(), output=1)
-    one = 2 * n / (time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    caster.raw(o2, d2, tmax)
-    allt = 2 * n / (time.perf_counter() - t0)
+    up = np.tile(np.float32([0, 0, 1]), (n, 1))
+    down = -up
+    front = np.full(n, 0.1 / caster.scale, np.float32)
+    prim, t_out, _, _ = caster.raw(o32, up, front)
+    reach = np.where(prim >= 0, np.minimum(t_out, front), front).astype(np.float32)
+    rates = []
+    for parallel in (False, True):
+        t0 = time.perf_counter()
+        if parallel:
+            caster.raw(o32, up, front)
+            caster.raw(o32, down, reach)
+        else:  # one embreex call per batch, on this thread
+            caster._scene.run(o32, up, dists=front.copy(), output=1)
+            caster._scene.run(o32, down, dists=reach.copy(), output=1)
+        rates.append(2 * n / (time.perf_counter() - t0))
     caster.close()
-    return one, allt, os.cpu_count() or 1
+    return rates[0], rates[1], os.cpu_count() or 1
 
 
 def main() -> None:
