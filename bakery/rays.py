@@ -53,6 +53,10 @@ class RayCaster:
 
         self.vertices = np.asarray(vertices, dtype=np.float64)
         self.faces = np.asarray(faces, dtype=np.int64)
+        from .mesh import face_normals
+
+        # unit face normals (float64): which side of the high surface a ray met
+        self.face_normals = face_normals(self.vertices, self.faces)[0]
         lo = self.vertices.min(axis=0)
         hi = self.vertices.max(axis=0)
         self.center = (lo + hi) / 2.0
@@ -121,21 +125,55 @@ class RayCaster:
         d32 = np.asarray(dirs, dtype=np.float32)
         # a zero-length search still reports a surface exactly at the origin
         front_l, rear_l = max(front / self.scale, 1e-7), max(rear / self.scale, 1e-7)
-        # outward first; the inward ray then only needs to look closer than the outward hit
-        prim_o, t_o, u_o, v_o = self.raw(o32, d32, np.full(n, front_l, np.float32), parallel=parallel)
-        out_hit = prim_o >= 0
-        t_out = np.where(out_hit, t_o, np.inf)
-        reach = np.minimum(np.float32(rear_l), t_out).astype(np.float32)
-        prim_i, t_i, u_i, v_i = self.raw(o32, np.negative(d32), reach, parallel=parallel)
-        in_hit = prim_i >= 0
-        t_in = np.where(in_hit, t_i, np.inf)
-        use_out = t_out <= t_in
-        hit = out_hit | in_hit
+        # outward first; the inward ray then only needs to look closer than a facing outward hit
+        out = self._first_facing(o32, d32, dirs, np.full(n, front_l, np.float32), parallel)
+        reach = np.where(out[3], np.minimum(out[1], np.float32(rear_l)), np.float32(rear_l)).astype(np.float32)
+        inn = self._first_facing(o32, np.negative(d32), dirs, reach, parallel)
+        rays = 2 * n + out[5] + inn[5]
+        prim_o, t_o, uv_o, face_o = out[0], np.where(out[0] >= 0, out[1], np.inf), out[2], out[3]
+        prim_i, t_i, uv_i, face_i = inn[0], np.where(inn[0] >= 0, inn[1], np.inf), inn[2], inn[3]
+        # the closest hit on a surface facing the low; failing that, the closest hit at all
+        use_out = np.where(face_o == face_i, t_o <= t_i, face_o)
+        hit = (prim_o >= 0) | (prim_i >= 0)
         face = np.where(use_out, prim_o, prim_i).astype(np.int64)
         face[~hit] = -1
-        bu = np.where(use_out, u_o, u_i).astype(np.float64)
-        bv = np.where(use_out, v_o, v_i).astype(np.float64)
-        bary = np.stack([1.0 - bu - bv, bu, bv], axis=1)
-        dist = np.where(use_out, t_out, -t_in).astype(np.float64) * self.scale
+        buv = np.where(use_out[:, None], uv_o, uv_i).astype(np.float64)
+        bary = np.stack([1.0 - buv[:, 0] - buv[:, 1], buv[:, 0], buv[:, 1]], axis=1)
+        dist = np.where(use_out, t_o, -t_i).astype(np.float64) * self.scale
         dist[~hit] = 0.0
-        return Hits(hit=hit, distance=dist, face=face, bary=bary, rays=2 * n)
+        return Hits(hit=hit, distance=dist, face=face, bary=bary, rays=rays)
+
+    def _first_facing(self, o32, d32, ref_dirs, tmax, parallel):
+        """Cast, and where the first hit is on a surface facing away from `ref_dirs` (the low
+        normal), cast once more from just past it, so that a thin shell's back does not hide
+        the surface behind it.
+
+        Returns (prim (n,) int32, t (n,) float32 from the origin, uv (n, 2) float32,
+        facing (n,) bool, -, extra rays cast).
+        """
+        prim, t, u, v = self.raw(o32, d32, tmax, parallel=parallel)
+        uv = np.stack([u, v], axis=1)
+        facing = self._facing(prim, ref_dirs)
+        back = np.flatnonzero((prim >= 0) & ~facing)
+        extra = 0
+        if back.size:
+            # restart a hair beyond the back-facing hit, with what is left of the search
+            step = t[back] * np.float32(1.0 + 1e-5) + np.float32(1e-6)
+            o2 = o32[back] + step[:, None] * d32[back]
+            left = np.maximum(tmax[back] - step, np.float32(0.0)).astype(np.float32)
+            p2, t2, u2, v2 = self.raw(np.ascontiguousarray(o2), np.ascontiguousarray(d32[back]), left, parallel=parallel)
+            extra = int(back.size)
+            f2 = self._facing(p2, ref_dirs[back])
+            take = f2  # a facing surface behind the back face wins
+            idx = back[take]
+            prim[idx] = p2[take]
+            t[idx] = t2[take] + step[take]
+            uv[idx, 0], uv[idx, 1] = u2[take], v2[take]
+            facing[idx] = True
+        return prim, t, uv, facing, None, extra
+
+    def _facing(self, prim, ref_dirs):
+        """Hits whose triangle faces the same side as the reference direction."""
+        ok = prim >= 0
+        fn = self.face_normals[np.where(ok, prim, 0)]
+        return ok & (np.einsum("ij,ij->i", fn, ref_dirs) > 0)

@@ -79,3 +79,21 @@ def test_grazing_rays_on_a_steep_plane(slope_deg):
     # most texels see the tilted face; the saw's cliffs are a few texel columns
     err = angle_deg(r.normal, normal[0])
     assert np.median(err) < 0.01
+
+
+def test_back_facing_shell_does_not_hide_the_surface_behind_it():
+    """Outward rays first meet a sheet facing away from the low, then the real surface."""
+    n = 16
+    back = heightfield_high(n)
+    v_back = back.vertices.copy()
+    v_back[:, 2] = 0.01
+    tilt = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
+    v_front = back.vertices.copy()
+    v_front[:, 2] = 0.03 - 0.1 * (v_front[:, 0] - 0.5)  # z = 0.03 - 0.1 (x - 0.5): normal ~ (0.1, 0, 1)
+    faces = np.vstack([back.faces[:, ::-1], back.faces + len(v_back)])  # the first sheet faces -z
+    normals = np.vstack([np.tile([0.0, 0, -1], (len(v_back), 1)), np.tile(tilt, (len(v_front), 1))])
+    high = Mesh(vertices=np.vstack([v_back, v_front]), faces=faces, normals=normals)
+    r = bake_meshes(high, unit_quad(), BakeOptions(width=16, height=16, front=(0.1, False), rear=(0.1, False)))
+    assert angle_deg(r.normal, tilt).max() < 0.01
+    assert r.report["counts"]["backface_hits"] == 0
+    assert np.allclose(r.height, 0.03 - 0.1 * ((np.arange(16) + 0.5) / 16 - 0.5)[None, :], atol=1e-6)
