@@ -143,11 +143,12 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     front = resolve_distance(options.front, diag)
     rear = resolve_distance(options.rear, diag)
 
-    progress("raycast", 0, 1)
+    progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
     caster = RayCaster(high.vertices, high.faces, threads=options.threads)
     bvh_s = time.perf_counter() - t_bvh
-    timer.add("raycast", bvh_s)
+    timer.add("raycast", bvh_s)  # the BVH build is part of the ray stage
+    progress("bvh", 1, 1)
     try:
         normal_img = np.zeros((H, W, 3), np.float32) if want_normal else None
         height_img = np.zeros((H, W), np.float32)
