@@ -53,10 +53,6 @@ class RayCaster:
 
         self.vertices = np.asarray(vertices, dtype=np.float64)
         self.faces = np.asarray(faces, dtype=np.int64)
-        from .mesh import face_normals
-
-        # unit face normals (float64): which side of the high surface a ray met
-        self.face_normals = face_normals(self.vertices, self.faces)[0]
         lo = self.vertices.min(axis=0)
         hi = self.vertices.max(axis=0)
         self.center = (lo + hi) / 2.0
@@ -80,14 +76,16 @@ class RayCaster:
         """Cast rays already in the scene's local float32 frame; threaded over chunks.
 
         This is the bare embreex call; benchmarks compare the baker's ray stage against it.
-        Returns (primID (n,) int32, tfar (n,) float32, u (n,) float32, v (n,) float32) when
-        output is True, else (primID,) only.
+        Returns (primID (n,) int32, tfar (n,) float32, u (n,) float32, v (n,) float32,
+        Ng (n, 3) float32 geometric normal, (v1 - v0) x (v2 - v0) unnormalized) when output is
+        True, else (primID,) only.
         """
         n = len(origins32)
         prim = np.empty(n, np.int32)
         tfar = np.empty(n, np.float32) if output else None
         u = np.empty(n, np.float32) if output else None
         v = np.empty(n, np.float32) if output else None
+        ng = np.empty((n, 3), np.float32) if output else None
 
         def run(lo: int) -> None:
             hi = min(n, lo + _CHUNK)
@@ -98,6 +96,7 @@ class RayCaster:
                 tfar[lo:hi] = r["tfar"]
                 u[lo:hi] = r["u"]
                 v[lo:hi] = r["v"]
+                ng[lo:hi] = r["Ng"]
             else:
                 prim[lo:hi] = r
 
@@ -107,7 +106,7 @@ class RayCaster:
                 run(s)
         else:
             list(self._pool.map(run, starts))
-        return (prim, tfar, u, v) if output else (prim,)
+        return (prim, tfar, u, v, ng) if output else (prim,)
 
     def closest_hits(self, origins: np.ndarray, dirs: np.ndarray, front: float, rear: float, *,
                      parallel: bool = True) -> Hits:
@@ -126,9 +125,9 @@ class RayCaster:
         # a zero-length search still reports a surface exactly at the origin
         front_l, rear_l = max(front / self.scale, 1e-7), max(rear / self.scale, 1e-7)
         # outward first; the inward ray then only needs to look closer than a facing outward hit
-        out = self._first_facing(o32, d32, dirs, np.full(n, front_l, np.float32), parallel)
+        out = self._first_facing(o32, d32, d32, np.full(n, front_l, np.float32), parallel)
         reach = np.where(out[3], np.minimum(out[1], np.float32(rear_l)), np.float32(rear_l)).astype(np.float32)
-        inn = self._first_facing(o32, np.negative(d32), dirs, reach, parallel)
+        inn = self._first_facing(o32, np.negative(d32), d32, reach, parallel)
         rays = 2 * n + out[5] + inn[5]
         prim_o, t_o, uv_o, face_o = out[0], np.where(out[0] >= 0, out[1], np.inf), out[2], out[3]
         prim_i, t_i, uv_i, face_i = inn[0], np.where(inn[0] >= 0, inn[1], np.inf), inn[2], inn[3]
@@ -151,9 +150,9 @@ class RayCaster:
         Returns (prim (n,) int32, t (n,) float32 from the origin, uv (n, 2) float32,
         facing (n,) bool, -, extra rays cast).
         """
-        prim, t, u, v = self.raw(o32, d32, tmax, parallel=parallel)
+        prim, t, u, v, ng = self.raw(o32, d32, tmax, parallel=parallel)
         uv = np.stack([u, v], axis=1)
-        facing = self._facing(prim, ref_dirs)
+        facing = self._facing(prim, ng, ref_dirs)
         back = np.flatnonzero((prim >= 0) & ~facing)
         extra = 0
         if back.size:
@@ -161,9 +160,10 @@ class RayCaster:
             step = t[back] * np.float32(1.0 + 1e-5) + np.float32(1e-6)
             o2 = o32[back] + step[:, None] * d32[back]
             left = np.maximum(tmax[back] - step, np.float32(0.0)).astype(np.float32)
-            p2, t2, u2, v2 = self.raw(np.ascontiguousarray(o2), np.ascontiguousarray(d32[back]), left, parallel=parallel)
+            p2, t2, u2, v2, ng2 = self.raw(np.ascontiguousarray(o2), np.ascontiguousarray(d32[back]), left,
+                                           parallel=parallel)
             extra = int(back.size)
-            f2 = self._facing(p2, ref_dirs[back])
+            f2 = self._facing(p2, ng2, ref_dirs[back])
             take = f2  # a facing surface behind the back face wins
             idx = back[take]
             prim[idx] = p2[take]
@@ -172,8 +172,7 @@ class RayCaster:
             facing[idx] = True
         return prim, t, uv, facing, None, extra
 
-    def _facing(self, prim, ref_dirs):
-        """Hits whose triangle faces the same side as the reference direction."""
-        ok = prim >= 0
-        fn = self.face_normals[np.where(ok, prim, 0)]
-        return ok & (np.einsum("ij,ij->i", fn, ref_dirs) > 0)
+    @staticmethod
+    def _facing(prim, ng, ref_dirs):
+        """Hits whose triangle (by Embree's geometric normal) faces the reference direction's side."""
+        return (prim >= 0) & (np.einsum("ij,ij->i", ng, ref_dirs.astype(np.float32, copy=False)) > 0)

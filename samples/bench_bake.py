@@ -75,7 +75,7 @@ def raw_embree(high: str, res: int) -> tuple[float, float, int]:
     up = np.tile(np.float32([0, 0, 1]), (n, 1))
     down = -up
     front = np.full(n, 0.1 / caster.scale, np.float32)
-    prim, t_out, _, _ = caster.raw(o32, up, front)
+    prim, t_out, _, _, _ = caster.raw(o32, up, front)
     reach = np.where(prim >= 0, np.minimum(t_out, front), front).astype(np.float32)
     rates = []
     for parallel in (False, True):
