@@ -53,7 +53,9 @@ class BakeOptions:
     maps : which maps to write.
     front : how far outside the low surface rays search, as (value, relative): mesh units, or
         a fraction of the high mesh's bounding-box diagonal when relative. 0 searches only the
-        surface itself.
+        surface itself. None (the default): measured, 1.5 times the largest low-to-high
+        distance found along the low normals at 100,000 random points (searching up to 10%
+        of the diagonal), at least 0.1% of the diagonal.
     rear : the same, inside the low surface.
     supersample : K, samples per texel along each axis (K*K per texel), >= 1.
     padding : texels of edge padding filled outward from the charts (0: none).
@@ -66,8 +68,8 @@ class BakeOptions:
     width: int = 1024
     height: int = 1024
     maps: frozenset = frozenset({MapKind.NORMAL, MapKind.HEIGHT})
-    front: tuple = (0.05, True)
-    rear: tuple = (0.05, True)
+    front: tuple | None = None
+    rear: tuple | None = None
     supersample: int = 1
     padding: int = 16
     format: Format = Format.PNG16
@@ -84,11 +86,13 @@ class BakeOptions:
             raise OptionError(f"--padding must be 0..4096 texels, got {self.padding}")
         for name in ("front", "rear"):
             spec = getattr(self, name)
-            if not isinstance(spec, tuple):
+            if spec is not None and not isinstance(spec, tuple):
                 object.__setattr__(self, name, parse_distance(spec))
 
     def to_dict(self) -> dict:
         def dist(spec):
+            if spec is None:
+                return "auto"
             value, rel = spec
             return f"{value * 100:g}%" if rel else value
 
@@ -103,3 +107,46 @@ class BakeOptions:
             "format": self.format.value,
             "convention": self.convention.value,
         }
+
+
+class Order(enum.Enum):
+    """Which comes first when bakery makes the low itself."""
+
+    SIMPLIFY_FIRST = "simplify-first"  # fast-simplification, then xatlas on the low (fast)
+    UV_FIRST = "uv-first"  # xatlas on the high, then UV-preserving quadric collapse (pymeshlab)
+
+
+@dataclasses.dataclass(frozen=True)
+class LowOptions:
+    """How bakery makes the low when none is given (and UVs for a low that has none).
+
+    faces : target triangle count; None: `ratio` of the high's.
+    ratio : target fraction of the high's triangles (default 0.02 when neither is set).
+    order : simplify-first or uv-first.
+    uv : parameterization method (see bakery.uv.UVMethod).
+    texels_per_unit : xatlas texel density in texels per mesh unit; 0 lets xatlas choose.
+    chart_padding : texels between charts in the atlas.
+    uv_timeout : seconds xatlas may run before the box-projection fallback is used.
+    """
+
+    faces: int | None = None
+    ratio: float | None = None
+    order: Order = Order.SIMPLIFY_FIRST
+    uv: str = "xatlas"
+    texels_per_unit: float = 0.0
+    chart_padding: int = 4
+    uv_timeout: float = 600.0
+
+    def __post_init__(self):
+        if self.faces is not None and self.ratio is not None:
+            raise OptionError("give --faces or --ratio, not both")
+        if self.faces is not None and self.faces < 4:
+            raise OptionError(f"--faces must be at least 4, got {self.faces}")
+        if self.ratio is not None and not 0 < self.ratio <= 1:
+            raise OptionError(f"--ratio must be in (0, 1], got {self.ratio}")
+        if self.chart_padding < 0 or self.texels_per_unit < 0 or self.uv_timeout <= 0:
+            raise OptionError("--chart-padding and --texels-per-unit must be >= 0, --uv-timeout > 0")
+
+    def to_dict(self) -> dict:
+        return {"faces": self.faces, "ratio": self.ratio, "order": self.order.value, "uv": self.uv,
+                "texels_per_unit": self.texels_per_unit, "chart_padding": self.chart_padding}

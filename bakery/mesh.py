@@ -9,6 +9,7 @@ glTF's flipped V is converted by the loader (trimesh does it) and nowhere else.
 from __future__ import annotations
 
 import dataclasses
+import io
 import logging
 import os
 from typing import Optional
@@ -270,14 +271,21 @@ def save_ply(path: str | os.PathLike, mesh: Mesh) -> None:
     _atomic_write(path, [header.encode("ascii"), vert.tobytes(), faces.tobytes()])
 
 
-def save_obj(path: str | os.PathLike, mesh: Mesh) -> None:
+def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, material: str | None = None) -> None:
     """Write an OBJ with v / vt / vn (as present), one index per vertex for all three, atomically."""
     path = os.fspath(path)
-    parts = [f"# written by bakery\no {os.path.splitext(os.path.basename(path))[0]}\n".encode()]
+    head = "# written by bakery\n"
+    if mtllib:
+        head += f"mtllib {mtllib}\n"
+    head += f"o {os.path.splitext(os.path.basename(path))[0]}\n"
+    if material:
+        head += f"usemtl {material}\n"
+    parts = [head.encode()]
 
     def block(prefix: str, arr: np.ndarray) -> bytes:
-        fmt = prefix + " " + " ".join(["%.9g"] * arr.shape[1])
-        return ("\n".join(fmt % tuple(r) for r in arr.tolist()) + "\n").encode() if len(arr) else b""
+        buf = io.BytesIO()
+        np.savetxt(buf, arr, fmt=prefix + " " + " ".join(["%.9g"] * arr.shape[1]))
+        return buf.getvalue()
 
     parts.append(block("v", mesh.vertices))
     if mesh.uv is not None:
@@ -293,7 +301,9 @@ def save_obj(path: str | os.PathLike, mesh: Mesh) -> None:
         fmt, cols = "f %d//%d %d//%d %d//%d", np.repeat(f, 2, axis=1)
     else:
         fmt, cols = "f %d %d %d", f
-    parts.append(("\n".join(fmt % tuple(r) for r in cols.tolist()) + "\n").encode())
+    buf = io.BytesIO()
+    np.savetxt(buf, cols, fmt=fmt)
+    parts.append(buf.getvalue())
     _atomic_write(path, parts)
 
 

@@ -17,8 +17,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import bake as encode_mod
-from .config import BakeOptions, MapKind
-from .conventions import FLAT_NORMAL, encode_normal, resolve_distance
+from .config import BakeOptions, LowOptions, MapKind, Order
+from .conventions import FLAT_NORMAL, Convention, encode_normal, resolve_distance
 from .dilate import nearest_fill
 from .errors import BakeryError, InputError, OutputError
 from .imageio import Format, write_image
@@ -52,6 +52,9 @@ class BakeResult:
     coverage: np.ndarray
     hit: np.ndarray
     report: dict
+    low: Optional[Mesh] = None  # the low as baked (with its normals)
+    tangent: Optional[np.ndarray] = None  # (F, 3, 3) MikkTSpace tangents the map encodes
+    sign: Optional[np.ndarray] = None  # (F, 3)
 
 
 class _Timer:
@@ -74,15 +77,79 @@ class _Timer:
         return _Ctx()
 
 
-def output_paths(outdir: str, options: BakeOptions) -> dict[str, str]:
-    """Files a bake writes in outdir, by map name."""
+def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
+    """Files a bake writes in outdir, by name; with_low adds the low mesh files."""
     out = {}
     if MapKind.NORMAL in options.maps:
         out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
     if MapKind.HEIGHT in options.maps:
         out["height"] = os.path.join(outdir, "height.exr")
+    if with_low:
+        out["low_glb"] = os.path.join(outdir, "low.glb")
+        out["low_obj"] = os.path.join(outdir, "low.obj")
+        out["low_mtl"] = os.path.join(outdir, "low.mtl")
     out["report"] = os.path.join(outdir, "report.json")
     return out
+
+
+def _overlap_free(low: Mesh, pinfo: dict, uvo) -> tuple[Mesh, dict]:
+    """Chart-based methods must not overlap: triangles that do (slivers xatlas folded, box charts
+    that fold over themselves) get charts of their own and everything is packed anew.
+    Projections keep their layout; what overlaps is reported."""
+    from .uv import UVMethod, detach_and_repack, overlapping_faces
+
+    if uvo.method not in (UVMethod.XATLAS, UVMethod.BOX) or not overlapping_faces(low, uvo.resolution).size:
+        return low, pinfo
+    low, rinfo = detach_and_repack(low, uvo)
+    return low, pinfo | {"repack": rinfo}
+
+
+def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer, progress: Progress = _no_progress
+             ) -> tuple[Mesh, dict]:
+    """A game-ready low from the high alone: simplified, with charts and smooth normals.
+
+    Returns the low and the report's `uv` section (what was done, repairs, parameterization).
+    """
+    from .simplify import components, repair, simplify_fast, simplify_with_uv, target_faces
+    from .uv import UVMethod, UVOptions, detach_and_repack, parameterize
+
+    info: dict = {"order": low_options.order.value}
+    uvo = UVOptions(method=UVMethod(low_options.uv), resolution=resolution, padding=low_options.chart_padding,
+                    texels_per_unit=low_options.texels_per_unit, timeout=low_options.uv_timeout)
+    progress("simplify", 0, 1)
+    with timer.stage("simplify"):
+        clean, repairs = repair(high)
+        repairs["parts"] = components(clean)
+        info["repairs"] = repairs
+        target = target_faces(clean.n_faces, low_options.faces, low_options.ratio)
+        info["target_faces"] = target
+    if low_options.order is Order.SIMPLIFY_FIRST:
+        with timer.stage("simplify"):
+            low = simplify_fast(clean, target)
+        progress("simplify", 1, 1)
+        progress("parameterize", 0, 1)
+        with timer.stage("parameterize"):
+            low, pinfo = parameterize(low, uvo)
+            low, pinfo = _overlap_free(low, pinfo, uvo)
+        progress("parameterize", 1, 1)
+    else:
+        progress("parameterize", 0, 1)
+        with timer.stage("parameterize"):
+            from .mesh import smooth_vertex_normals
+
+            clean = dataclasses.replace(clean, normals=smooth_vertex_normals(clean.vertices, clean.faces))
+            charted, pinfo = parameterize(clean, uvo)
+        progress("parameterize", 1, 1)
+        with timer.stage("simplify"):
+            low = simplify_with_uv(charted, target) if pinfo["method"] != "per-triangle" else charted
+        progress("simplify", 1, 1)
+        with timer.stage("parameterize"):
+            low, rinfo = detach_and_repack(low, uvo)
+            pinfo = pinfo | {"repack": rinfo}
+    info["parameterization"] = pinfo
+    if "fallback_from" in pinfo:
+        info["fallback"] = f"xatlas failed ({pinfo['fallback_reason']}); charts by {pinfo['method']} projection"
+    return dataclasses.replace(low, name="low (generated)"), info
 
 
 def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = _no_progress, timer: _Timer | None = None) -> BakeResult:
@@ -140,8 +207,6 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
 
     with timer.stage("load"):
         diag = high.diagonal()
-    front = resolve_distance(options.front, diag)
-    rear = resolve_distance(options.rear, diag)
 
     progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
@@ -149,6 +214,17 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     bvh_s = time.perf_counter() - t_bvh
     timer.add("raycast", bvh_s)  # the BVH build is part of the ray stage
     progress("bvh", 1, 1)
+    deviation = None
+    if options.front is None or options.rear is None:
+        from .simplify import deviation as measure
+
+        with timer.stage("raycast"):
+            deviation = measure(high, low, caster=caster)
+        auto = max(1.5 * deviation["max"], 1e-3 * diag)
+        if deviation["miss_fraction"] > 0:
+            auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
+    front = resolve_distance(options.front, diag) if options.front is not None else auto
+    rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
     try:
         normal_img = np.zeros((H, W, 3), np.float32) if want_normal else None
         height_img = np.zeros((H, W), np.float32)
@@ -200,6 +276,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     report = {
         "settings": options.to_dict() | {"front_units": front, "rear_units": rear, "high_diagonal": diag},
         "rays": {"bvh_build_s": bvh_s, "cast_s": cast_s, "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
+        "deviation": deviation,
         "timings": dict(timer.t),
         "counts": counts,
         "height": height_stats,
@@ -211,6 +288,9 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         coverage=coverage,
         hit=hit_mask,
         report=report,
+        low=low,
+        tangent=tangent,
+        sign=sign,
     )
 
 
@@ -367,9 +447,9 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     return counts, times, band[1] - band[0]
 
 
-def check_outputs(outdir: str, options: BakeOptions, overwrite: bool) -> dict[str, str]:
+def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_low: bool = False) -> dict[str, str]:
     """Paths to write; raises OutputError if any exists and overwrite is off."""
-    paths = output_paths(outdir, options)
+    paths = output_paths(outdir, options, with_low=with_low)
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise OutputError(f"output {outdir} exists and is not a directory")
     existing = [p for p in paths.values() if os.path.exists(p)]
@@ -404,9 +484,37 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
         with ThreadPoolExecutor(max(1, len(jobs))) as pool:
             for f in [pool.submit(lambda j: write_image(j.pop("path"), j.pop("image"), **j), dict(j)) for j in jobs]:
                 f.result()
+    if "low_glb" in paths:
+        with timer.stage("write"):
+            _write_low(result, paths, options)
     result.report["timings"] = dict(timer.t)
     result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
     write_json(paths["report"], result.report)
+
+
+def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
+    """low.glb (TANGENT and the normal map embedded) and low.obj + low.mtl."""
+    import tempfile
+
+    from .export import save_glb, save_obj_with_material, split_for_tangents
+
+    low = result.low
+    png = None
+    tangents = None
+    mesh = low
+    if result.normal is not None:
+        mesh, tangents = split_for_tangents(low, result.tangent, result.sign)
+        if options.format is not Format.EXR and options.convention is Convention.GL:
+            with open(paths["normal"], "rb") as fh:
+                png = fh.read()
+        else:  # glTF wants an OpenGL-convention PNG: encode one for the GLB
+            with tempfile.TemporaryDirectory(prefix="bakery-glb-") as tmp:
+                p = os.path.join(tmp, "normal.png")
+                write_image(p, encode_normal(result.normal, Convention.GL), bits=16, linear=True)
+                with open(p, "rb") as fh:
+                    png = fh.read()
+    save_glb(paths["low_glb"], mesh, tangents, png)
+    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None)
 
 
 def write_json(path: str, data: dict) -> None:
@@ -423,23 +531,50 @@ def write_json(path: str, data: dict) -> None:
         raise
 
 
-def bake_files(high_path: str, low_path: str, outdir: str, options: BakeOptions, *, overwrite: bool = False,
+def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
+               low_options: LowOptions | None = None, overwrite: bool = False,
                progress: Progress = _no_progress) -> dict:
-    """The `bakery bake` job: load both meshes, bake, write the maps and report.json.
-
-    Returns the report. Nothing is written unless the whole bake succeeded.
+    """The `bakery bake` job: load the meshes (making the low when none is given, UVs when the
+    low has none), bake, write the maps, the low (when bakery made or changed it) and
+    report.json. Returns the report. Nothing is written unless the whole job succeeded.
     """
-    paths = check_outputs(outdir, options, overwrite)
+    low_options = low_options or LowOptions()
+    check_outputs(outdir, options, overwrite, with_low=low_path is None)  # fail before the slow part
     timer = _Timer()
     progress("load", 0, 2)
     with timer.stage("load"):
+        if low_path is not None:
+            # a missing low is reported before the (slow) high is read
+            low = load_mesh(low_path, what="low mesh")
         high = load_mesh(high_path, what="high mesh")
-        progress("load", 1, 2)
-        low = load_mesh(low_path, what="low mesh")
-        if low.uv is None:
-            raise InputError(f"low mesh {low_path}: has no UV coordinates (UVs are required for a bake onto it)")
     progress("load", 2, 2)
+    uv_report = None
+    if low_path is None:
+        low, uv_report = make_low(high, low_options, max(options.width, options.height), timer, progress)
+    elif low.uv is None:
+        from .uv import UVMethod, UVOptions, parameterize
+
+        progress("parameterize", 0, 1)
+        with timer.stage("parameterize"):
+            low, _ = with_normals(low)
+            uvo = UVOptions(method=UVMethod(low_options.uv), resolution=max(options.width, options.height),
+                            padding=low_options.chart_padding, texels_per_unit=low_options.texels_per_unit,
+                            timeout=low_options.uv_timeout)
+            low, pinfo = parameterize(low, uvo)
+            low, pinfo = _overlap_free(low, pinfo, uvo)
+        progress("parameterize", 1, 1)
+        uv_report = {"parameterization": pinfo}
+    paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
     result = bake_meshes(high, low, options, progress=progress, timer=timer)
+    if uv_report is not None:
+        from .uv import uv_stats
+
+        with timer.stage("parameterize"):
+            uv_report.update(uv_stats(result.low, resolution=max(options.width, options.height)))
+        if result.report.get("deviation"):
+            uv_report["simplification_deviation"] = result.report["deviation"]
+        result.report["uv"] = uv_report
+        result.report["settings"]["low"] = low_options.to_dict() if low_path is None else {"uv": low_options.uv}
     progress("write", 0, 1)
     write_result(result, paths, options, timer)
     progress("write", 1, 1)

@@ -32,6 +32,7 @@ class SampleTile:
     face : (n,) int64 low-mesh triangle of each sample
     bary : (n, 3) float64 barycentric coordinates of each sample in its triangle
     overlaps : samples that more than one triangle's interior covered
+    overlap_faces : (k,) int64 the triangles involved in those overlaps (unique)
     """
 
     row0: int
@@ -40,6 +41,7 @@ class SampleTile:
     face: np.ndarray
     bary: np.ndarray
     overlaps: int
+    overlap_faces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 def triangle_pixel_coords(uv_tri: np.ndarray, height: int, width: int, k: int) -> np.ndarray:
@@ -157,6 +159,7 @@ def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0,
     local = sample - s0 * row_len
     hits = np.bincount(local, minlength=band)
     overlaps = 0
+    overlap_faces = np.zeros(0, np.int64)
     if len(local) and hits.max() > 1:
         dup = hits[local] > 1
         winner = np.full(band, np.iinfo(np.int64).max, dtype=np.int64)
@@ -164,13 +167,16 @@ def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0,
         keep = ~dup | (winner[local] == face)
         # overlaps: samples strictly inside more than one triangle (not just on a shared edge)
         inner = dup & (bary > 1e-7).all(axis=1)
-        overlaps = int((np.bincount(local[inner], minlength=band) > 1).sum())
+        n_inner = np.bincount(local[inner], minlength=band)
+        overlaps = int((n_inner > 1).sum())
+        if overlaps:
+            overlap_faces = np.unique(face[inner & (n_inner[local] > 1)])
         local, face, bary = local[keep], face[keep], bary[keep]
     # sample (I, J) of the band's K-grid -> texel index in the whole image
     I = local // row_len + s0
     J = local % row_len
     texel = (I // k) * W + (J // k)
-    return SampleTile(row0, row1, texel, face, bary, overlaps)
+    return SampleTile(row0, row1, texel, face, bary, overlaps, overlap_faces)
 
 
 def _spans(pix, area, tri, y, jmin, jmax):

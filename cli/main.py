@@ -63,7 +63,8 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention)
 
     w, h = parse_resolution(res)
     return BakeOptions(
-        width=w, height=h, maps=parse_maps(maps), front=parse_distance(front), rear=parse_distance(rear),
+        width=w, height=h, maps=parse_maps(maps),
+        front=None if front is None else parse_distance(front), rear=None if rear is None else parse_distance(rear),
         supersample=supersample, padding=padding, format=Format(fmt), convention=Convention(convention),
     )
 
@@ -73,9 +74,10 @@ def bake_options(f):
     decorators = [
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
         click.option("--maps", default="normal,height", show_default=True, help="Comma-separated maps: normal, height."),
-        click.option("--front", default="5%", show_default=True,
-                     help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box diagonal."),
-        click.option("--rear", default="5%", show_default=True, help="Search distance inside the low surface (same units)."),
+        click.option("--front", default=None,
+                     help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
+                          "diagonal. Default: measured from the low-to-high deviation."),
+        click.option("--rear", default=None, help="Search distance inside the low surface (same units and default)."),
         click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
                      help="K: K x K samples per texel, averaged as vectors."),
         click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,
@@ -93,11 +95,10 @@ def bake_options(f):
     return f
 
 
-def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, fmt, convention, overwrite, quiet, as_json):
-    from bakery.errors import BakeryError
+def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, fmt, convention, overwrite, quiet, as_json,
+              low_options=None):
+    from bakery.errors import BakeryError, OptionError
     from bakery.pipeline import bake_files
-
-    from bakery.errors import OptionError
 
     try:
         options = _bake_options(res, maps, front, rear, supersample, padding, fmt, convention)
@@ -105,7 +106,7 @@ def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, f
         raise click.UsageError(str(exc)) from None
     bars = StageBars(enabled=not quiet)
     try:
-        report = bake_files(high, low, outdir, options, overwrite=overwrite, progress=bars)
+        report = bake_files(high, low, outdir, options, low_options=low_options, overwrite=overwrite, progress=bars)
     except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
         bars.close()
         _fail(exc, _Ctx.verbose)
@@ -118,12 +119,38 @@ def _run_bake(high, low, outdir, res, maps, front, rear, supersample, padding, f
 
 @cli.command()
 @click.argument("high", type=click.Path(dir_okay=False))
-@click.option("--low", required=True, type=click.Path(dir_okay=False), help="The low-poly mesh with UVs to bake onto.")
+@click.option("--low", type=click.Path(dir_okay=False),
+              help="The low-poly to bake onto (its UVs are used; one without UVs is unwrapped). "
+                   "Without --low, bakery makes the low from HIGH.")
 @click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False), help="Output folder.")
+@click.option("--faces", type=click.IntRange(4, None), help="Triangles of the generated low (without --low).")
+@click.option("--ratio", type=click.FloatRange(0, 1, min_open=True),
+              help="Triangles of the generated low as a fraction of HIGH's (default 0.02; without --low).")
+@click.option("--order", type=click.Choice(["simplify-first", "uv-first"]), default=None,
+              help="simplify-first (default, fast): decimate, then unwrap the low; uv-first: unwrap HIGH, then "
+                   "UV-preserving decimation (without --low).")
+@click.option("--uv", "uv_method", type=click.Choice(["xatlas", "planar", "cylindrical", "spherical", "box"]),
+              default="xatlas", show_default=True, help="How a low without UVs gets them.")
+@click.option("--texels-per-unit", type=click.FloatRange(0, None), default=0.0,
+              help="xatlas texel density, texels per mesh unit (0: chosen from --res).")
+@click.option("--chart-padding", type=click.IntRange(0, 256), default=4, show_default=True,
+              help="Texels between charts in the atlas.")
+@click.option("--uv-timeout", type=click.FloatRange(1, None), default=600.0, show_default=True,
+              help="Seconds xatlas may run before the box-projection fallback is used.")
 @bake_options
-def bake(high, low, outdir, **kw):
-    """Bake normal and height maps of HIGH onto the UVs of --low."""
-    _run_bake(high, low, outdir, **kw)
+def bake(high, low, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
+    """Bake normal and height maps of HIGH onto the UVs of --low, or onto a low bakery makes."""
+    from bakery.config import LowOptions, Order
+    from bakery.errors import OptionError
+
+    if low is not None and (faces is not None or ratio is not None or order is not None):
+        raise click.UsageError("--faces, --ratio and --order apply only when bakery makes the low (no --low)")
+    try:
+        low_options = LowOptions(faces=faces, ratio=ratio, order=Order(order or "simplify-first"), uv=uv_method,
+                                 texels_per_unit=texels_per_unit, chart_padding=chart_padding, uv_timeout=uv_timeout)
+    except OptionError as exc:
+        raise click.UsageError(str(exc)) from None
+    _run_bake(high, low, outdir, low_options=low_options, **kw)
 
 
 @cli.command()

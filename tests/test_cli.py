@@ -95,7 +95,7 @@ BAD_LOWS = {
     "missing": None,
     "corrupt": b"\x00\xff garbage \x13\x37" * 50,
     "empty": b"",
-    "no-uv": "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    "no-faces": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\n",
     "nan": "v 0 0 nan\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n",
     "index-out-of-range": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 9/3\n",
 }
@@ -162,3 +162,27 @@ def test_demo_runs(tmp_path):
     assert rep["counts"]["misses"] == 0 and rep["counts"]["texels"] > 0.9 * 128 * 128
     img, _ = read_image(tmp_path / "demo" / "normal.png")
     assert np.isfinite(img).all() and img[..., 2].min() > 0.5  # normals point out of the surface
+
+
+def test_low_without_uvs_is_parameterized_only(scene, tmp_path):
+    low = tmp_path / "nouv.obj"
+    low.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 1//1 3//1 4//1\n")
+    out = tmp_path / "out"
+    r = run("bake", scene / "high.ply", "--low", low, "-o", out, "--res", "64", "--uv", "planar", "--json")
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert "parameterize" in rep["timings"] and "simplify" not in rep["timings"]
+    assert rep["uv"]["flipped_triangles"] == 0 and rep["uv"]["overlapping_texels"] == 0
+    assert {"low.glb", "low.obj", "low.mtl", "normal.png"} <= set(os.listdir(out))
+
+
+def test_low_with_uvs_skips_simplify_and_parameterize(scene, tmp_path):
+    r = run(*bake_args(scene, tmp_path / "o", "--json"))
+    rep = json.loads(r.stdout)
+    assert "simplify" not in rep["timings"] and "parameterize" not in rep["timings"]
+    assert "uv" not in rep and not (tmp_path / "o" / "low.glb").exists()
+
+
+def test_low_options_need_no_low(scene, tmp_path):
+    r = run(*bake_args(scene, tmp_path / "o", "--faces", "100"))
+    assert r.exit_code == 2 and "apply only" in r.output

@@ -1,0 +1,114 @@
+"""Write a baked low-poly for engines: glTF binary (.glb) with MikkTSpace TANGENT and the normal
+map embedded, and OBJ + MTL with the same triangles, positions, normals and UVs.
+
+glTF stores V flipped (origin top-left); that conversion happens here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+
+import numpy as np
+
+from .mesh import Mesh, _atomic_write, save_obj
+
+
+def split_for_tangents(mesh: Mesh, tangent: np.ndarray, sign: np.ndarray) -> tuple[Mesh, np.ndarray]:
+    """Vertices split wherever corners of one vertex carry different frames.
+
+    tangent : (F, 3, 3) per-corner unit tangents; sign : (F, 3) handedness.
+    Returns the mesh (same triangles) and per-vertex tangents (V', 4) xyz + w.
+    """
+    F = mesh.n_faces
+    corner_v = mesh.faces.reshape(-1)
+    t4 = np.concatenate([tangent.reshape(-1, 3), sign.reshape(-1, 1)], axis=1).astype(np.float32)
+    key = np.concatenate([corner_v[:, None].astype(np.float64), t4.astype(np.float64)], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    vmap = corner_v[first]
+    out = Mesh(vertices=mesh.vertices[vmap], faces=inverse.reshape(F, 3).astype(np.int64),
+               normals=mesh.normals[vmap], uv=mesh.uv[vmap], name=mesh.name)
+    return out, t4[first].astype(np.float64)
+
+
+def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
+    return b + fill * ((4 - len(b) % 4) % 4)
+
+
+def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None) -> None:
+    """Write a .glb: POSITION, NORMAL, TEXCOORD_0 (V flipped), TANGENT (w = +-1), uint32
+    indices, and a material whose normalTexture is the embedded PNG (OpenGL +Y, linear)."""
+    path = os.fspath(path)
+    blobs: list[bytes] = []
+    views: list[dict] = []
+    accessors: list[dict] = []
+
+    def add(data: np.ndarray, comp: int, typ: str, target: int | None, minmax: bool = False) -> int:
+        raw = np.ascontiguousarray(data).tobytes()
+        offset = sum(len(b) for b in blobs)
+        blobs.append(_pad4(raw))
+        view = {"buffer": 0, "byteOffset": offset, "byteLength": len(raw)}
+        if target is not None:
+            view["target"] = target
+        views.append(view)
+        acc = {"bufferView": len(views) - 1, "componentType": comp, "count": int(len(data)), "type": typ}
+        if minmax:
+            acc["min"] = [float(x) for x in data.min(axis=0)]
+            acc["max"] = [float(x) for x in data.max(axis=0)]
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    FLOAT, UINT = 5126, 5125
+    ARRAY, ELEMENT = 34962, 34963
+    uv = mesh.uv.astype(np.float32).copy()
+    uv[:, 1] = 1.0 - uv[:, 1]  # glTF: origin at the top-left
+    attrs = {
+        "POSITION": add(mesh.vertices.astype(np.float32), FLOAT, "VEC3", ARRAY, minmax=True),
+        "NORMAL": add(mesh.normals.astype(np.float32), FLOAT, "VEC3", ARRAY),
+        "TEXCOORD_0": add(uv, FLOAT, "VEC2", ARRAY),
+    }
+    if tangents is not None:
+        attrs["TANGENT"] = add(tangents.astype(np.float32), FLOAT, "VEC4", ARRAY)
+    indices = add(mesh.faces.astype(np.uint32).reshape(-1), UINT, "SCALAR", ELEMENT)
+    material = {"name": "baked", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
+                                                          "metallicFactor": 0.0, "roughnessFactor": 0.5}}
+    doc = {
+        "asset": {"version": "2.0", "generator": "bakery"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "low"}],
+        "meshes": [{"name": "low", "primitives": [{"attributes": attrs, "indices": indices, "material": 0}]}],
+        "materials": [material],
+    }
+    if normal_png is not None:
+        offset = sum(len(b) for b in blobs)
+        blobs.append(_pad4(normal_png))
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(normal_png)})
+        doc["images"] = [{"bufferView": len(views) - 1, "mimeType": "image/png", "name": "normal"}]
+        doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
+        doc["textures"] = [{"source": 0, "sampler": 0}]
+        material["normalTexture"] = {"index": 0}
+    doc["accessors"] = accessors
+    doc["bufferViews"] = views
+    binary = b"".join(blobs)
+    doc["buffers"] = [{"byteLength": len(binary)}]
+    js = _pad4(json.dumps(doc, separators=(",", ":")).encode(), b" ")
+    total = 12 + 8 + len(js) + 8 + len(binary)
+    _atomic_write(path, [
+        struct.pack("<III", 0x46546C67, 2, total),
+        struct.pack("<II", len(js), 0x4E4F534A), js,
+        struct.pack("<II", len(binary), 0x004E4942), binary,
+    ])
+
+
+def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str | None) -> None:
+    """OBJ (v / vt / vn) with an MTL whose normal map is `normal_map` (a file name beside it)."""
+    path = os.fspath(path)
+    base = os.path.splitext(path)[0]
+    mtl = base + ".mtl"
+    lines = ["# written by bakery", "newmtl baked", "Kd 0.8 0.8 0.8", "Ks 0 0 0"]
+    if normal_map:
+        lines += [f"norm {normal_map}", f"map_Bump -bm 1 {normal_map}"]
+    _atomic_write(mtl, [("\n".join(lines) + "\n").encode()])
+    save_obj(path, mesh, mtllib=os.path.basename(mtl), material="baked")
