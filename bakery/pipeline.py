@@ -98,10 +98,15 @@ def _overlap_free(low: Mesh, pinfo: dict, uvo) -> tuple[Mesh, dict]:
     Projections keep their layout; what overlaps is reported."""
     from .uv import UVMethod, detach_and_repack, overlapping_faces
 
-    if uvo.method not in (UVMethod.XATLAS, UVMethod.BOX) or not overlapping_faces(low, uvo.resolution).size:
+    if uvo.method not in (UVMethod.XATLAS, UVMethod.BOX):
         return low, pinfo
-    low, rinfo = detach_and_repack(low, uvo)
-    return low, pinfo | {"repack": rinfo}
+    repacks = []
+    for _ in range(4):  # packing anew can fold another sliver: repeat until clean
+        if not overlapping_faces(low, uvo.resolution).size:
+            break
+        low, rinfo = detach_and_repack(low, uvo)
+        repacks.append(rinfo)
+    return low, (pinfo | {"repack": repacks}) if repacks else pinfo
 
 
 def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer, progress: Progress = _no_progress

@@ -81,6 +81,18 @@ def simplify_fast(mesh: Mesh, target: int) -> Mesh:
     else:
         v, f = fast_simplification.simplify(mesh.vertices.astype(np.float64), mesh.faces.astype(np.int64),
                                             target_count=int(target))
+        if len(f) > 1.1 * target:
+            # fast-simplification stalls on some meshes (long thin triangles it may not flip):
+            # pymeshlab's quadric collapse finishes the job
+            import pymeshlab
+
+            ms = pymeshlab.MeshSet()
+            ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(v, dtype=np.float64),
+                                       face_matrix=np.asarray(f, dtype=np.int32)))
+            ms.apply_filter("meshing_decimation_quadric_edge_collapse", targetfacenum=int(target),
+                            preservenormal=True, optimalplacement=True, planarquadric=True)
+            out = ms.current_mesh()
+            v, f = out.vertex_matrix(), out.face_matrix()
     low, _ = repair(Mesh(vertices=np.asarray(v, dtype=np.float64), faces=np.asarray(f, dtype=np.int64), name="low"))
     return dataclasses.replace(low, normals=smooth_vertex_normals(low.vertices, low.faces))
 

@@ -59,6 +59,9 @@ class UVOptions:
 # -- xatlas in a child process -------------------------------------------------------------
 
 def _xatlas_child(conn, positions, indices, normals, resolution, padding, texels_per_unit, uvs=None):
+    import faulthandler
+
+    faulthandler.disable()  # a crash here is expected and handled by the parent: no dump
     import xatlas
 
     atlas = xatlas.Atlas()
@@ -477,7 +480,7 @@ def parameterize(mesh: Mesh, options: UVOptions) -> tuple[Mesh, dict]:
                 mesh.vertices, mesh.faces, mesh.normals, resolution=options.resolution, padding=options.padding,
                 texels_per_unit=options.texels_per_unit, timeout=options.timeout)
         except XatlasFailed as exc:
-            log.warning("%s; falling back to box projection", exc)
+            log.info("%s; falling back to box projection", exc)
             info.update(method="box", fallback_from="xatlas", fallback_reason=str(exc))
             out = box(mesh, padding_uv=pad_uv)
             return _no_self_overlap(out, mesh, pad_uv, info), info

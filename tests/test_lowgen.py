@@ -1,0 +1,187 @@
+"""Making the low from the high alone: projections, both orders, the xatlas crash, repairs."""
+
+import dataclasses
+import json
+import os
+
+import numpy as np
+import pytest
+import trimesh
+
+from bakery import bake as enc
+from bakery.config import BakeOptions, LowOptions, Order
+from bakery.mesh import Mesh, load_mesh, save_ply, smooth_vertex_normals
+from bakery.pipeline import _interp, bake_files
+from bakery.scenes import heightfield_high, uv_sphere
+from bakery.tangents import mesh_tangents
+from bakery.texels import iter_tiles
+from bakery.uv import UVMethod, UVOptions, parameterize, uv_stats
+from conftest import angle_deg
+from test_bake_sphere import gradient, implicit, radius
+
+
+def _bare(m):
+    return Mesh(vertices=m.vertices, faces=m.faces, normals=m.normals)
+
+
+def _tube():
+    cyl = trimesh.creation.cylinder(radius=0.5, height=2, sections=48)
+    keep = np.abs(cyl.face_normals[:, 2]) < 0.5  # drop the caps: an open tube
+    return Mesh(vertices=np.asarray(cyl.vertices), faces=np.asarray(cyl.faces)[keep].astype(np.int64))
+
+
+def _box():
+    b = trimesh.creation.box()
+    return Mesh(vertices=np.asarray(b.vertices), faces=np.asarray(b.faces, dtype=np.int64))
+
+
+@pytest.mark.parametrize("method,shape,charts", [
+    (UVMethod.PLANAR, lambda: _bare(heightfield_high(48)), 1),
+    (UVMethod.CYLINDRICAL, _tube, 1),
+    (UVMethod.SPHERICAL, lambda: _bare(uv_sphere(48, 24)), 1),
+    (UVMethod.BOX, _box, 6),
+    (UVMethod.XATLAS, _box, None),
+])
+def test_projection_on_a_shape_it_suits(method, shape, charts):
+    mesh = shape()
+    out, info = parameterize(mesh, UVOptions(method=method, resolution=512))
+    assert info["method"] == method.value
+    st = uv_stats(out, resolution=512)
+    assert st["flipped_triangles"] == 0 and st["overlapping_texels"] == 0 and st["zero_area_uv_triangles"] == 0
+    assert out.uv.min() >= 0 and out.uv.max() <= 1
+    assert out.n_faces == mesh.n_faces
+    if charts is not None:
+        assert st["chart_count"] == charts
+    if method in (UVMethod.CYLINDRICAL, UVMethod.SPHERICAL):
+        # the seam is cut: no triangle spans more than a small part of u, and seam vertices are doubled
+        span = np.ptp(out.uv[out.faces][:, :, 0], axis=1)
+        assert span.max() < 0.2
+        assert len(out.vertices) > len(np.unique(mesh.vertices[np.unique(mesh.faces)], axis=0))
+
+
+def test_xatlas_crash_falls_back_to_valid_charts():
+    """xatlas 0.0.11 segfaults on a perfect icosphere of subdivision 6: the child dies, not bakery."""
+    ico = trimesh.creation.icosphere(subdivisions=6)
+    v, f = np.asarray(ico.vertices), np.asarray(ico.faces, dtype=np.int64)
+    out, info = parameterize(Mesh(vertices=v, faces=f, normals=smooth_vertex_normals(v, f)), UVOptions())
+    assert info["fallback_from"] == "xatlas" and "crashed" in info["fallback_reason"]
+    st = uv_stats(out, resolution=512)
+    assert st["flipped_triangles"] == 0 and st["overlapping_texels"] == 0
+
+
+def test_xatlas_timeout_falls_back():
+    ico = trimesh.creation.icosphere(subdivisions=5)
+    v = np.asarray(ico.vertices) * (1 + 0.01 * np.random.default_rng(0).normal(size=(len(ico.vertices), 1)))
+    f = np.asarray(ico.faces, dtype=np.int64)
+    out, info = parameterize(Mesh(vertices=v, faces=f), UVOptions(timeout=0.05))
+    assert info["fallback_from"] == "xatlas" and "did not finish" in info["fallback_reason"]
+    assert uv_stats(out, resolution=256)["overlapping_texels"] == 0
+
+
+def cube_sphere(n):
+    """A sphere from a cube with n x n quads per face pushed out to the unit sphere (12 n^2
+    triangles, no poles)."""
+    t = np.linspace(-1.0, 1.0, n + 1)
+    A, B = np.meshgrid(t, t, indexing="ij")
+    verts, faces = [], []
+    i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
+    quad = np.concatenate([np.stack([i, i + n + 1, i + n + 2], 1), np.stack([i, i + n + 2, i + 1], 1)])
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            p = np.zeros((n + 1, n + 1, 3))
+            p[..., axis] = side
+            p[..., (axis + 1) % 3] = A
+            p[..., (axis + 2) % 3] = B
+            f = quad if side > 0 else quad[:, ::-1]
+            faces.append(f + sum(len(v) for v in verts))
+            verts.append(p.reshape(-1, 3))
+    v = np.concatenate(verts)
+    uniq, inv = np.unique(np.round(v, 12), axis=0, return_inverse=True)
+    return uniq / np.linalg.norm(uniq, axis=1, keepdims=True), inv.reshape(-1)[np.concatenate(faces)]
+
+
+@pytest.fixture(scope="module")
+def displaced_latlong(tmp_path_factory):
+    """A cube sphere (120,000 triangles) displaced by the analytic radius of test_bake_sphere,
+    with its analytic normals, as a PLY."""
+    d, faces = cube_sphere(100)
+    v = d * radius(d)[:, None]
+    high = Mesh(vertices=v, faces=faces.astype(np.int64), normals=gradient(v))
+    assert high.n_faces >= 100_000
+    path = tmp_path_factory.mktemp("cubesphere") / "high.ply"
+    save_ply(path, high)
+    return path
+
+
+def _round_trip_errors(low, normal_map, res):
+    """Decode the map with the low's own frames at every texel; the truth is the analytic normal
+    where the ray along the low normal meets the analytic surface."""
+    frames = mesh_tangents(low)
+    tiles = list(iter_tiles(low.uv[low.faces], res, res))
+    texel = np.concatenate([t.texel for t in tiles])
+    face = np.concatenate([t.face for t in tiles])
+    bary = np.concatenate([t.bary for t in tiles])
+    P = _interp(low.vertices[low.faces], face, bary)
+    N = _interp(low.normals[low.faces], face, bary)
+    T = _interp(frames.tangent, face, bary)
+    s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
+    d = N / np.linalg.norm(N, axis=1, keepdims=True)
+    lo, hi = np.full(len(P), -0.2), np.full(len(P), 0.2)
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        out = implicit(P + mid[:, None] * d) > 0
+        hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
+    truth = gradient(P + ((lo + hi) / 2)[:, None] * d)
+    baked = enc.decode(normal_map.reshape(-1, 3)[texel].astype(np.float64), N, T, s)
+    flat = enc.decode(np.tile([0.0, 0, 1], (len(N), 1)), N, T, s)
+    return angle_deg(baked, truth), angle_deg(flat, truth)
+
+
+@pytest.mark.parametrize("order", [Order.SIMPLIFY_FIRST, Order.UV_FIRST])
+def test_both_orders_make_a_low_that_bakes_well(displaced_latlong, tmp_path, order):
+    from bakery.imageio import read_image
+    from bakery.conventions import decode_normal
+
+    out = tmp_path / order.value
+    res, faces = 512, 2000
+    rep = bake_files(str(displaced_latlong), None, str(out), BakeOptions(width=res, height=res, format=__import__(
+        "bakery.imageio", fromlist=["Format"]).Format.EXR), low_options=LowOptions(faces=faces, order=order))
+    assert abs(rep["counts"]["low_triangles"] - faces) <= 0.1 * faces
+    assert {"simplify", "parameterize", "tangents", "raycast"} <= set(rep["timings"])
+    u = rep["uv"]
+    assert u["flipped_triangles"] == 0 and u["overlapping_texels"] == 0
+    assert u["chart_count"] >= 1 and 0.3 < u["utilization"] <= 1
+    assert u["simplification_deviation"]["max"] > 0
+    # the written low, as any tool would import it, with the written map
+    low = load_mesh(out / "low.obj")
+    assert low.n_faces == rep["counts"]["low_triangles"]
+    img, _ = read_image(out / "normal.exr")
+    n = decode_normal(img)
+    baked, flat = _round_trip_errors(low, n / np.linalg.norm(n, axis=2, keepdims=True), res)
+    print(f"{order.value}: baked mean {baked.mean():.4f} deg, flat {flat.mean():.4f} deg")
+    assert baked.mean() * 3 <= flat.mean()
+    # low.glb: same triangles; its TANGENT is what the bake encoded with
+    glb = load_mesh(out / "low.glb")
+    assert glb.n_faces == low.n_faces
+    assert np.allclose(np.sort(glb.uv[glb.faces].reshape(-1, 2), axis=0), np.sort(low.uv[low.faces].reshape(-1, 2), axis=0),
+                       atol=1e-6)
+
+
+def test_repairs_are_counted(tmp_path):
+    """Duplicate vertices, zero-area faces and two disconnected parts go through and are counted."""
+    a = trimesh.creation.icosphere(3)
+    b = trimesh.creation.icosphere(3)
+    v = np.vstack([a.vertices, b.vertices + [3, 0, 0]])
+    f = np.vstack([a.faces, b.faces + len(a.vertices)])
+    # split every vertex per face (duplicates) and add a zero-area face
+    tri = v[f].reshape(-1, 3)
+    faces = np.arange(len(tri)).reshape(-1, 3)
+    tri = np.vstack([tri, [[0, 0, 0], [1, 1, 1], [2, 2, 2]]])
+    faces = np.vstack([faces, [len(tri) - 3, len(tri) - 2, len(tri) - 1]])
+    path = tmp_path / "messy.ply"
+    save_ply(path, Mesh(vertices=tri, faces=faces))
+    rep = bake_files(str(path), None, str(tmp_path / "o"), BakeOptions(width=128, height=128),
+                     low_options=LowOptions(faces=200))
+    r = rep["uv"]["repairs"]
+    assert r["merged_vertices"] > 0 and r["dropped_degenerate_faces"] == 1 and r["parts"] == 2
+    assert rep["uv"]["overlapping_texels"] == 0
