@@ -146,7 +146,7 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
             charted, pinfo = parameterize(clean, uvo)
         progress("parameterize", 1, 1)
         with timer.stage("simplify"):
-            low = simplify_with_uv(charted, target) if pinfo["method"] != "per-triangle" else charted
+            low = simplify_with_uv(charted, target)
         progress("simplify", 1, 1)
         with timer.stage("parameterize"):
             low, rinfo = detach_and_repack(low, uvo)

@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""Benchmark making the low from the high alone: both orders on displaced cube spheres of about
+100k, 300k and 1M triangles. Prints a table: time per stage and total, chart count,
+utilization, stretch, and bake accuracy (the map decoded with the low's own frames against
+the analytic normals; a flat map's error beside it). Not a test; run by hand:
+
+    python samples/bench_lowgen.py [--sizes 100k,300k,1m] [--orders simplify-first,uv-first] [--faces 5000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+
+SIZES = {"100k": 92, "300k": 159, "1m": 289}  # cube-sphere n: 12 n^2 triangles
+
+
+def main() -> None:
+    from bakery.config import BakeOptions, LowOptions, Order
+    from bakery.conventions import decode_normal
+    from bakery.imageio import Format, read_image
+    from bakery.mesh import Mesh, load_mesh, save_ply
+    from bakery.pipeline import bake_files
+    from test_bake_sphere import gradient, radius
+    from test_lowgen import _round_trip_errors, cube_sphere
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="100k,300k,1m")
+    ap.add_argument("--orders", default="simplify-first,uv-first")
+    ap.add_argument("--faces", type=int, default=5000)
+    ap.add_argument("--res", type=int, default=1024)
+    args = ap.parse_args()
+    stages = ["load", "simplify", "parameterize", "tangents", "raycast", "sample", "encode", "dilate", "write"]
+    print(f"low of {args.faces} triangles, {args.res}^2 maps; errors in degrees against the analytic normals")
+    print()
+    hdr = ["high tris", "order", "total s"] + [f"{s} s" for s in stages] + [
+        "low tris", "charts", "utilization", "L2 stretch", "angle dist", "baked mean", "flat mean"]
+    print("| " + " | ".join(hdr) + " |")
+    print("|" + "---|" * len(hdr))
+    with tempfile.TemporaryDirectory(prefix="bakery-lowgen-") as tmp:
+        for size in args.sizes.split(","):
+            d, faces = cube_sphere(SIZES[size])
+            v = d * radius(d)[:, None]
+            high = os.path.join(tmp, f"high{size}.ply")
+            save_ply(high, Mesh(vertices=v, faces=faces.astype(np.int64), normals=gradient(v)))
+            for order in args.orders.split(","):
+                out = os.path.join(tmp, f"{size}-{order}")
+                t0 = time.perf_counter()
+                rep = bake_files(high, None, out, BakeOptions(width=args.res, height=args.res, format=Format.EXR),
+                                 low_options=LowOptions(faces=args.faces, order=Order(order)))
+                total = time.perf_counter() - t0
+                low = load_mesh(os.path.join(out, "low.obj"))
+                img, _ = read_image(os.path.join(out, "normal.exr"))
+                n = decode_normal(img)
+                baked, flat = _round_trip_errors(low, n / np.linalg.norm(n, axis=2, keepdims=True), args.res)
+                u = rep["uv"]
+                t = rep["timings"]
+                cells = [f"{len(faces):,}", order, f"{total:.1f}"] + [f"{t.get(s, 0.0):.2f}" for s in stages] + [
+                    f"{rep['counts']['low_triangles']}", f"{u['chart_count']}", f"{u['utilization']:.2f}",
+                    f"{u['l2_stretch']:.3f}", f"{u['angle_distortion']:.3f}", f"{baked.mean():.4f}", f"{flat.mean():.3f}"]
+                print("| " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
