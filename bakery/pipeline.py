@@ -26,6 +26,7 @@ from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
 from .rays import RayCaster
 from .tangents import mesh_tangents
 from .texels import UVRaster
+from .texels import interpolate as _interp
 
 log = logging.getLogger(__name__)
 
@@ -297,13 +298,6 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         tangent=tangent,
         sign=sign,
     )
-
-
-def _interp(corner: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation of per-corner attributes (F, 3, k) at samples -> (n, k) float64."""
-    F, _, k = corner.shape
-    rows = np.take(corner.reshape(F, 3 * k), face, axis=0).reshape(-1, 3, k)
-    return np.einsum("nc,nck->nk", bary, rows)
 
 
 @dataclasses.dataclass

@@ -48,21 +48,21 @@ def perlin(points: np.ndarray, *, seed: int = 0) -> np.ndarray:
     return out
 
 
-def turbulence(points: np.ndarray, *, octaves: int = 4, seed: int = 0) -> np.ndarray:
-    """Sum over octaves i of |noise(2^i x)| / 2^i, (n,) float64."""
+def _octaves(points: np.ndarray, octaves: int, seed: int, fold) -> np.ndarray:
+    """Sum over octaves i of fold(noise(2^i x)) / 2^i."""
     p = np.asarray(points, dtype=np.float64)
     out = np.zeros(len(p))
     for i in range(octaves):
         s = float(2**i)
-        out += np.abs(perlin(p * s, seed=seed)) / s
+        out += fold(perlin(p * s, seed=seed)) / s
     return out
+
+
+def turbulence(points: np.ndarray, *, octaves: int = 4, seed: int = 0) -> np.ndarray:
+    """Sum over octaves i of |noise(2^i x)| / 2^i, (n,) float64."""
+    return _octaves(points, octaves, seed, np.abs)
 
 
 def fbm(points: np.ndarray, *, octaves: int = 4, seed: int = 0) -> np.ndarray:
     """Signed fractal noise: sum of noise(2^i x) / 2^i, (n,) float64."""
-    p = np.asarray(points, dtype=np.float64)
-    out = np.zeros(len(p))
-    for i in range(octaves):
-        s = float(2**i)
-        out += perlin(p * s, seed=seed) / s
-    return out
+    return _octaves(points, octaves, seed, lambda n: n)

@@ -120,3 +120,64 @@ def displaced_sphere(subdivisions: int = 6, amplitude: float = 0.06, frequency: 
     v = d * r[:, None]
     f = np.asarray(ico.faces, dtype=np.int64)
     return Mesh(vertices=v, faces=f, normals=smooth_vertex_normals(v, f), name="displaced-sphere")
+
+
+class BumpySphere:
+    """A sphere displaced by a smooth analytic function: r(d) = 1 + a sin(3x + .5) sin(2y) cos(2.5z),
+    for unit directions d = (x, y, z). Its surface is g(p) = |p| - r(p / |p|) = 0, so normals and
+    ray intersections are known without any mesh."""
+
+    def __init__(self, amplitude: float = 0.03):
+        self.amplitude = amplitude
+
+    def radius(self, d: np.ndarray) -> np.ndarray:
+        """(n,) radius along unit directions d (n, 3)."""
+        return 1.0 + self.amplitude * np.sin(3 * d[:, 0] + 0.5) * np.sin(2 * d[:, 1]) * np.cos(2.5 * d[:, 2])
+
+    def implicit(self, p: np.ndarray) -> np.ndarray:
+        """g(p): zero on the surface, growing outward."""
+        length = np.linalg.norm(p, axis=1)
+        return length - self.radius(p / length[:, None])
+
+    def normal(self, p: np.ndarray, h: float = 1e-6) -> np.ndarray:
+        """Unit outward normals (n, 3) at points on (or near) the surface: the gradient of g."""
+        g = np.stack([(self.implicit(p + h * e) - self.implicit(p - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        return g / np.linalg.norm(g, axis=1, keepdims=True)
+
+    def intersect(self, origins: np.ndarray, dirs: np.ndarray, reach: float = 0.2, steps: int = 60) -> np.ndarray:
+        """Signed distance t along unit dirs to the surface within [-reach, reach] (bisection)."""
+        lo = np.full(len(origins), -reach)
+        hi = np.full(len(origins), reach)
+        for _ in range(steps):
+            mid = (lo + hi) / 2
+            out = self.implicit(origins + mid[:, None] * dirs) > 0
+            hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
+        return (lo + hi) / 2
+
+    def mesh(self, directions: np.ndarray, faces: np.ndarray) -> Mesh:
+        """The surface sampled at unit directions (V, 3) with the given triangles, exact normals."""
+        v = directions * self.radius(directions)[:, None]
+        return Mesh(vertices=v, faces=np.asarray(faces, dtype=np.int64), normals=self.normal(v), name="bumpy-sphere")
+
+
+def cube_sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A unit sphere from a cube with n x n quads per face pushed out radially: (unit directions
+    (V, 3), faces (12 n^2, 3)); no poles, no slivers."""
+    t = np.linspace(-1.0, 1.0, n + 1)
+    A, B = np.meshgrid(t, t, indexing="ij")
+    verts, faces = [], []
+    i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
+    quad = np.concatenate([np.stack([i, i + n + 1, i + n + 2], 1), np.stack([i, i + n + 2, i + 1], 1)])
+    offset = 0
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            p = np.zeros((n + 1, n + 1, 3))
+            p[..., axis] = side
+            p[..., (axis + 1) % 3] = A
+            p[..., (axis + 2) % 3] = B
+            faces.append((quad if side > 0 else quad[:, ::-1]) + offset)
+            verts.append(p.reshape(-1, 3))
+            offset += (n + 1) * (n + 1)
+    v = np.concatenate(verts)
+    uniq, inv = np.unique(np.round(v, 12), axis=0, return_inverse=True)
+    return uniq / np.linalg.norm(uniq, axis=1, keepdims=True), inv.reshape(-1)[np.concatenate(faces)].astype(np.int64)

@@ -44,6 +44,14 @@ class SampleTile:
     overlap_faces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
 
+def interpolate(corner: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Barycentric interpolation of per-corner attributes (F, 3, k) at samples (face (n,),
+    bary (n, 3)) -> (n, k) float64."""
+    F, _, k = corner.shape
+    rows = np.take(corner.reshape(F, 3 * k), face, axis=0).reshape(-1, 3, k)
+    return np.einsum("nc,nck->nk", bary, rows)
+
+
 def triangle_pixel_coords(uv_tri: np.ndarray, height: int, width: int, k: int) -> np.ndarray:
     """(F, 3, 2) float64 pixel coordinates (x right, y down) in the K-times sample grid."""
     return uv_to_pixel(uv_tri, height * k, width * k)

@@ -14,7 +14,6 @@ Run by hand: python samples/accuracy.py
 from __future__ import annotations
 
 import os
-import sys
 import time
 
 import numpy as np
@@ -72,45 +71,27 @@ def plane_table():
 
 
 def sphere_table():
-    sys.path.insert(0, os.path.join(HERE, "..", "tests"))
     import trimesh
 
-    from bakery import bake as enc
     from bakery.config import BakeOptions
-    from bakery.mesh import Mesh, load_mesh, with_normals
-    from bakery.pipeline import _interp, bake_meshes
-    from bakery.tangents import mesh_tangents
-    from bakery.texels import iter_tiles
-    from test_bake_sphere import gradient, implicit, radius
+    from bakery.mesh import load_mesh, with_normals
+    from bakery.pipeline import bake_meshes
+    from bakery.scenes import BumpySphere
+    from bakery.verify import decode_map, flat_map, texel_frames
 
+    surface = BumpySphere()
     ico = trimesh.creation.icosphere(subdivisions=7)
     d = np.asarray(ico.vertices, dtype=np.float64)
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    v = d * radius(d)[:, None]
-    high = Mesh(vertices=v, faces=np.asarray(ico.faces, dtype=np.int64), normals=gradient(v))
+    high = surface.mesh(d / np.linalg.norm(d, axis=1, keepdims=True), ico.faces)
     low, _ = with_normals(load_mesh(os.path.join(DATA, "xatlas_sphere_low.obj")))
-    frames = mesh_tangents(low)
     print("| res | baked mean (deg) | baked p99 | flat mean (deg) | flat p99 | ratio flat/baked |")
     print("|---|---|---|---|---|---|")
     for res in (256, 512, 1024):
         r = bake_meshes(high, low, BakeOptions(width=res, height=res, front=(0.1, False), rear=(0.1, False)))
-        tiles = list(iter_tiles(low.uv[low.faces], res, res))
-        texel = np.concatenate([t.texel for t in tiles])
-        face = np.concatenate([t.face for t in tiles])
-        bary = np.concatenate([t.bary for t in tiles])
-        P = _interp(low.vertices[low.faces], face, bary)
-        N = _interp(low.normals[low.faces], face, bary)
-        T = _interp(frames.tangent, face, bary)
-        s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
-        dn = N / np.linalg.norm(N, axis=1, keepdims=True)
-        lo, hi = np.full(len(P), -0.1), np.full(len(P), 0.1)
-        for _ in range(60):
-            mid = (lo + hi) / 2
-            out = implicit(P + mid[:, None] * dn) > 0
-            hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
-        truth = gradient(P + ((lo + hi) / 2)[:, None] * dn)
-        baked = angle(enc.decode(r.normal.reshape(-1, 3)[texel].astype(np.float64), N, T, s), truth)
-        flat = angle(enc.decode(np.tile([0.0, 0, 1], (len(N), 1)), N, T, s), truth)
+        fr = texel_frames(low, res, res)
+        truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal, reach=0.1)[:, None] * fr.normal)
+        baked = angle(decode_map(fr, r.normal), truth)
+        flat = angle(flat_map(fr), truth)
         print(f"| {res} | {baked.mean():.4f} | {np.percentile(baked, 99):.4f} | {flat.mean():.3f} | "
               f"{np.percentile(flat, 99):.3f} | {flat.mean() / baked.mean():.0f}x |")
 

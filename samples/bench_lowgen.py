@@ -11,14 +11,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 SIZES = {"100k": 92, "300k": 159, "1m": 289}  # cube-sphere n: 12 n^2 triangles
 
@@ -27,10 +24,12 @@ def main() -> None:
     from bakery.config import BakeOptions, LowOptions, Order
     from bakery.conventions import decode_normal
     from bakery.imageio import Format, read_image
-    from bakery.mesh import Mesh, load_mesh, save_ply
+    from bakery.mesh import load_mesh, save_ply
     from bakery.pipeline import bake_files
-    from test_bake_sphere import gradient, radius
-    from test_lowgen import _round_trip_errors, cube_sphere
+    from bakery.scenes import BumpySphere, cube_sphere
+    from bakery.verify import decode_map, flat_map, texel_frames
+
+    surface = BumpySphere()
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="100k,300k,1m")
@@ -48,9 +47,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bakery-lowgen-") as tmp:
         for size in args.sizes.split(","):
             d, faces = cube_sphere(SIZES[size])
-            v = d * radius(d)[:, None]
             high = os.path.join(tmp, f"high{size}.ply")
-            save_ply(high, Mesh(vertices=v, faces=faces.astype(np.int64), normals=gradient(v)))
+            save_ply(high, surface.mesh(d, faces))
             for order in args.orders.split(","):
                 out = os.path.join(tmp, f"{size}-{order}")
                 t0 = time.perf_counter()
@@ -60,7 +58,11 @@ def main() -> None:
                 low = load_mesh(os.path.join(out, "low.obj"))
                 img, _ = read_image(os.path.join(out, "normal.exr"))
                 n = decode_normal(img)
-                baked, flat = _round_trip_errors(low, n / np.linalg.norm(n, axis=2, keepdims=True), args.res)
+                fr = texel_frames(low, args.res, args.res)
+                truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal)[:, None] * fr.normal)
+                angle = lambda a: np.degrees(np.arccos(np.clip(np.sum(a * truth, axis=1), -1, 1)))  # noqa: E731
+                baked = angle(decode_map(fr, n / np.linalg.norm(n, axis=2, keepdims=True)))
+                flat = angle(flat_map(fr))
                 u = rep["uv"]
                 t = rep["timings"]
                 cells = [f"{len(faces):,}", order, f"{total:.1f}"] + [f"{t.get(s, 0.0):.2f}" for s in stages] + [

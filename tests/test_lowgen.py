@@ -1,23 +1,20 @@
 """Making the low from the high alone: projections, both orders, the xatlas crash, repairs."""
 
-import dataclasses
-import json
-import os
 
 import numpy as np
 import pytest
 import trimesh
 
-from bakery import bake as enc
 from bakery.config import BakeOptions, LowOptions, Order
+from bakery.imageio import Format
 from bakery.mesh import Mesh, load_mesh, save_ply, smooth_vertex_normals
-from bakery.pipeline import _interp, bake_files
-from bakery.scenes import heightfield_high, uv_sphere
-from bakery.tangents import mesh_tangents
-from bakery.texels import iter_tiles
+from bakery.pipeline import bake_files
+from bakery.scenes import BumpySphere, cube_sphere, heightfield_high, uv_sphere
 from bakery.uv import UVMethod, UVOptions, parameterize, uv_stats
+from bakery.verify import decode_map, flat_map, texel_frames
 from conftest import angle_deg
-from test_bake_sphere import gradient, implicit, radius
+
+SURFACE = BumpySphere()
 
 
 def _bare(m):
@@ -78,35 +75,12 @@ def test_xatlas_timeout_falls_back():
     assert uv_stats(out, resolution=256)["overlapping_texels"] == 0
 
 
-def cube_sphere(n):
-    """A sphere from a cube with n x n quads per face pushed out to the unit sphere (12 n^2
-    triangles, no poles)."""
-    t = np.linspace(-1.0, 1.0, n + 1)
-    A, B = np.meshgrid(t, t, indexing="ij")
-    verts, faces = [], []
-    i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
-    quad = np.concatenate([np.stack([i, i + n + 1, i + n + 2], 1), np.stack([i, i + n + 2, i + 1], 1)])
-    for axis in range(3):
-        for side in (-1.0, 1.0):
-            p = np.zeros((n + 1, n + 1, 3))
-            p[..., axis] = side
-            p[..., (axis + 1) % 3] = A
-            p[..., (axis + 2) % 3] = B
-            f = quad if side > 0 else quad[:, ::-1]
-            faces.append(f + sum(len(v) for v in verts))
-            verts.append(p.reshape(-1, 3))
-    v = np.concatenate(verts)
-    uniq, inv = np.unique(np.round(v, 12), axis=0, return_inverse=True)
-    return uniq / np.linalg.norm(uniq, axis=1, keepdims=True), inv.reshape(-1)[np.concatenate(faces)]
-
-
 @pytest.fixture(scope="module")
-def displaced_latlong(tmp_path_factory):
+def bumpy_sphere_ply(tmp_path_factory):
     """A cube sphere (120,000 triangles) displaced by the analytic radius of test_bake_sphere,
     with its analytic normals, as a PLY."""
     d, faces = cube_sphere(100)
-    v = d * radius(d)[:, None]
-    high = Mesh(vertices=v, faces=faces.astype(np.int64), normals=gradient(v))
+    high = SURFACE.mesh(d, faces)
     assert high.n_faces >= 100_000
     path = tmp_path_factory.mktemp("cubesphere") / "high.ply"
     save_ply(path, high)
@@ -116,36 +90,20 @@ def displaced_latlong(tmp_path_factory):
 def _round_trip_errors(low, normal_map, res):
     """Decode the map with the low's own frames at every texel; the truth is the analytic normal
     where the ray along the low normal meets the analytic surface."""
-    frames = mesh_tangents(low)
-    tiles = list(iter_tiles(low.uv[low.faces], res, res))
-    texel = np.concatenate([t.texel for t in tiles])
-    face = np.concatenate([t.face for t in tiles])
-    bary = np.concatenate([t.bary for t in tiles])
-    P = _interp(low.vertices[low.faces], face, bary)
-    N = _interp(low.normals[low.faces], face, bary)
-    T = _interp(frames.tangent, face, bary)
-    s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
-    d = N / np.linalg.norm(N, axis=1, keepdims=True)
-    lo, hi = np.full(len(P), -0.2), np.full(len(P), 0.2)
-    for _ in range(60):
-        mid = (lo + hi) / 2
-        out = implicit(P + mid[:, None] * d) > 0
-        hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
-    truth = gradient(P + ((lo + hi) / 2)[:, None] * d)
-    baked = enc.decode(normal_map.reshape(-1, 3)[texel].astype(np.float64), N, T, s)
-    flat = enc.decode(np.tile([0.0, 0, 1], (len(N), 1)), N, T, s)
-    return angle_deg(baked, truth), angle_deg(flat, truth)
+    fr = texel_frames(low, res, res)
+    truth = SURFACE.normal(fr.position + SURFACE.intersect(fr.position, fr.normal)[:, None] * fr.normal)
+    return angle_deg(decode_map(fr, normal_map), truth), angle_deg(flat_map(fr), truth)
 
 
 @pytest.mark.parametrize("order", [Order.SIMPLIFY_FIRST, Order.UV_FIRST])
-def test_both_orders_make_a_low_that_bakes_well(displaced_latlong, tmp_path, order):
+def test_both_orders_make_a_low_that_bakes_well(bumpy_sphere_ply, tmp_path, order):
     from bakery.imageio import read_image
     from bakery.conventions import decode_normal
 
     out = tmp_path / order.value
     res, faces = 512, 2000
-    rep = bake_files(str(displaced_latlong), None, str(out), BakeOptions(width=res, height=res, format=__import__(
-        "bakery.imageio", fromlist=["Format"]).Format.EXR), low_options=LowOptions(faces=faces, order=order))
+    rep = bake_files(str(bumpy_sphere_ply), None, str(out), BakeOptions(width=res, height=res, format=Format.EXR),
+                     low_options=LowOptions(faces=faces, order=order))
     assert abs(rep["counts"]["low_triangles"] - faces) <= 0.1 * faces
     assert {"simplify", "parameterize", "tangents", "raycast"} <= set(rep["timings"])
     u = rep["uv"]

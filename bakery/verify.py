@@ -1,0 +1,55 @@
+"""Checking a bake by numbers: decode a tangent-space map with a low's own frames at every
+texel, as a renderer would, to compare with known normals."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .bake import decode
+from .mesh import Mesh
+from .tangents import mesh_tangents
+from .texels import interpolate as _interp
+from .texels import iter_tiles
+
+
+@dataclasses.dataclass(frozen=True)
+class TexelFrames:
+    """The low's interpolants at each covered texel centre (n texels).
+
+    texel : (n,) flat texel index; position, normal (unit), tangent : (n, 3); sign : (n,)
+    normal_raw : (n, 3) the interpolated, unnormalized normal the decode uses
+    """
+
+    texel: np.ndarray
+    position: np.ndarray
+    normal: np.ndarray
+    normal_raw: np.ndarray
+    tangent: np.ndarray
+    sign: np.ndarray
+
+
+def texel_frames(low: Mesh, height: int, width: int) -> TexelFrames:
+    """Positions and MikkTSpace frames of a low (with normals and UVs) at its texel centres."""
+    frames = mesh_tangents(low)
+    tiles = list(iter_tiles(low.uv[low.faces], height, width))
+    texel = np.concatenate([t.texel for t in tiles])
+    face = np.concatenate([t.face for t in tiles])
+    bary = np.concatenate([t.bary for t in tiles])
+    P = _interp(low.vertices[low.faces], face, bary)
+    N = _interp(low.normals[low.faces], face, bary)
+    T = _interp(frames.tangent, face, bary)
+    s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
+    return TexelFrames(texel, P, N / np.linalg.norm(N, axis=1, keepdims=True), N, T, s)
+
+
+def decode_map(frames: TexelFrames, tangent_space: np.ndarray) -> np.ndarray:
+    """World normals (n, 3) of a tangent-space map (H, W, 3) (vectors, not colours) at the texels."""
+    c = tangent_space.reshape(-1, 3)[frames.texel].astype(np.float64)
+    return decode(c, frames.normal_raw, frames.tangent, frames.sign)
+
+
+def flat_map(frames: TexelFrames) -> np.ndarray:
+    """World normals of a flat map (0, 0, 1) everywhere: the low's own shading normals."""
+    return decode(np.tile([0.0, 0.0, 1.0], (len(frames.texel), 1)), frames.normal_raw, frames.tangent, frames.sign)
