@@ -153,8 +153,6 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
             low, rinfo = detach_and_repack(low, uvo)
             pinfo = pinfo | {"repack": rinfo}
     info["parameterization"] = pinfo
-    if "fallback_from" in pinfo:
-        info["fallback"] = f"xatlas failed ({pinfo['fallback_reason']}); charts by {pinfo['method']} projection"
     return dataclasses.replace(low, name="low (generated)"), info
 
 
@@ -573,6 +571,12 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         if result.report.get("deviation"):
             uv_report["simplification_deviation"] = result.report["deviation"]
         result.report["uv"] = uv_report
+        pinfo = uv_report.get("parameterization", {})
+        if "fallback_from" in pinfo:
+            result.report["warnings"].append(
+                f"parameterize: xatlas failed ({pinfo['fallback_reason']}); charts made by {pinfo['method']} projection")
+        if uv_report.get("overlapping_texels"):
+            result.report["warnings"].append(f"{uv_report['overlapping_texels']} texels are covered by more than one triangle")
         result.report["settings"]["low"] = low_options.to_dict() if low_path is None else {"uv": low_options.uv}
     progress("write", 0, 1)
     write_result(result, paths, options, timer)

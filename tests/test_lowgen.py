@@ -143,3 +143,24 @@ def test_repairs_are_counted(tmp_path):
     r = rep["uv"]["repairs"]
     assert r["merged_vertices"] > 0 and r["dropped_degenerate_faces"] == 1 and r["parts"] == 2
     assert rep["uv"]["overlapping_texels"] == 0
+
+
+def test_cli_survives_the_xatlas_crash(tmp_path):
+    """A low without UVs on which xatlas segfaults: bakery says so and bakes with box charts."""
+    from click.testing import CliRunner
+
+    from bakery.mesh import save_obj
+    from cli.main import cli
+
+    ico = trimesh.creation.icosphere(subdivisions=6)
+    v, f = np.asarray(ico.vertices), np.asarray(ico.faces, dtype=np.int64)
+    save_obj(tmp_path / "low.obj", Mesh(vertices=v, faces=f, normals=v / np.linalg.norm(v, axis=1, keepdims=True)))
+    d, faces = cube_sphere(40)
+    save_ply(tmp_path / "high.ply", SURFACE.mesh(d, faces))
+    r = CliRunner().invoke(cli, ["bake", str(tmp_path / "high.ply"), "--low", str(tmp_path / "low.obj"), "-o",
+                                 str(tmp_path / "out"), "--res", "256", "--json"])
+    assert r.exit_code == 0, r.output
+    rep = __import__("json").loads(r.stdout)
+    assert any("xatlas failed" in w for w in rep["warnings"])
+    assert rep["uv"]["parameterization"]["method"].startswith("box")
+    assert rep["uv"]["overlapping_texels"] == 0
