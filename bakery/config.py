@@ -15,6 +15,30 @@ class MapKind(enum.Enum):
 
     NORMAL = "normal"  # tangent-space normal map
     HEIGHT = "height"  # signed distance along the low normal, mesh units, float EXR
+    BUMP = "bump"  # the height normalized to 0..1, 16-bit single-channel PNG, scale/offset recorded
+    COLOR = "color"  # the high's appearance (texture, vertex colours or a solid texture), sRGB PNG
+
+
+class ColorSource(enum.Enum):
+    """Where --maps color takes its colour from."""
+
+    AUTO = "auto"  # the high's base-colour texture, else its vertex colours
+    TEXTURE = "texture"
+    VERTEX = "vertex"
+    PERLIN = "perlin"
+    TURBULENCE = "turbulence"
+    MARBLE = "marble"
+    WOOD = "wood"
+
+
+class MipMode(enum.Enum):
+    FILTER = "filter"  # filter each level from the one above (coverage-weighted)
+    REBAKE = "rebake"  # ray-cast each level anew, supersampled over its footprint
+
+
+class MipContainer(enum.Enum):
+    FILES = "files"  # one file per level: normal_mip1.png, ...
+    EXR = "exr"  # one mipmapped OpenEXR per map: normal_mips.exr
 
 
 def parse_maps(text: str) -> frozenset[MapKind]:
@@ -63,6 +87,15 @@ class BakeOptions:
     convention : green up (gl) or down (dx).
     tile_samples : samples held in memory at once (sets the tile height); bounds peak memory.
     threads : ray-casting threads (None: one per core).
+    color_source : where the colour map comes from (ColorSource).
+    color_frequency : solid-texture frequency, cycles per mesh unit.
+    color_amplitude : solid-texture noise amplitude (marble vein turbulence, wood ring wobble).
+    color_phase : solid-texture phase offset, radians.
+    seed : noise seed of the solid textures.
+    mips : write the mip chain of every map.
+    mip_mode : filter the levels, or rebake them by ray casting.
+    mip_container : one file per level, or one mipmapped EXR per map.
+    normal_variance : keep each normal-map level's lost length (|mean n|) in the alpha channel.
     """
 
     width: int = 1024
@@ -76,8 +109,21 @@ class BakeOptions:
     convention: Convention = Convention.GL
     tile_samples: int = 1 << 17
     threads: int | None = None
+    color_source: "ColorSource" = None
+    color_frequency: float = 4.0
+    color_amplitude: float = 2.0
+    color_phase: float = 0.0
+    seed: int = 0
+    mips: bool = False
+    mip_mode: str = "filter"
+    mip_container: str = "files"
+    normal_variance: bool = False
 
     def __post_init__(self):
+        if self.color_source is None:
+            object.__setattr__(self, "color_source", ColorSource.AUTO)
+        if self.mip_mode not in ("filter", "rebake") or self.mip_container not in ("files", "exr"):
+            raise OptionError("--mip-mode is filter or rebake; --container is files or exr")
         if not (1 <= self.width <= 16384 and 1 <= self.height <= 16384):
             raise OptionError(f"map size must be 1..16384 texels, got {self.width}x{self.height}")
         if not 1 <= self.supersample <= 16:
@@ -106,7 +152,11 @@ class BakeOptions:
             "padding": self.padding,
             "format": self.format.value,
             "convention": self.convention.value,
-        }
+        } | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
+              "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
+             if MapKind.COLOR in self.maps else {}) | (
+            {"mips": True, "mip_mode": self.mip_mode, "mip_container": self.mip_container,
+             "normal_variance": self.normal_variance} if self.mips else {})
 
 
 class Order(enum.Enum):

@@ -134,3 +134,71 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
     finally:
         inp.close()
     return np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels), attrs
+
+
+def write_mipmapped_exr(path: str | os.PathLike, levels: list[np.ndarray], *, bits: str = "half", linear: bool = True,
+                        metadata: dict | None = None) -> None:
+    """One tiled OpenEXR holding every level (level 0 first, sizes as the chain made them),
+    written atomically."""
+    import OpenImageIO as oiio
+
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".exr", dir=directory)
+    os.close(fd)
+    try:
+        out = oiio.ImageOutput.create(tmp)
+        if out is None or not out.supports("mipmap"):
+            raise OutputError(f"cannot write mipmapped {path}: {oiio.geterror()}")
+        for i, img in enumerate(levels):
+            data = np.asarray(img, dtype=np.float32)
+            if data.ndim == 2:
+                data = data[:, :, None]
+            if not np.isfinite(data).all():
+                raise OutputError(f"refusing to write {path}: level {i} holds NaN or Inf")
+            h, w, c = data.shape
+            spec = oiio.ImageSpec(w, h, c, oiio.HALF if bits == "half" else oiio.FLOAT)
+            spec.tile_width = spec.tile_height = 64
+            spec.attribute("compression", "zip")
+            spec.attribute("textureformat", "Plain Texture")  # tells the EXR writer to keep MIP levels
+            spec.attribute("openexr:levelmode", 1)  # MIPMAP_LEVELS
+            spec.attribute("openexr:roundingmode", 0)  # level sizes floor(n / 2), as the chain
+            spec.attribute("oiio:ColorSpace", "lin_rec709" if linear else "srgb_rec709_scene")
+            spec.attribute("DateTime", "")
+            for key, value in (metadata or {}).items():
+                spec.attribute(str(key), value if isinstance(value, (int, float)) else str(value))
+            mode = "create" if i == 0 else "appendmiplevel"
+            if not out.open(tmp, spec, mode):
+                raise OutputError(f"cannot write {path}: {out.geterror()}")
+            if not out.write_image(np.ascontiguousarray(data)):
+                raise OutputError(f"cannot write {path}: {out.geterror()}")
+        out.close()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def read_mip_levels(path: str | os.PathLike) -> list[np.ndarray]:
+    """Every MIP level of a (mipmapped) image as float32 (h, w, C) arrays."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(os.fspath(path))
+    if inp is None:
+        from .errors import InputError
+
+        raise InputError(f"cannot read image {path}: {oiio.geterror()}")
+    levels = []
+    try:
+        lvl = 0
+        while inp.seek_subimage(0, lvl):
+            spec = inp.spec()
+            levels.append(np.asarray(inp.read_image(oiio.FLOAT), np.float32).reshape(spec.height, spec.width, spec.nchannels))
+            lvl += 1
+    finally:
+        inp.close()
+    return levels

@@ -34,6 +34,9 @@ class Mesh:
     normals : (V, 3) float64 unit vectors, or None when the file had none
     uv : (V, 2) float64, OBJ convention (v up), or None
     tangents : (V, 4) float64 xyz + sign, only when the file supplied them (glTF TANGENT)
+    colors : (V, 3) float64 linear-light vertex colours in [0, 1], when the file has them
+    texture : (H, W, 3) float32 sRGB base-colour texture (glTF baseColorTexture, OBJ map_Kd),
+        row 0 at the top, when the file names one
     name : where it came from, for messages
     """
 
@@ -43,6 +46,8 @@ class Mesh:
     uv: Optional[np.ndarray] = None
     tangents: Optional[np.ndarray] = None
     name: str = "mesh"
+    colors: Optional[np.ndarray] = None
+    texture: Optional[np.ndarray] = None
 
     @property
     def n_faces(self) -> int:
@@ -184,9 +189,9 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         raise InputError(f"{what} file not found: {path}")
     if os.path.splitext(path)[1].lower() not in SUPPORTED_SUFFIXES:
         raise InputError(f"{what} {path}: unsupported format (expected one of {', '.join(SUPPORTED_SUFFIXES)})")
-    verts, faces, norms, uvs, tans = [], [], [], [], []
+    verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
-    have_normals = have_uv = have_tangents = True
+    have_normals = have_uv = have_tangents = have_colors = True
     for geom, transform in _trimesh_parts(path):
         v = np.asarray(geom.vertices, dtype=np.float64)
         f = np.asarray(geom.faces, dtype=np.int64)
@@ -218,6 +223,13 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
             tans.append(t)
         else:
             have_tangents = False
+        vc = None
+        if geom.visual is not None and getattr(geom.visual, "kind", None) == "vertex":
+            vc = np.asarray(geom.visual.vertex_colors, dtype=np.float64)
+        if vc is not None and len(vc) == len(v):
+            cols.append(_srgb_to_linear(vc[:, :3] / 255.0))
+        else:
+            have_colors = False
         if flip:
             f = f[:, ::-1]
         verts.append(v)
@@ -232,9 +244,88 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         normals=_normalize_rows(np.concatenate(norms))[0] if have_normals and norms else None,
         uv=np.concatenate(uvs) if have_uv and uvs else None,
         tangents=np.concatenate(tans) if have_tangents and tans else None,
+        colors=np.concatenate(cols) if have_colors and cols else None,
+        texture=_base_color_texture(path),
         name=path,
     )
     return validate(mesh, what=what)
+
+
+def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def _base_color_texture(path: str) -> Optional[np.ndarray]:
+    """The first base-colour texture a file names (OBJ map_Kd, glTF baseColorTexture), as
+    (H, W, 3) float32 sRGB, or None. A named but unreadable texture is an InputError."""
+    import json
+    import struct
+    import tempfile
+
+    from .imageio import read_image
+
+    suffix = os.path.splitext(path)[1].lower()
+    folder = os.path.dirname(os.path.abspath(path))
+    image_path = None
+    blob = None
+    if suffix == ".obj":
+        with open(path, "rb") as fh:
+            libs = [ln.split(None, 1)[1].strip().decode("utf-8", "replace") for ln in fh if ln.startswith(b"mtllib")]
+        for lib in libs:
+            mtl = os.path.join(folder, lib)
+            if not os.path.isfile(mtl):
+                continue
+            with open(mtl, encoding="utf-8", errors="replace") as fh:
+                for ln in fh:
+                    parts = ln.split()
+                    if parts and parts[0] == "map_Kd" and len(parts) > 1:
+                        image_path = os.path.join(os.path.dirname(mtl), parts[-1])
+                        break
+            if image_path:
+                break
+    elif suffix in (".glb", ".gltf"):
+        with open(path, "rb") as fh:
+            data = fh.read()
+        binary = b""
+        if suffix == ".glb":
+            jlen = struct.unpack_from("<I", data, 12)[0]
+            doc = json.loads(data[20:20 + jlen])
+            if len(data) > 28 + jlen:
+                blen = struct.unpack_from("<I", data, 20 + jlen)[0]
+                binary = data[28 + jlen:28 + jlen + blen]
+        else:
+            doc = json.loads(data)
+        for mat in doc.get("materials", []):
+            tex = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+            if tex is None:
+                continue
+            src = doc["textures"][tex["index"]].get("source")
+            img = doc["images"][src]
+            if "bufferView" in img:
+                view = doc["bufferViews"][img["bufferView"]]
+                off = view.get("byteOffset", 0)
+                blob = binary[off:off + view["byteLength"]]
+            elif img.get("uri", "").startswith("data:"):
+                import base64
+
+                blob = base64.b64decode(img["uri"].split(",", 1)[1])
+            elif "uri" in img:
+                image_path = os.path.join(folder, img["uri"])
+            break
+    if image_path is None and blob is None:
+        return None
+    if blob is not None:
+        with tempfile.NamedTemporaryFile(suffix=".png" if blob[:4] == b"\x89PNG" else ".jpg") as tmp:
+            tmp.write(blob)
+            tmp.flush()
+            img, _ = read_image(tmp.name)
+    else:
+        if not os.path.isfile(image_path):
+            raise InputError(f"{path}: texture {image_path} not found")
+        img, _ = read_image(image_path)
+    if img.shape[2] == 1:
+        img = np.repeat(img, 3, axis=2)
+    return np.ascontiguousarray(img[:, :, :3])
 
 
 def with_normals(mesh: Mesh) -> tuple[Mesh, int]:

@@ -56,6 +56,8 @@ class BakeResult:
     low: Optional[Mesh] = None  # the low as baked (with its normals)
     tangent: Optional[np.ndarray] = None  # (F, 3, 3) MikkTSpace tangents the map encodes
     sign: Optional[np.ndarray] = None  # (F, 3)
+    color: Optional[np.ndarray] = None  # (H, W, 3) float32 linear-light colour
+    rebaked: Optional[list] = None  # per level >= 1: (maps dict, coverage) baked at that size
 
 
 class _Timer:
@@ -85,6 +87,21 @@ def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -
         out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
     if MapKind.HEIGHT in options.maps:
         out["height"] = os.path.join(outdir, "height.exr")
+    if MapKind.BUMP in options.maps:
+        out["bump"] = os.path.join(outdir, "bump.png")
+    if MapKind.COLOR in options.maps:
+        out["color"] = os.path.join(outdir, "color.png")
+    if options.mips:
+        from .mips import level_sizes
+
+        n = len(level_sizes(options.height, options.width))
+        for name in [k for k in ("normal", "height", "bump", "color") if k in out]:
+            base, ext = os.path.splitext(out[name])
+            if options.mip_container == "exr":
+                out[f"{name}_mips"] = base + "_mips.exr"
+            else:
+                for lvl in range(1, n):
+                    out[f"{name}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
     if with_low:
         out["low_glb"] = os.path.join(outdir, "low.glb")
         out["low_obj"] = os.path.join(outdir, "low.obj")
@@ -229,27 +246,35 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
             auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
     front = resolve_distance(options.front, diag) if options.front is not None else auto
     rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
+    want_color = MapKind.COLOR in options.maps
+    color_fn = _color_source(high, options) if want_color else None
+    with timer.stage("sample"):
+        # per-corner attributes gathered once: low P | N (| T | sign), high normals
+        low_parts = [low.vertices[low.faces], low.normals[low.faces]]
+        if want_normal:
+            low_parts += [tangent, sign[:, :, None]]
+        low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
+        high_corners = high.normals[high.faces]
+    level_args = dict(low=low, low_corners=low_corners, high_corners=high_corners, high_fn=high_fn, caster=caster,
+                      front=front, rear=rear, want_normal=want_normal, color_fn=color_fn, options=options,
+                      timer=timer)
     try:
-        normal_img = np.zeros((H, W, 3), np.float32) if want_normal else None
-        height_img = np.zeros((H, W), np.float32)
-        coverage = np.zeros(H * W, bool)
-        hit_mask = np.zeros(H * W, bool)
-        with timer.stage("sample"):
-            # per-corner attributes gathered once: low P | N (| T | sign), high normals
-            low_parts = [low.vertices[low.faces], low.normals[low.faces]]
-            if want_normal:
-                low_parts += [tangent, sign[:, :, None]]
-            low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-            high_corners = high.normals[high.faces]
-            raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
-        ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
-                           normal_img, height_img, coverage, hit_mask, W, K)
-        _run_tiles(raster, ctx, options.threads, counts, timer, progress)
+        maps, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
+        rebaked = None
+        if options.mips and options.mip_mode == "rebake":
+            from .mips import level_sizes
+
+            rebaked = []
+            for lvl, (h, w) in enumerate(level_sizes(H, W)[1:], start=1):
+                # supersampling that covers the level's texel footprint in level-0 texels
+                k_l = min(16, K * (1 << lvl))
+                sub = dict.fromkeys(counts, 0)
+                with timer.stage("rebake"):
+                    m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=_no_progress, **level_args)
+                    rebaked.append((_dilate(m, cov_l, hit_l, options.padding), cov_l))
     finally:
         caster.close()
 
-    coverage = coverage.reshape(H, W)
-    hit_mask = hit_mask.reshape(H, W)
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
     if counts["texels"] == 0:
@@ -264,16 +289,12 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     if counts["uv_overlap_samples"]:
         warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
 
-    hvals = height_img[hit_mask]
+    hvals = maps["height"][hit_mask]
     height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
 
     progress("dilate", 0, 1)
     with timer.stage("dilate"):
-        must = coverage & ~hit_mask
-        if want_normal:
-            normal_img, _ = nearest_fill(normal_img, hit_mask, radius=options.padding, must_fill=must, background=FLAT_NORMAL)
-        height_out, _ = nearest_fill(height_img[:, :, None], hit_mask, radius=options.padding, must_fill=must, background=0.0)
-        height_img = height_out[:, :, 0]
+        maps = _dilate(maps, coverage, hit_mask, options.padding)
     progress("dilate", 1, 1)
 
     cast_s = timer.t["raycast"] - bvh_s
@@ -286,16 +307,102 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         "height": height_stats,
         "warnings": warnings,
     }
+    if MapKind.BUMP in options.maps:
+        lo, hi = height_stats["min"], height_stats["max"]
+        scale = hi - lo if hi > lo else 1.0
+        report["bump"] = {"offset": lo, "scale": scale, "meaning": "height = offset + scale * bump"}
     return BakeResult(
-        normal=normal_img,
-        height=height_img if MapKind.HEIGHT in options.maps else None,
+        normal=maps.get("normal"),
+        height=maps["height"] if (MapKind.HEIGHT in options.maps or MapKind.BUMP in options.maps) else None,
         coverage=coverage,
         hit=hit_mask,
         report=report,
         low=low,
         tangent=tangent,
         sign=sign,
+        color=maps.get("color"),
+        rebaked=rebaked,
     )
+
+
+def _bake_level(H, W, K, counts, *, low, low_corners, high_corners, high_fn, caster, front, rear, want_normal,
+                color_fn, options, timer, progress):
+    """Cast and encode one map size: ({'normal', 'height', 'color'}: arrays, coverage, hit)."""
+    maps = {"height": np.zeros((H, W), np.float32)}
+    if want_normal:
+        maps["normal"] = np.zeros((H, W, 3), np.float32)
+    if color_fn is not None:
+        maps["color"] = np.zeros((H, W, 3), np.float32)
+    coverage = np.zeros(H * W, bool)
+    hit_mask = np.zeros(H * W, bool)
+    with timer.stage("sample"):
+        raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
+    ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
+                       maps.get("normal"), maps["height"], coverage, hit_mask, W, K, color_fn, maps.get("color"))
+    _run_tiles(raster, ctx, options.threads, counts, timer, progress)
+    return maps, coverage.reshape(H, W), hit_mask.reshape(H, W)
+
+
+def _dilate(maps: dict, coverage: np.ndarray, hit: np.ndarray, padding: int) -> dict:
+    """Pad every map outward from the texels that were hit; misses inside charts are filled too."""
+    must = coverage & ~hit
+    out = {}
+    for name, img in maps.items():
+        bg = FLAT_NORMAL if name == "normal" else (0.0 if name != "color" else 0.0)
+        arr = img if img.ndim == 3 else img[:, :, None]
+        filled, _ = nearest_fill(arr, hit, radius=padding, must_fill=must, background=bg)
+        out[name] = filled if img.ndim == 3 else filled[:, :, 0]
+    return out
+
+
+def _color_source(high: Mesh, options: BakeOptions):
+    """A function (face (n,), bary (n, 3), point (n, 3)) -> linear RGB (n, 3) for the colour map."""
+    from . import procedural
+    from .config import ColorSource
+
+    src = options.color_source
+    if src is ColorSource.AUTO:
+        src = ColorSource.TEXTURE if high.texture is not None and high.uv is not None else (
+            ColorSource.VERTEX if high.colors is not None else None)
+        if src is None:
+            raise InputError(f"{high.name}: --maps color needs a base-colour texture with UVs, vertex colours, "
+                             "or a procedural --color-source")
+    if src is ColorSource.TEXTURE:
+        if high.texture is None or high.uv is None:
+            raise InputError(f"{high.name}: has no base-colour texture with UVs for --color-source texture")
+        from .mips import srgb_to_linear
+
+        tex = srgb_to_linear(high.texture).astype(np.float32)
+        uvc = high.uv[high.faces]
+        return lambda f, b, p: sample_bilinear(tex, _interp(uvc, f, b))
+    if src is ColorSource.VERTEX:
+        if high.colors is None:
+            raise InputError(f"{high.name}: has no vertex colours for --color-source vertex")
+        cc = high.colors[high.faces]
+        return lambda f, b, p: _interp(cc, f, b)
+    params = dict(frequency=options.color_frequency, amplitude=options.color_amplitude, phase=options.color_phase,
+                  seed=options.seed)
+    return lambda f, b, p: procedural.solid_color(src.value, p, **params)
+
+
+def sample_bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear lookup with repeat addressing: texture (H, W, C) row 0 at the top, uv (n, 2)
+    bottom-left origin; texel centres as in conventions. Returns (n, C) float64."""
+    H, W, C = texture.shape
+    x = uv[:, 0] * W - 0.5
+    y = (1.0 - uv[:, 1]) * H - 0.5
+    x0 = np.floor(x)
+    y0 = np.floor(y)
+    fx = (x - x0)[:, None]
+    fy = (y - y0)[:, None]
+    x0 = x0.astype(np.int64)
+    y0 = y0.astype(np.int64)
+    x1, y1 = (x0 + 1) % W, (y0 + 1) % H
+    x0, y0 = x0 % W, y0 % H
+    t = texture
+    top = t[y0, x0] * (1 - fx) + t[y0, x1] * fx
+    bot = t[y1, x0] * (1 - fx) + t[y1, x1] * fx
+    return (top * (1 - fy) + bot * fy).astype(np.float64)
 
 
 @dataclasses.dataclass
@@ -315,6 +422,8 @@ class _TileContext:
     hit_mask: np.ndarray
     W: int
     supersample: int
+    color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
+    color_img: Optional[np.ndarray] = None
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
@@ -403,6 +512,10 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     hn /= hl[:, None]
     counts["backface_hits"] = int((np.einsum("ij,ij->i", hn, dirs) < 0).sum())
 
+    col = None
+    if ctx.color_fn is not None:
+        hit_points = attrs[:, 0:3] + hd[:, None] * dirs  # on the high, object space
+        col = ctx.color_fn(hf, hb, hit_points)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
@@ -424,6 +537,15 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
         hrow[got] = hsum[got] / nhit[got]
     ctx.hit_mask[base:base + size] = got
     ctx.height_img.reshape(-1)[base:base + size] = hrow
+    if col is not None:
+        cout = ctx.color_img.reshape(-1, 3)[base:base + size]
+        cout[...] = 0.0
+        if one_per_texel:
+            cout[tex] = col
+        else:  # supersamples averaged in linear light
+            for k in range(3):
+                cs = np.bincount(tex, weights=col[:, k], minlength=size)
+                cout[got, k] = cs[got] / nhit[got]
     if ctx.want_normal:
         s = np.where(attrs[:, 9] >= 0, 1.0, -1.0)
         c, singular = encode_mod.tangent_space(hn, attrs[:, 3:6], attrs[:, 6:9], s)
@@ -468,18 +590,33 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
             linear=True, dither=fmt is Format.PNG8,
             metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
         ))
-    if result.height is not None:
+    if "height" in paths:
         jobs.append(dict(
             path=paths["height"], image=result.height, bits="float", linear=True,
             metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
                       "bakery:max": result.report["height"]["max"]},
         ))
+    if "bump" in paths:
+        b = result.report["bump"]
+        jobs.append(dict(
+            path=paths["bump"], image=(result.height - b["offset"]) / b["scale"], bits=16, linear=True,
+            metadata={"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
+                      "bakery:units": "mesh"},
+        ))
+    if "color" in paths:
+        from .mips import linear_to_srgb
+
+        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32), bits=8,
+                         linear=False, dither=True, metadata={"bakery:kind": "color"}))
+    if options.mips:
+        with timer.stage("mips"):
+            jobs += _mip_jobs(result, paths, options)
     with timer.stage("write"):
         # files are encoded in parallel (OpenImageIO releases the GIL)
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max(1, len(jobs))) as pool:
-            for f in [pool.submit(lambda j: write_image(j.pop("path"), j.pop("image"), **j), dict(j)) for j in jobs]:
+            for f in [pool.submit(_write_job, dict(j)) for j in jobs]:
                 f.result()
     if "low_glb" in paths:
         with timer.stage("write"):
@@ -487,6 +624,95 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
     result.report["timings"] = dict(timer.t)
     result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
     write_json(paths["report"], result.report)
+
+
+def _write_job(job: dict) -> None:
+    from .imageio import write_mipmapped_exr
+
+    levels = job.pop("levels", None)
+    if levels is not None:
+        job.pop("image")
+        job.pop("dither", None)
+        write_mipmapped_exr(job.pop("path"), levels, **job)
+    else:
+        write_image(job.pop("path"), job.pop("image"), **job)
+
+
+def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> list[dict]:
+    """Build every map's chain (or take the rebaked levels) and describe the files to write."""
+    from .mips import MipKind, build_chain, linear_to_srgb, padding_levels
+
+    jobs = []
+    sources = {}
+    if result.normal is not None and "normal" in paths:
+        sources["normal"] = (MipKind.NORMAL, result.normal)
+    if "height" in paths:
+        sources["height"] = (MipKind.HEIGHT, result.height)
+    if "bump" in paths:
+        b = result.report["bump"]
+        sources["bump"] = (MipKind.BUMP, (result.height - b["offset"]) / b["scale"])
+    if "color" in paths:
+        sources["color"] = (MipKind.COLOR, linear_to_srgb(result.color))
+    levels_report = {}
+    for name, (kind, img) in sources.items():
+        if options.mip_mode == "rebake":
+            chain = _rebaked_chain(result, name, kind, options)
+        else:
+            chain = build_chain(img, result.coverage, kind, padding=options.padding,
+                                normal_variance=options.normal_variance)
+        levels_report[name] = len(chain)
+        encoded = [_encode_level(name, kind, lvl, options, result) for lvl in chain]
+        if options.mip_container == "exr":
+            jobs.append(dict(path=paths[f"{name}_mips"], image=None, levels=encoded, bits="half", linear=name != "color",
+                             metadata={"bakery:kind": name}))
+        else:
+            for i, data in enumerate(encoded[1:], start=1):
+                main = paths[name]
+                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data,
+                                 bits="float" if main.endswith(".exr") and name == "height" else (
+                                     "half" if main.endswith(".exr") else (8 if name == "color" or (
+                                         name == "normal" and options.format is Format.PNG8) else 16)),
+                                 linear=name != "color", dither=name == "color",
+                                 metadata={"bakery:kind": name, "bakery:mip_level": i}))
+    result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
+                             "padding_survives_levels": padding_levels(options.padding)}
+    n = max(levels_report.values()) if levels_report else 0
+    if n > padding_levels(options.padding):
+        result.report["warnings"].append(
+            f"padding of {options.padding} texels keeps charts clear for {padding_levels(options.padding)} of {n} mip "
+            "levels when an engine builds mips itself; bakery's own chain pads every level")
+    return jobs
+
+
+def _rebaked_chain(result: BakeResult, name: str, kind, options: BakeOptions):
+    from .mips import MipLevel, linear_to_srgb
+
+    chain = []
+    base = {"normal": result.normal, "height": result.height, "color": result.color}
+    levels = [({"normal": base["normal"], "height": base["height"], "color": base["color"]}, result.coverage)]
+    levels += result.rebaked or []
+    for maps, cov in levels:
+        if name == "bump":
+            b = result.report["bump"]
+            data = (maps["height"] - b["offset"]) / b["scale"]
+        elif name == "color":
+            data = linear_to_srgb(maps["color"])
+        else:
+            data = maps[name]
+        data = np.asarray(data, dtype=np.float32)
+        chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
+    return chain
+
+
+def _encode_level(name: str, kind, level, options: BakeOptions, result: BakeResult) -> np.ndarray:
+    """A level's pixels as written: normals encoded (alpha = length with variance), others as they are."""
+    data = level.data
+    if name == "normal":
+        rgb = encode_normal(data, options.convention)
+        if level.length is not None:
+            return np.concatenate([rgb, level.length[:, :, None].astype(np.float32)], axis=2)
+        return rgb
+    return data[:, :, 0] if data.shape[2] == 1 else data
 
 
 def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:

@@ -1,0 +1,150 @@
+"""Mip chains that are right for the data they hold.
+
+Levels go down to 1x1, each max(1, floor(n / 2)) of the one above (1 + floor(log2(max(H, W)))
+levels), with an exact box filter: a texel of level l+1 averages the region of level l it
+covers, with fractional weights where the size was odd. Every level is coverage-weighted:
+texels outside the charts (weight 0) contribute nothing, and a texel's coverage is carried to
+the next level, so the background never bleeds into a chart at any level. Empty texels of
+each level are then padded from the charts.
+
+Per kind: colour is averaged in linear light (sRGB decoded, averaged, encoded); heights and
+bump are averaged; normal maps are averaged as vectors and renormalized, the lost length
+(1 on a flat region, less where normals vary) optionally kept per texel: a Toksvig factor
+source, length = |mean n|, from which roughness can be widened (Toksvig 2005).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+import numpy as np
+
+from .dilate import nearest_fill
+
+
+class MipKind(enum.Enum):
+    NORMAL = "normal"
+    HEIGHT = "height"
+    COLOR = "color"
+    BUMP = "bump"
+
+
+def level_sizes(height: int, width: int) -> list[tuple[int, int]]:
+    """(H, W) of every level, level 0 first, down to 1 x 1."""
+    sizes = [(int(height), int(width))]
+    while sizes[-1] != (1, 1):
+        h, w = sizes[-1]
+        sizes.append((max(1, h // 2), max(1, w // 2)))
+    return sizes
+
+
+def _box_matrix(n_src: int, n_dst: int):
+    """Sparse (n_dst, n_src) box filter: dst i averages src interval [i r, (i + 1) r), r = n_src / n_dst."""
+    from scipy.sparse import csr_matrix
+
+    r = n_src / n_dst
+    i = np.arange(n_dst)
+    lo, hi = i * r, (i + 1) * r
+    first = np.floor(lo).astype(np.int64)
+    taps = int(np.ceil(r)) + 1
+    rows, cols, vals = [], [], []
+    for k in range(taps):
+        j = first + k
+        overlap = np.minimum(hi, j + 1) - np.maximum(lo, j)
+        ok = (overlap > 1e-12) & (j < n_src)
+        rows.append(i[ok])
+        cols.append(j[ok])
+        vals.append(overlap[ok] / r)
+    return csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dst, n_src))
+
+
+def downsample(values: np.ndarray, weight: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Coverage-weighted box downsampling.
+
+    values : (H, W, C) float, weight : (H, W) float in [0, 1]; size : (h, w) of the result.
+    Returns (values (h, w, C) float64 averaged over covered area only, 0 where uncovered;
+    weight (h, w) the covered fraction).
+    """
+    H, W, C = values.shape
+    h, w = size
+    Ry, Rx = _box_matrix(H, h), _box_matrix(W, w)
+    wv = values.astype(np.float64) * weight[:, :, None]
+    # rows, then columns: (h, W*C) then (h, w, C)
+    t = (Ry @ wv.reshape(H, W * C)).reshape(h, W, C)
+    num = (Rx @ t.transpose(1, 0, 2).reshape(W, h * C)).reshape(w, h, C).transpose(1, 0, 2)
+    den = Rx @ (Ry @ weight.astype(np.float64)).T
+    den = den.T
+    out = np.where(den[:, :, None] > 1e-12, num / np.where(den > 1e-12, den, 1.0)[:, :, None], 0.0)
+    return out, den
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
+
+
+@dataclasses.dataclass(frozen=True)
+class MipLevel:
+    """One level: data (h, w, C) float32 in the kind's file encoding (colours sRGB, normals as
+    unit vectors), coverage (h, w) the covered fraction, and for normal maps with variance,
+    length (h, w) = |mean of the normals| (1: no variation)."""
+
+    data: np.ndarray
+    coverage: np.ndarray
+    length: np.ndarray | None = None
+
+
+def build_chain(image: np.ndarray, coverage: np.ndarray | None, kind: MipKind, *, padding: int = 16,
+                normal_variance: bool = False, levels: int | None = None) -> list[MipLevel]:
+    """The mip chain of a map.
+
+    image : (H, W, C) float32: unit tangent-space vectors for NORMAL, sRGB colour in [0, 1] for
+        COLOR, values for HEIGHT / BUMP.
+    coverage : (H, W) bool or float, texels inside charts (None: all).
+    padding : texels of padding written around the charts of every level.
+    levels : how many levels (default: all, down to 1 x 1).
+    """
+    img = np.asarray(image, dtype=np.float64)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    H, W, _ = img.shape
+    cov = np.ones((H, W)) if coverage is None else np.asarray(coverage, dtype=np.float64)
+    sizes = level_sizes(H, W)[: levels or None]
+    # the filtered quantity: linear light for colour, vectors for normals
+    work = srgb_to_linear(img) if kind is MipKind.COLOR else img
+    out = [_finish(work, cov, kind, padding, normal_variance, None)]
+    length = np.ones((H, W)) if kind is MipKind.NORMAL else None
+    for size in sizes[1:]:
+        work, cov = downsample(work, cov, size)
+        out.append(_finish(work, cov, kind, padding, normal_variance, length))
+    return out
+
+
+def _finish(work, cov, kind, padding, variance, _):
+    """Encode one level for its kind and pad its empty texels."""
+    length = None
+    data = work
+    if kind is MipKind.NORMAL:
+        L = np.linalg.norm(work, axis=2)
+        data = np.where(L[:, :, None] > 1e-12, work / np.where(L > 1e-12, L, 1.0)[:, :, None], [0.0, 0.0, 1.0])
+        length = np.clip(L, 0.0, 1.0) if variance else None
+    elif kind is MipKind.COLOR:
+        data = linear_to_srgb(work)
+    covered = cov > 1e-12
+    background = np.array([0.0, 0.0, 1.0]) if kind is MipKind.NORMAL else 0.0
+    filled, _ = nearest_fill(data.astype(np.float32), covered, radius=padding, background=background)
+    if length is not None:
+        length = nearest_fill(length.astype(np.float32)[:, :, None], covered, radius=padding, background=1.0)[0][:, :, 0]
+    return MipLevel(data=filled, coverage=cov.astype(np.float32), length=length)
+
+
+def padding_levels(padding: int) -> int:
+    """Levels whose texels stay clear of the background when an engine builds mips from level 0
+    padded by `padding` texels: 1 + floor(log2(padding))."""
+    return 1 + int(np.floor(np.log2(padding))) if padding >= 1 else 0
