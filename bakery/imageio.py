@@ -95,7 +95,9 @@ def write_image(
         spec.attribute("png:compressionLevel", 1)
         spec.attribute("png:filter", 16)
     for key, value in (metadata or {}).items():
-        spec.attribute(str(key), value if isinstance(value, (int, float)) else str(value))
+        # PNG text chunks hold strings only; EXR and TIFF keep numbers typed
+        typed = isinstance(value, (int, float)) and suffix != ".png"
+        spec.attribute(str(key), value if typed else repr(value) if isinstance(value, float) else str(value))
     directory = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=suffix, dir=directory)
     os.close(fd)
