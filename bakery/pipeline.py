@@ -266,8 +266,9 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
 
             rebaked = []
             for lvl, (h, w) in enumerate(level_sizes(H, W)[1:], start=1):
-                # supersampling that covers the level's texel footprint in level-0 texels
-                k_l = min(16, K * (1 << lvl))
+                # supersampling that covers the level's texel footprint in level-0 samples: every
+                # level costs about what level 0 did
+                k_l = K * (1 << lvl)
                 sub = dict.fromkeys(counts, 0)
                 with timer.stage("rebake"):
                     m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=_no_progress, **level_args)
