@@ -171,3 +171,25 @@ def test_rebake_mode_bakes_every_level(plane_scene, tmp_path):
     assert rep["mips"]["mode"] == "rebake" and "rebake" in rep["timings"]
     levels = read_mip_levels(out / "normal_mips.exr")
     assert [lv.shape[:2] for lv in levels] == level_sizes(32, 32)
+
+
+def test_vertex_colors_are_interpolated(tmp_path):
+    import trimesh
+
+    high = heightfield_high(32)
+    x, y = high.vertices[:, 0], high.vertices[:, 1]
+    rgb = np.stack([x, y, 0.5 * np.ones_like(x)], axis=1)  # linear colours
+    srgb = np.where(rgb <= 0.0031308, rgb * 12.92, 1.055 * rgb ** (1 / 2.4) - 0.055)
+    tm = trimesh.Trimesh(high.vertices, high.faces, vertex_colors=np.round(srgb * 255).astype(np.uint8), process=False)
+    tm.export(tmp_path / "colored.ply")
+    save_obj(tmp_path / "low.obj", unit_quad())
+    rep = bake_files(str(tmp_path / "colored.ply"), str(tmp_path / "low.obj"), str(tmp_path / "o"),
+                     BakeOptions(width=32, height=32, maps=frozenset({MapKind.COLOR}), front=(0.1, False),
+                                 rear=(0.1, False)))
+    col, _ = read_image(tmp_path / "o" / "color.png")
+    u, v = texel_centers_uv(32, 32)
+    U, V = np.meshgrid(u, v)
+    want = np.stack([U, V, np.full_like(U, 0.5)], axis=-1)
+    want_srgb = np.where(want <= 0.0031308, want * 12.92, 1.055 * want ** (1 / 2.4) - 0.055)
+    assert np.abs(col - want_srgb).max() < 3 / 255  # 8-bit input colours, dithered 8-bit output
+    assert rep["settings"]["color_source"] == "auto"
