@@ -57,6 +57,44 @@ def triangle_pixel_coords(uv_tri: np.ndarray, height: int, width: int, k: int) -
     return uv_to_pixel(uv_tri, height * k, width * k)
 
 
+class TriangleScanner:
+    """2D triangles in pixel coordinates, prepared for scanline rasterization in row bands.
+
+    pix : (F, 3, 2) float64 (x right, y down), pixel centres at integer + 0.5, on a grid of
+    `height` rows and `width` columns. usable : (F,) bool, triangles that may be drawn.
+    """
+
+    def __init__(self, pix: np.ndarray, height: int, width: int, usable: np.ndarray | None = None):
+        self.pix = pix = np.asarray(pix, dtype=np.float64)
+        self.H, self.W = H, W = int(height), int(width)
+        F = pix.shape[0]
+        ok = np.ones(F, dtype=bool) if usable is None else np.asarray(usable, dtype=bool).copy()
+        x, y = pix[..., 0], pix[..., 1]
+        with np.errstate(invalid="ignore"):
+            # sample centres J + 0.5 inside [min, max]: J from ceil(min - 0.5) to floor(max - 0.5)
+            self.jmin = np.clip(np.nan_to_num(np.ceil(x.min(axis=1) - 0.5), nan=W), 0, W).astype(np.int64)
+            self.jmax = np.clip(np.nan_to_num(np.floor(x.max(axis=1) - 0.5), nan=-1), -1, W - 1).astype(np.int64)
+            self.imin = np.clip(np.nan_to_num(np.ceil(y.min(axis=1) - 0.5), nan=H), 0, H).astype(np.int64)
+            self.imax = np.clip(np.nan_to_num(np.floor(y.max(axis=1) - 0.5), nan=-1), -1, H - 1).astype(np.int64)
+        ok &= (self.jmax >= self.jmin) & (self.imax >= self.imin)
+        # signed doubled area in pixel space; mirrored charts are negative
+        self.area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+        ok &= np.abs(self.area) > 0
+        tris = np.flatnonzero(ok)
+        self.tris = tris[np.argsort(self.imin[tris], kind="stable")]
+        self._t_imin, self._t_imax = self.imin[self.tris], self.imax[self.tris]
+
+    def scan(self, s0: int, s1: int, budget: int = 1 << 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every (pixel, triangle) pair of rows [s0, s1) whose pixel centre is inside the triangle.
+
+        Returns flat pixel index (row * W + col) (n,), triangle (n,), barycentrics (n, 3);
+        a pixel covered by several triangles appears once per triangle.
+        """
+        hi = np.searchsorted(self._t_imin, s1, side="left")
+        cand = self.tris[:hi][self._t_imax[:hi] >= s0]
+        return _scan_band(self.pix, self.area, cand, self.jmin, self.jmax, self.imin, self.imax, s0, s1, self.W, budget)
+
+
 class UVRaster:
     """The low mesh's triangles prepared for rasterization in bands of texel rows.
 
@@ -79,35 +117,18 @@ class UVRaster:
         k = self.k = int(supersample)
         H, W = self.H, self.W = int(height), int(width)
         self.budget = int(max_samples)
-        pix = self.pix = triangle_pixel_coords(np.asarray(uv_tri, dtype=np.float64), H, W, k)
-        F = pix.shape[0]
-        ok = np.ones(F, dtype=bool) if usable is None else np.asarray(usable, dtype=bool).copy()
-        x, y = pix[..., 0], pix[..., 1]
-        # sample centres J + 0.5 inside [min, max]: J from ceil(min - 0.5) to floor(max - 0.5)
-        self.jmin = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, W * k).astype(np.int64)
-        self.jmax = np.clip(np.floor(x.max(axis=1) - 0.5), -1, W * k - 1).astype(np.int64)
-        self.imin = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, H * k).astype(np.int64)
-        self.imax = np.clip(np.floor(y.max(axis=1) - 0.5), -1, H * k - 1).astype(np.int64)
-        ok &= (self.jmax >= self.jmin) & (self.imax >= self.imin)
-        # signed doubled area in pixel space; mirrored charts are negative
-        self.area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
-        ok &= np.abs(self.area) > 0
-        tris = np.flatnonzero(ok)
-        self.tris = tris[np.argsort(self.imin[tris], kind="stable")]
-        self._t_imin, self._t_imax = self.imin[self.tris], self.imax[self.tris]
+        self.scanner = TriangleScanner(triangle_pixel_coords(np.asarray(uv_tri, dtype=np.float64), H, W, k),
+                                       H * k, W * k, usable)
         # texel rows per band so that one band's samples fit the budget
         rows = max(1, self.budget // max(1, W * k * k))
         self.bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
 
     def rasterize(self, row0: int, row1: int) -> SampleTile:
-        """The covered samples of texel rows [row0, row1)."""
+        """The covered samples of texel rows [row0, row1), one triangle per sample."""
         k = self.k
         s0, s1 = row0 * k, row1 * k  # sample rows of this band
-        # triangles whose row span meets the band
-        hi = np.searchsorted(self._t_imin, s1, side="left")
-        cand = self.tris[:hi][self._t_imax[:hi] >= s0]
-        return _rasterize_band(self.pix, self.area, cand, self.jmin, self.jmax, self.imin, self.imax,
-                               s0, s1, self.W, k, row0, row1, self.budget)
+        sample, face, bary = self.scanner.scan(s0, s1, self.budget)
+        return _dedup_band(sample, face, bary, s0, s1, self.W, k, row0, row1)
 
 
 def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usable=None) -> Iterator[SampleTile]:
@@ -117,9 +138,8 @@ def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usa
         yield r.rasterize(row0, row1)
 
 
-def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0, row1, budget):
-    """Scanline rasterization of the candidate triangles over sample rows [s0, s1)."""
-    row_len = W * k
+def _scan_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, row_len, budget):
+    """Scanline rasterization of the candidate triangles over sample rows [s0, s1): all pairs."""
     samples, faces, barys = [], [], []
     if cand.size:
         # one span per (triangle, sample row): where the row's centre line is inside
@@ -155,14 +175,13 @@ def _rasterize_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, W, k, row0,
             barys.append(w)
             start = stop
     if samples:
-        sample = np.concatenate(samples)
-        face = np.concatenate(faces)
-        bary = np.concatenate(barys)
-    else:
-        sample = np.zeros(0, np.int64)
-        face = np.zeros(0, np.int64)
-        bary = np.zeros((0, 3))
-    # one triangle per sample, the lowest index (no sort: a scatter-min over the band)
+        return np.concatenate(samples), np.concatenate(faces), np.concatenate(barys)
+    return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+
+
+def _dedup_band(sample, face, bary, s0, s1, W, k, row0, row1):
+    """One triangle per sample, the lowest index (no sort: a scatter-min over the band)."""
+    row_len = W * k
     band = (s1 - s0) * row_len
     local = sample - s0 * row_len
     hits = np.bincount(local, minlength=band)
