@@ -189,6 +189,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         raise InputError(f"{what} file not found: {path}")
     if os.path.splitext(path)[1].lower() not in SUPPORTED_SUFFIXES:
         raise InputError(f"{what} {path}: unsupported format (expected one of {', '.join(SUPPORTED_SUFFIXES)})")
+    gltf_tangents = _gltf_tangents(path) if path.lower().endswith((".glb", ".gltf")) else []
     verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
     have_normals = have_uv = have_tangents = have_colors = True
@@ -215,6 +216,13 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         else:
             have_uv = False
         t = geom.vertex_attributes.get("tangent") if hasattr(geom, "vertex_attributes") else None
+        if t is None and gltf_tangents:
+            # trimesh does not keep glTF TANGENT: take it from the primitive with these positions
+            raw = np.asarray(geom.vertices, dtype=np.float32)
+            for pos, tan in gltf_tangents:
+                if pos.shape == raw.shape and np.array_equal(pos, raw):
+                    t = tan
+                    break
         if t is not None and np.shape(t) == (len(v), 4):
             t = np.asarray(t, dtype=np.float64).copy()
             t[:, :3] = t[:, :3] @ lin.T
@@ -245,19 +253,80 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         uv=np.concatenate(uvs) if have_uv and uvs else None,
         tangents=np.concatenate(tans) if have_tangents and tans else None,
         colors=np.concatenate(cols) if have_colors and cols else None,
-        texture=_base_color_texture(path),
+        texture=file_texture(path, "baseColorTexture"),
         name=path,
     )
     return validate(mesh, what=what)
+
+
+def _gltf_document(path: str) -> tuple[dict, bytes]:
+    """The JSON document and binary chunk of a .glb (or a .gltf with its first buffer)."""
+    import json
+    import struct
+
+    with open(path, "rb") as fh:
+        data = fh.read()
+    if path.lower().endswith(".glb"):
+        jlen = struct.unpack_from("<I", data, 12)[0]
+        doc = json.loads(data[20:20 + jlen])
+        binary = b""
+        if len(data) > 28 + jlen:
+            blen = struct.unpack_from("<I", data, 20 + jlen)[0]
+            binary = data[28 + jlen:28 + jlen + blen]
+        return doc, binary
+    doc = json.loads(data)
+    binary = b""
+    buffers = doc.get("buffers", [])
+    if buffers and "uri" in buffers[0]:
+        uri = buffers[0]["uri"]
+        if uri.startswith("data:"):
+            import base64
+
+            binary = base64.b64decode(uri.split(",", 1)[1])
+        elif os.path.isfile(os.path.join(os.path.dirname(path), uri)):
+            with open(os.path.join(os.path.dirname(path), uri), "rb") as fh:
+                binary = fh.read()
+    return doc, binary
+
+
+def _gltf_tangents(path: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(POSITION (n, 3) float32, TANGENT (n, 4) float64) of every glTF primitive that has TANGENT."""
+    try:
+        doc, binary = _gltf_document(path)
+    except Exception:  # trimesh reports unreadable files; tangents are extra
+        return []
+
+    def accessor(i, width):
+        a = doc["accessors"][i]
+        if a.get("componentType") != 5126 or "bufferView" not in a:
+            return None
+        view = doc["bufferViews"][a["bufferView"]]
+        stride = view.get("byteStride", 4 * width)
+        start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
+        raw = np.frombuffer(binary, dtype=np.uint8, count=stride * (a["count"] - 1) + 4 * width, offset=start)
+        out = np.lib.stride_tricks.as_strided(raw, shape=(a["count"], 4 * width), strides=(stride, 1))
+        return np.ascontiguousarray(out).view(np.float32).reshape(a["count"], width)
+
+    found = []
+    for mesh in doc.get("meshes", []):
+        for prim in mesh.get("primitives", []):
+            attrs = prim.get("attributes", {})
+            if "TANGENT" in attrs and "POSITION" in attrs:
+                pos, tan = accessor(attrs["POSITION"], 3), accessor(attrs["TANGENT"], 4)
+                if pos is not None and tan is not None:
+                    found.append((pos, tan.astype(np.float64)))
+    return found
 
 
 def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def _base_color_texture(path: str) -> Optional[np.ndarray]:
-    """The first base-colour texture a file names (OBJ map_Kd, glTF baseColorTexture), as
-    (H, W, 3) float32 sRGB, or None. A named but unreadable texture is an InputError."""
+def file_texture(path: str, slot: str = "baseColorTexture") -> Optional[np.ndarray]:
+    """The first texture a mesh file names for a slot, as (H, W, 3) float32 (as stored: sRGB
+    colour, or encoded normals), or None. slot: "baseColorTexture" (OBJ map_Kd) or
+    "normalTexture" (OBJ norm / map_Bump). A named but unreadable texture is an InputError."""
+    keys = {"baseColorTexture": ("map_Kd",), "normalTexture": ("norm", "map_Bump", "bump")}[slot]
     import json
     import struct
     import tempfile
@@ -278,7 +347,7 @@ def _base_color_texture(path: str) -> Optional[np.ndarray]:
             with open(mtl, encoding="utf-8", errors="replace") as fh:
                 for ln in fh:
                     parts = ln.split()
-                    if parts and parts[0] == "map_Kd" and len(parts) > 1:
+                    if parts and parts[0] in keys and len(parts) > 1:
                         image_path = os.path.join(os.path.dirname(mtl), parts[-1])
                         break
             if image_path:
@@ -296,7 +365,8 @@ def _base_color_texture(path: str) -> Optional[np.ndarray]:
         else:
             doc = json.loads(data)
         for mat in doc.get("materials", []):
-            tex = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+            tex = (mat.get("pbrMetallicRoughness", {}).get("baseColorTexture") if slot == "baseColorTexture"
+                   else mat.get("normalTexture"))
             if tex is None:
                 continue
             src = doc["textures"][tex["index"]].get("source")

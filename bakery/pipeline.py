@@ -25,6 +25,7 @@ from .imageio import Format, write_image
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
 from .rays import RayCaster
 from .tangents import mesh_tangents
+from .sampling import sample_bilinear
 from .texels import UVRaster
 from .texels import interpolate as _interp
 
@@ -384,26 +385,6 @@ def _color_source(high: Mesh, options: BakeOptions):
     params = dict(frequency=options.color_frequency, amplitude=options.color_amplitude, phase=options.color_phase,
                   seed=options.seed)
     return lambda f, b, p: procedural.solid_color(src.value, p, **params)
-
-
-def sample_bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear lookup with repeat addressing: texture (H, W, C) row 0 at the top, uv (n, 2)
-    bottom-left origin; texel centres as in conventions. Returns (n, C) float64."""
-    H, W, C = texture.shape
-    x = uv[:, 0] * W - 0.5
-    y = (1.0 - uv[:, 1]) * H - 0.5
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx = (x - x0)[:, None]
-    fy = (y - y0)[:, None]
-    x0 = x0.astype(np.int64)
-    y0 = y0.astype(np.int64)
-    x1, y1 = (x0 + 1) % W, (y0 + 1) % H
-    x0, y0 = x0 % W, y0 % H
-    t = texture
-    top = t[y0, x0] * (1 - fx) + t[y0, x1] * fx
-    bot = t[y1, x0] * (1 - fx) + t[y1, x1] * fx
-    return (top * (1 - fy) + bot * fy).astype(np.float64)
 
 
 @dataclasses.dataclass

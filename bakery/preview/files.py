@@ -1,0 +1,116 @@
+"""`bakery preview` on files: load the mesh and maps, render, write the image, AOV or sheet."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from ..conventions import Convention, decode_normal
+from ..errors import InputError, OptionError, OutputError
+from ..imageio import read_image, write_image
+from ..mesh import Mesh, load_mesh
+from .camera import Camera, orbit
+from .render import Maps, RenderOptions, compare_sheet, render
+
+AOVS = ("normal", "depth", "uv", "mip-level")
+
+
+def load_maps(normal: str | None, bump: str | None, color: str | None, *, convention: Convention = Convention.GL,
+              bump_scale: float = 1.0) -> Maps:
+    """Maps from files: a normal map decoded to unit vectors; a bump map to heights in mesh units
+    (using bakery's scale/offset metadata when present, times bump_scale); a colour map as sRGB."""
+    n = b = c = None
+    if normal:
+        img, _ = _read(normal, "normal map")
+        v = decode_normal(img[:, :, :3], convention)
+        n = v / np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-12)
+    if bump:
+        img, attrs = _read(bump, "bump map")
+        scale = float(attrs.get("bakery:height_scale", 1.0))
+        offset = float(attrs.get("bakery:height_offset", 0.0))
+        b = (offset + scale * img[:, :, 0].astype(np.float64)) * bump_scale
+    if color:
+        img, _ = _read(color, "colour map")
+        c = img[:, :, :3] if img.shape[2] >= 3 else np.repeat(img[:, :, :1], 3, axis=2)
+    return Maps(normal=n, bump=b, color=c)
+
+
+def _read(path: str, what: str):
+    if not os.path.isfile(path):
+        raise InputError(f"{what} not found: {path}")
+    return read_image(path)
+
+
+def make_camera(mesh: Mesh, *, eye=None, target=None, up=None, fov=35.0, view=None) -> Camera:
+    """--eye/--target/--up/--fov, or --view AZ,EL around the mesh (default 30, 20)."""
+    if eye is not None:
+        if target is None:
+            lo, hi = mesh.bounds()
+            target = tuple((lo + hi) / 2)
+        return Camera(eye=tuple(eye), target=tuple(target), up=tuple(up or (0.0, 1.0, 0.0)), fov=fov)
+    az, el = view if view is not None else (30.0, 20.0)
+    return orbit(mesh.vertices[np.unique(mesh.faces)], az, el, fov=fov)
+
+
+def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None = None, options: RenderOptions,
+                  camera_args: dict, aov: str | None = None, compare: bool = False, turntable: int = 0,
+                  overwrite: bool = False) -> dict:
+    """Render and write. Returns a summary (outputs, and the compare statistics)."""
+    if aov is not None and aov not in AOVS:
+        raise OptionError(f"--aov is one of {', '.join(AOVS)}")
+    if aov is not None and not out.lower().endswith(".exr"):
+        raise OptionError("--aov writes float data: give an .exr output")
+    if compare and not high_path:
+        raise OptionError("--compare needs --high")
+    mesh = load_mesh(mesh_path, what="mesh")
+    if (maps.normal is not None or maps.bump is not None or maps.color is not None) and mesh.uv is None:
+        raise InputError(f"{mesh_path}: has no UVs to apply the maps with")
+    camera = make_camera(mesh, **camera_args)
+    outputs = []
+    summary: dict = {"outputs": outputs}
+    if compare:
+        high = load_mesh(high_path, what="high mesh")
+        stats_path = os.path.splitext(out)[0] + ".json"
+        _refuse([out, stats_path], overwrite)
+        sheet, stats = compare_sheet(high, mesh, maps, camera, options)
+        write_image(out, sheet, bits=8, linear=False, dither=True)
+        _write_json(stats_path, stats)
+        outputs += [out, stats_path]
+        summary["stats"] = stats
+        return summary
+    cams = [camera]
+    paths = [out]
+    if turntable and turntable > 1:
+        view = camera_args.get("view") or (30.0, 20.0)
+        stem, ext = os.path.splitext(out)
+        cams = [orbit(mesh.vertices[np.unique(mesh.faces)], view[0] + 360.0 * i / turntable, view[1],
+                      fov=camera_args.get("fov", 35.0)) for i in range(turntable)]
+        paths = [f"{stem}_{i:03d}{ext}" for i in range(turntable)]
+    _refuse(paths, overwrite)
+    for cam, path in zip(cams, paths):
+        frame = render(mesh, cam, maps, options)
+        if aov is None:
+            write_image(path, frame.image, bits=8, linear=False, dither=True)
+        else:
+            data = {"normal": frame.normal, "depth": frame.depth[..., None], "uv": frame.uv,
+                    "mip-level": frame.mip_level[..., None]}[aov]
+            write_image(path, np.concatenate([data, frame.mask[..., None].astype(np.float32)], axis=2), bits="float",
+                        linear=True, metadata={"bakery:aov": aov, "bakery:alpha": "coverage"})
+        outputs.append(path)
+    return summary
+
+
+def _refuse(paths, overwrite):
+    for p in paths:
+        if os.path.exists(p) and not overwrite:
+            raise OutputError(f"{p} exists (use --overwrite to replace it)")
+
+
+def _write_json(path: str, data: dict) -> None:
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2, allow_nan=False)
+        fh.write("\n")
+    os.replace(tmp, path)

@@ -1,0 +1,250 @@
+"""Render a mesh with its maps: rasterize, interpolate, shade; AOVs; the compare sheet."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..mesh import Mesh, face_normals, with_normals
+from ..mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
+from ..texels import interpolate
+from .camera import Camera
+from .raster import rasterize
+from .shade import (Light, MappedTexture, Material, bump_normal, cube_lookup, decode_normal_map, lod_from_uv, phong,
+                    sky_cube)
+
+
+@dataclasses.dataclass(frozen=True)
+class Maps:
+    """Maps to render with, as arrays (row 0 at the top).
+
+    normal : (h, w, 3) tangent-space unit vectors (decoded, convention applied)
+    bump : (h, w) heights in mesh units
+    color : (h, w, 3) sRGB
+    """
+
+    normal: np.ndarray | None = None
+    bump: np.ndarray | None = None
+    color: np.ndarray | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class RenderOptions:
+    """width, height : pixels; supersample : K (renders at K x and box-filters down);
+    filter : nearest, bilinear or trilinear; cull_backfaces; lit (False: colour only);
+    env : None, "sky" or a list of six cube faces; lights : None for the default key light."""
+
+    width: int = 1024
+    height: int = 768
+    supersample: int = 1
+    filter: str = "trilinear"
+    cull_backfaces: bool = False
+    lit: bool = True
+    env: object = None
+    lights: tuple | None = None
+    material: Material = Material()
+    background: tuple = (0.05, 0.05, 0.06)
+
+
+@dataclasses.dataclass
+class Frame:
+    """A rendered frame: image (H, W, 3) sRGB float32 and the AOVs at 1 sample per pixel:
+    normal (H, W, 3) world shading normals, depth (H, W) distance from the eye, uv (H, W, 2),
+    mip_level (H, W), mask (H, W) bool."""
+
+    image: np.ndarray
+    normal: np.ndarray
+    depth: np.ndarray
+    uv: np.ndarray
+    mip_level: np.ndarray
+    mask: np.ndarray
+
+
+def default_lights(camera: Camera) -> tuple:
+    """A key light above and to the right of the eye, irradiance 1 at the target."""
+    eye, target, up = (np.asarray(a, dtype=np.float64) for a in (camera.eye, camera.target, camera.up))
+    f = target - eye
+    dist = np.linalg.norm(f)
+    f /= dist
+    r = np.cross(f, up)
+    r /= max(np.linalg.norm(r), 1e-12)
+    u = np.cross(r, f)
+    pos = eye + (0.5 * r + 0.6 * u) * dist
+    d2 = float(np.sum((pos - target) ** 2))
+    return (Light(tuple(pos), intensity=d2),)
+
+
+def _frames(mesh: Mesh):
+    """Per-corner tangents and signs: the file's (glTF TANGENT) or MikkTSpace."""
+    if mesh.tangents is not None:
+        t = mesh.tangents[mesh.faces]
+        return t[..., :3], np.where(t[..., 3] >= 0, 1.0, -1.0)
+    from ..tangents import mesh_tangents
+
+    fr = mesh_tangents(mesh)
+    return fr.tangent, fr.sign
+
+
+def render(mesh: Mesh, camera: Camera, maps: Maps = Maps(), options: RenderOptions = RenderOptions()) -> Frame:
+    """Render one frame of a mesh (with normals; UVs when it has maps)."""
+    mesh, _ = with_normals(mesh)
+    K = options.supersample
+    W, H = options.width * K, options.height * K
+    lo, hi = mesh.bounds()
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    radius = np.linalg.norm(hi - lo) / 2
+    dist = np.linalg.norm((lo + hi) / 2 - eye)
+    near = camera.near or max(1e-4 * (dist + radius), dist - radius * 1.5, 1e-6 * max(radius, 1e-30))
+    far = camera.far or (dist + radius * 1.5)
+    mvp = camera.projection(W / H, near, far) @ camera.view()
+    frag = rasterize(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
+    on = np.flatnonzero(frag.mask)
+    f, b = frag.face[on], frag.bary[on]
+    P = interpolate(mesh.vertices[mesh.faces], f, b)
+    Nraw = interpolate(mesh.normals[mesh.faces], f, b)
+    nl = np.linalg.norm(Nraw, axis=1)
+    fn, _ = face_normals(mesh.vertices, mesh.faces)
+    n = np.where((nl > 1e-12)[:, None], Nraw / np.where(nl > 1e-12, nl, 1.0)[:, None], fn[f])
+    has_uv = mesh.uv is not None
+    uv = interpolate(mesh.uv[mesh.faces], f, b) if has_uv else np.zeros((len(on), 2))
+    uv_img = np.zeros((H * W, 2))
+    uv_img[on] = uv
+    face_img = frag.face.reshape(H, W)
+    lod_cache = {}
+
+    def lod_for(tex: MappedTexture):
+        key = (tex.height, tex.width)
+        if key not in lod_cache:
+            lod_cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
+        return lod_cache[key]
+
+    mip_level = np.zeros(len(on))
+    if has_uv and (maps.normal is not None or maps.bump is not None or maps.color is not None):
+        ref = maps.color if maps.color is not None else (maps.normal if maps.normal is not None else maps.bump)
+        mip_level = lod_from_uv(uv_img.reshape(H, W, 2), face_img, ref.shape[0], ref.shape[1]).reshape(-1)[on]
+    if has_uv and maps.normal is not None:
+        tex = MappedTexture([lv.data for lv in build_chain(maps.normal, None, MipKind.NORMAL, padding=0)], options.filter)
+        c = tex.sample(uv, lod_for(tex))
+        T, s = _frames(mesh)
+        Tp = interpolate(T, f, b)
+        sp = np.where(interpolate(s[:, :, None], f, b)[:, 0] >= 0, 1.0, -1.0)
+        n = decode_normal_map(c, Nraw, Tp, sp)
+    if has_uv and maps.bump is not None:
+        h = maps.bump.astype(np.float64)
+        tex = MappedTexture([lv.data for lv in build_chain(h[:, :, None], None, MipKind.HEIGHT, padding=0)],
+                            options.filter)
+        lod = lod_for(tex)
+        du = np.array([1.0 / tex.width, 0.0])
+        dv = np.array([0.0, 1.0 / tex.height])
+        hu = (tex.sample(uv + du, lod) - tex.sample(uv - du, lod))[:, 0] / (2 * du[0])
+        hv = (tex.sample(uv + dv, lod) - tex.sample(uv - dv, lod))[:, 0] / (2 * dv[1])
+        Pu, Pv = _surface_derivatives(mesh)
+        n = bump_normal(n, Pu[f], Pv[f], hu, hv)
+    if has_uv and maps.color is not None:
+        tex = MappedTexture([lv.data for lv in build_chain(srgb_to_linear(maps.color), None, MipKind.HEIGHT, padding=0)],
+                            options.filter)  # already linear: averaged arithmetically
+        color = tex.sample(uv, lod_for(tex))
+    else:
+        color = np.tile(np.asarray(srgb_to_linear(np.array(options.material.albedo))), (len(on), 1))
+    # two-sided: a triangle seen from behind is shaded on the side the viewer sees
+    back = np.einsum("ij,ij->i", fn[f], eye[None, :] - P) < 0
+    n = np.where(back[:, None], -n, n)
+    if options.lit:
+        lights = options.lights or default_lights(camera)
+        rgb = phong(P, n, eye, color, lights, options.material)
+        if options.env is not None and options.material.reflect > 0:
+            faces = sky_cube() if options.env == "sky" else options.env
+            v = eye[None, :] - P
+            v /= np.linalg.norm(v, axis=1, keepdims=True)
+            r = 2 * np.einsum("ij,ij->i", n, v)[:, None] * n - v
+            rgb = rgb * (1 - options.material.reflect) + options.material.reflect * cube_lookup(faces, r)
+    else:
+        rgb = color
+    img = np.empty((H * W, 3))
+    img[:] = srgb_to_linear(np.asarray(options.background))
+    img[on] = rgb
+    img = img.reshape(H, W, 3)
+    if K > 1:  # supersampling: box filter in linear light
+        img = img.reshape(options.height, K, options.width, K, 3).mean(axis=(1, 3))
+    image = linear_to_srgb(img).astype(np.float32)
+    # AOVs at one sample per pixel: the centre sample of each K x K block
+    pick = _centre_samples(options.height, options.width, K)
+    normal_a = np.zeros((H * W, 3))
+    normal_a[on] = n
+    depth_a = np.zeros(H * W)
+    depth_a[on] = np.linalg.norm(P - eye, axis=1)
+    mip_a = np.zeros(H * W)
+    mip_a[on] = mip_level
+    mask = frag.mask
+    return Frame(
+        image=image,
+        normal=normal_a[pick].reshape(options.height, options.width, 3).astype(np.float32),
+        depth=depth_a[pick].reshape(options.height, options.width).astype(np.float32),
+        uv=uv_img[pick].reshape(options.height, options.width, 2).astype(np.float32),
+        mip_level=mip_a[pick].reshape(options.height, options.width).astype(np.float32),
+        mask=mask[pick].reshape(options.height, options.width),
+    )
+
+
+def _centre_samples(h: int, w: int, K: int) -> np.ndarray:
+    """Flat indices, in the K x supersampled image, of the sample at (or next to) each pixel's centre."""
+    i = np.arange(h) * K + K // 2
+    j = np.arange(w) * K + K // 2
+    return (i[:, None] * (w * K) + j[None, :]).reshape(-1)
+
+
+def _surface_derivatives(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """dP/du and dP/dv per triangle (F, 3) each, from its positions and UVs."""
+    tri = mesh.vertices[mesh.faces]
+    t = mesh.uv[mesh.faces]
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    det = np.where(np.abs(det) > 1e-300, det, 1.0)
+    Pu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
+    Pv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
+    return Pu, Pv
+
+
+def angle_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
+    """Angle statistics (degrees) between unit normals a and b (H, W, 3) where mask."""
+    x = a[mask].astype(np.float64)
+    y = b[mask].astype(np.float64)
+    x /= np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300)
+    y /= np.maximum(np.linalg.norm(y, axis=1, keepdims=True), 1e-300)
+    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(x, y), axis=1), np.einsum("ij,ij->i", x, y)))
+    if ang.size == 0:
+        return {"angle_deg": {"mean": 0.0, "median": 0.0, "p95": 0.0, "p99": 0.0, "max": 0.0}, "pixels": 0}
+    return {"angle_deg": {"mean": float(ang.mean()), "median": float(np.median(ang)),
+                          "p95": float(np.percentile(ang, 95)), "p99": float(np.percentile(ang, 99)),
+                          "max": float(ang.max())}, "pixels": int(ang.size)}
+
+
+def heat(angle: np.ndarray, scale: float) -> np.ndarray:
+    """A heat ramp (sRGB) for angles in degrees: black 0, red at scale / 2, yellow-white at scale."""
+    t = np.clip(angle / scale, 0, 1)[..., None]
+    c0, c1, c2 = np.array([0.0, 0.0, 0.0]), np.array([0.85, 0.1, 0.05]), np.array([1.0, 0.95, 0.6])
+    return np.where(t < 0.5, c0 + (c1 - c0) * (t / 0.5), c1 + (c2 - c1) * ((t - 0.5) / 0.5)).astype(np.float32)
+
+
+def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: RenderOptions) -> tuple[np.ndarray, dict]:
+    """Four panels from one camera: high, low without maps, low with its maps, and a heat map of
+    the angle between the high's and the mapped low's shading normals. Returns (image
+    (2H, 2W, 3) sRGB, stats for the baked maps and, under "flat", for a flat map)."""
+    fh = render(high, camera, Maps(), options)
+    ff = render(low, camera, Maps(color=maps.color), options)
+    fm = render(low, camera, maps, options)
+    both = fh.mask & fm.mask
+    stats = angle_stats(fh.normal, fm.normal, both)
+    stats["flat"] = angle_stats(fh.normal, ff.normal, fh.mask & ff.mask)
+    x = fh.normal.astype(np.float64)
+    y = fm.normal.astype(np.float64)
+    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(x, y), axis=2), np.sum(x * y, axis=2)))
+    scale = max(5.0, float(np.ceil(stats["flat"]["angle_deg"]["p99"])))
+    stats["heat_scale_deg"] = scale
+    hm = np.where(both[..., None], heat(ang, scale), np.asarray(options.background, np.float32))
+    hm_up = np.repeat(np.repeat(hm, 1, axis=0), 1, axis=1)
+    top = np.concatenate([fh.image, ff.image], axis=1)
+    bottom = np.concatenate([fm.image, hm_up], axis=1)
+    return np.concatenate([top, bottom], axis=0), stats

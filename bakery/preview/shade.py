@@ -1,0 +1,176 @@
+"""Shading for the preview: texture lookups with a mip level per pixel, normal maps decoded with
+the per-pixel MikkTSpace frame, bump maps (Blinn), Phong lighting, cube-map reflections."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..sampling import sample_bilinear, sample_nearest, sample_trilinear
+
+
+@dataclasses.dataclass(frozen=True)
+class Light:
+    """A point light: position (3,) world, intensity (irradiance 1 at distance 1 is 1)."""
+
+    position: tuple
+    intensity: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """Phong: I = Ia ka C + sum_j Ij / s_j^2 [kd C (n.l) + ks (v.r)^shininess] (C: colour map or albedo)."""
+
+    ambient: float = 0.15
+    diffuse: float = 0.85
+    specular: float = 0.25
+    shininess: float = 32.0
+    albedo: tuple = (0.8, 0.8, 0.8)
+    reflect: float = 0.0  # weight of the environment reflection
+
+
+class MappedTexture:
+    """A map and its mip chain, sampled nearest, bilinear or trilinear (levels from the UV footprint)."""
+
+    def __init__(self, levels: list[np.ndarray], mode: str = "trilinear"):
+        self.levels = [np.asarray(lv, dtype=np.float32) for lv in levels]
+        self.mode = mode
+        self.height, self.width = self.levels[0].shape[:2]
+
+    def sample(self, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
+        if self.mode == "nearest":
+            return sample_nearest(self.levels[0], uv)
+        if self.mode == "bilinear":
+            return sample_bilinear(self.levels[0], uv)
+        return sample_trilinear(self.levels, uv, lod)
+
+
+def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int) -> np.ndarray:
+    """Mip level per pixel: d = log2(texels per pixel), from screen-space UV differences.
+
+    uv_img : (H, W, 2) UVs (any value where empty); face_img : (H, W) triangle or -1.
+    A neighbour on the same triangle is preferred (forward, else backward difference); where a
+    pixel has none, any drawn neighbour; where none at all, level 0.
+    """
+    H, W = face_img.shape
+    scale = np.array([tex_w, tex_h], dtype=np.float64)
+
+    def diff(axis):
+        f = face_img
+        fwd = np.roll(uv_img, -1, axis=axis) - uv_img
+        bwd = uv_img - np.roll(uv_img, 1, axis=axis)
+        ff = np.roll(f, -1, axis=axis)
+        fb = np.roll(f, 1, axis=axis)
+        idx = np.arange(H if axis == 0 else W)
+        edge_f = (idx == (H if axis == 0 else W) - 1)
+        edge_b = idx == 0
+        if axis == 0:
+            edge_f, edge_b = edge_f[:, None], edge_b[:, None]
+        else:
+            edge_f, edge_b = edge_f[None, :], edge_b[None, :]
+        ok_f = (ff >= 0) & ~edge_f
+        ok_b = (fb >= 0) & ~edge_b
+        same_f = ok_f & (ff == f)
+        same_b = ok_b & (fb == f)
+        d = np.where(same_f[..., None], fwd, np.where(same_b[..., None], bwd,
+                     np.where(ok_f[..., None], fwd, np.where(ok_b[..., None], bwd, 0.0))))
+        return np.linalg.norm(d * scale, axis=-1)
+
+    rho = np.maximum(diff(0), diff(1))
+    with np.errstate(divide="ignore"):
+        lod = np.where(rho > 1.0, np.log2(np.maximum(rho, 1.0)), 0.0)
+    return np.where(face_img >= 0, lod, 0.0)
+
+
+def decode_normal_map(c: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """n = normalize(c.x T + c.y B + c.z N), B = sign cross(N, T), N and T interpolated, unnormalized."""
+    from ..bake import decode
+
+    return decode(c, N, T, sign)
+
+
+def bump_normal(n: np.ndarray, Pu: np.ndarray, Pv: np.ndarray, hu: np.ndarray, hv: np.ndarray) -> np.ndarray:
+    """Blinn's perturbed normal: n' ~ n + (hu (n x Pv) + hv (Pu x n)) / |Pu x Pv|.
+
+    n (k, 3) unit; Pu, Pv (k, 3) surface derivatives dP/du, dP/dv; hu, hv (k,) height
+    derivatives in mesh units per UV unit."""
+    area = np.linalg.norm(np.cross(Pu, Pv), axis=1)
+    area = np.where(area > 0, area, 1.0)
+    p = n + (hu[:, None] * np.cross(n, Pv) + hv[:, None] * np.cross(Pu, n)) / area[:, None]
+    return p / np.linalg.norm(p, axis=1, keepdims=True)
+
+
+def phong(P, n, eye, color, lights, mat: Material) -> np.ndarray:
+    """Linear RGB (k, 3) of Phong lighting with distance attenuation (n already faces the viewer's side)."""
+    v = eye[None, :] - P
+    v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
+    out = mat.ambient * color
+    for light in lights:
+        L = np.asarray(light.position, dtype=np.float64)[None, :] - P
+        s2 = np.maximum(np.einsum("ij,ij->i", L, L), 1e-300)
+        L /= np.sqrt(s2)[:, None]
+        ndl = np.maximum(np.einsum("ij,ij->i", n, L), 0.0)
+        r = 2 * ndl[:, None] * n - L
+        spec = np.where(ndl > 0, np.maximum(np.einsum("ij,ij->i", v, r), 0.0) ** mat.shininess, 0.0)
+        out = out + (light.intensity / s2)[:, None] * (mat.diffuse * color * ndl[:, None] + mat.specular * spec[:, None])
+    return out
+
+
+# -- environment ---------------------------------------------------------------------------
+
+# face order +X, -X, +Y, -Y, +Z, -Z (OpenGL); for each: (major axis, sc axis and sign, tc axis and sign)
+_FACES = [(0, 1, (2, -1), (1, -1)), (0, -1, (2, 1), (1, -1)), (1, 1, (0, 1), (2, 1)), (1, -1, (0, 1), (2, -1)),
+          (2, 1, (0, 1), (1, -1)), (2, -1, (0, -1), (1, -1))]
+
+
+def cube_lookup(faces: list[np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Colour of directions d (k, 3) from a cube map (6 images, OpenGL face order and layout).
+
+    The face is the one of d's largest component; the other two components, divided by it,
+    locate the texel (the lecture's construction)."""
+    ad = np.abs(d)
+    major = np.argmax(ad, axis=1)
+    positive = d[np.arange(len(d)), major] > 0
+    face = major * 2 + (~positive)
+    out = np.zeros((len(d), faces[0].shape[2]))
+    for f, (ax, sgn, (sa, ss), (ta, ts)) in enumerate(_FACES):
+        sel = face == f
+        if not sel.any():
+            continue
+        m = ad[sel, ax]
+        sc = ss * d[sel, sa] / m
+        tc = ts * d[sel, ta] / m
+        # s right, t down the face image; as UV with v up: (s, 1 - t)
+        uv = np.stack([(sc + 1) / 2, 1 - (tc + 1) / 2], axis=1)
+        img = faces[f]
+        h, w = img.shape[:2]
+        # clamp rather than wrap at the face's edges
+        uv = np.clip(uv, 0.5 / w, 1 - 0.5 / w)
+        out[sel] = sample_bilinear(img, uv)
+    return out
+
+
+def sky(d: np.ndarray, up_axis: int = 1) -> np.ndarray:
+    """A procedural sky, linear RGB: blue gradient above, a dark sharp horizon line, ground below."""
+    y = d[:, up_axis] / np.linalg.norm(d, axis=1)
+    zenith, horizon, ground = np.array([0.10, 0.25, 0.65]), np.array([0.75, 0.85, 0.95]), np.array([0.20, 0.16, 0.12])
+    t = np.clip(y, 0, 1)[:, None] ** 0.5
+    c = np.where((y >= 0)[:, None], horizon * (1 - t) + zenith * t, ground * (0.6 + 0.4 * np.clip(-y, 0, 1))[:, None])
+    line = np.abs(y) < 0.01
+    c[line] = 0.02
+    return c
+
+
+def sky_cube(size: int = 256, up_axis: int = 1) -> list[np.ndarray]:
+    """The procedural sky as six cube faces (size x size), so it is looked up like any cube map."""
+    s = (np.arange(size) + 0.5) / size * 2 - 1
+    S, Tt = np.meshgrid(s, s)  # S right, T down
+    faces = []
+    for ax, sgn, (sa, ss), (ta, ts) in _FACES:
+        d = np.zeros((size, size, 3))
+        d[..., ax] = sgn
+        d[..., sa] = ss * S
+        d[..., ta] = ts * Tt
+        faces.append(sky(d.reshape(-1, 3), up_axis).reshape(size, size, 3).astype(np.float32))
+    return faces

@@ -1,0 +1,256 @@
+"""The preview rasterizer with known answers, and the Khronos tangent-space test models."""
+
+import dataclasses
+import json
+import os
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from bakery.conventions import Convention, decode_normal
+from bakery.imageio import read_image
+from bakery.mesh import Mesh, file_texture, load_mesh, save_obj, weld_positions
+from bakery.preview.camera import Camera
+from bakery.preview.raster import rasterize
+from bakery.preview.render import Maps, RenderOptions, render
+from cli.main import cli
+from conftest import DATA
+
+
+def quad(z0=0.0, z1=0.0, size=1.0, uv=True):
+    v = np.array([[-size, -size, z0], [size, -size, z0], [size, size, z1], [-size, size, z1]], float)
+    return Mesh(vertices=v, faces=np.array([[0, 1, 2], [0, 2, 3]]), normals=np.tile([0.0, 0, 1], (4, 1)),
+                uv=np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) if uv else None)
+
+
+def pixel_ray(cam, W, H, px, py):
+    """World ray (origin, unit direction) through pixel centres (px, py)."""
+    V = cam.view()
+    t = np.tan(np.radians(cam.fov) / 2)
+    x = ((px + 0.5) / W * 2 - 1) * t * W / H
+    y = (1 - (py + 0.5) / H * 2) * t
+    d_cam = np.stack([x, y, -np.ones_like(x)], -1)
+    R = V[:3, :3]
+    d = d_cam @ R  # camera -> world (R orthonormal)
+    return np.asarray(cam.eye, float), d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def test_perspective_correct_interpolation_on_a_slanted_quad():
+    """The UV at a pixel is the UV of the point the pixel's ray hits, not the screen-affine guess."""
+    m = quad(z0=-1.5, z1=1.5)  # tilted strongly in depth
+    cam = Camera(eye=(0.0, 0.0, 4.0), target=(0, 0, 0), fov=60)
+    W = H = 96
+    fr = render(m, cam, Maps(), RenderOptions(width=W, height=H, lit=False))
+    py, px = np.nonzero(fr.mask)
+    o, d = pixel_ray(cam, W, H, px.astype(float), py.astype(float))
+    # the quad's plane through (-1,-1,-1.5), (1,-1,-1.5), (1,1,1.5): n = (0, -3, 2)
+    n = np.array([0.0, -3.0, 2.0])
+    p0 = np.array([-1.0, -1.0, -1.5])
+    t = ((p0 - o) @ n) / (d @ n)
+    hit = o + t[:, None] * d
+    uv_true = np.stack([(hit[:, 0] + 1) / 2, (hit[:, 1] + 1) / 2], axis=1)
+    err = np.abs(fr.uv[py, px] - uv_true).max()
+    assert err < 1e-4
+    # an affine (screen-space) interpolation would put the texels elsewhere: screen barycentrics
+    # are the perspective-correct ones times w, renormalized
+    mvp = cam.projection(1.0, 0.5, 10) @ cam.view()
+    frag = rasterize(m.vertices, m.faces, mvp, W, H)
+    on = frag.mask
+    w = (np.c_[m.vertices, np.ones(4)] @ mvp.T)[:, 3][m.faces[frag.face[on]]]
+    b_screen = frag.bary[on] * w
+    b_screen /= b_screen.sum(axis=1, keepdims=True)
+    uv_affine = np.einsum("nk,nkj->nj", b_screen, m.uv[m.faces[frag.face[on]]])
+    uv_persp = np.einsum("nk,nkj->nj", frag.bary[on], m.uv[m.faces[frag.face[on]]])
+    assert np.abs(uv_persp - fr.uv.reshape(-1, 2)[on]).max() < 1e-6
+    assert np.abs(uv_affine - uv_persp).max() > 0.05
+
+
+def test_z_buffer_keeps_the_nearest_surface_whatever_the_order():
+    near, far = quad(0.5, 0.5, 0.6), quad(-0.5, -0.5, 1.0)
+    for first, second in [(near, far), (far, near)]:
+        v = np.vstack([first.vertices, second.vertices])
+        f = np.vstack([first.faces, second.faces + 4])
+        frag = rasterize(v, f, (lambda c: c.projection(1, 0.5, 20) @ c.view())(Camera(eye=(0, 0, 5.0), target=(0, 0, 0))),
+                         64, 64)
+        near_ids = {0, 1} if first is near else {2, 3}
+        centre = frag.face.reshape(64, 64)[32, 32]
+        assert centre in near_ids
+        assert np.isfinite(frag.depth[frag.mask]).all()
+
+
+def test_near_plane_clipping_keeps_what_is_in_front():
+    m = quad(size=50.0)
+    cam = Camera(eye=(0.0, -3.0, 0.5), target=(0.0, 10.0, 0.0), fov=60, near=0.1, far=100)
+    fr = render(m, cam, Maps(), RenderOptions(width=64, height=48, lit=False))
+    assert fr.mask[-1].all() and not fr.mask[0].any()  # floor below the horizon only
+
+
+def test_flat_normal_map_renders_like_no_map():
+    m = quad(0.0, 0.6)
+    cam = Camera(eye=(0.5, 0.3, 3.0), target=(0, 0, 0))
+    flat = np.zeros((16, 16, 3), np.float32)
+    flat[..., 2] = 1.0
+    a = render(m, cam, Maps(), RenderOptions(width=80, height=60))
+    b = render(m, cam, Maps(normal=flat), RenderOptions(width=80, height=60))
+    assert np.abs(a.image - b.image).max() < 1e-5
+    assert np.abs(a.normal - b.normal).max() < 1e-5
+
+
+def test_trilinear_picks_the_level_the_footprint_predicts():
+    """A plane seen at a grazing angle: the mip level is log2 of the texels per pixel."""
+    m = quad(size=4.0)
+    m = dataclasses.replace(m, uv=m.uv * 4)  # 4 repeats: 16 world units per ... texture tile
+    cam = Camera(eye=(0.0, -6.0, 1.0), target=(0.0, 4.0, 0.0), fov=50)
+    W, H, T = 128, 96, 256
+    tex = np.random.default_rng(0).random((T, T, 3)).astype(np.float32)
+    fr = render(m, cam, Maps(color=tex), RenderOptions(width=W, height=H, lit=False))
+    py, px = np.nonzero(fr.mask[1:-1, 1:-1])
+    py, px = py + 1, px + 1
+
+    def uv_at(x, y):
+        o, d = pixel_ray(cam, W, H, x, y)
+        t = -o[2] / d[..., 2]
+        hit = o + t[..., None] * d
+        return (hit[..., :2] + 4) / 8 * 4
+
+    base = uv_at(px.astype(float), py.astype(float))
+    rho = np.maximum(np.linalg.norm((uv_at(px + 1.0, py.astype(float)) - base) * T, axis=-1),
+                     np.linalg.norm((uv_at(px.astype(float), py + 1.0) - base) * T, axis=-1))
+    expected = np.log2(np.maximum(rho, 1.0))
+    got = fr.mip_level[py, px]
+    assert expected.max() > 3  # the far end really is minified
+    assert np.median(np.abs(got - expected)) < 0.05
+
+
+def test_supersampling_reduces_edge_aliasing():
+    m = Mesh(vertices=np.array([[-1, -0.8, 0], [0.9, -0.6, 0], [-0.3, 0.95, 0]], float), faces=np.array([[0, 1, 2]]),
+             normals=np.tile([0.0, 0, 1], (3, 1)))
+    cam = Camera(eye=(0, 0, 3.2), target=(0, 0, 0))
+    opts = dict(width=64, height=64, lit=False, background=(0.0, 0.0, 0.0), material=None)
+
+    def img(k):
+        o = RenderOptions(width=64, height=64, supersample=k, lit=False, background=(0.0, 0.0, 0.0))
+        return render(m, cam, Maps(), o).image[..., 0].astype(np.float64)
+
+    ref = img(8)
+    e1 = np.abs(img(1) - ref).mean()
+    e4 = np.abs(img(4) - ref).mean()
+    assert e4 < 0.5 * e1
+
+
+def _parts(m):
+    _, w = weld_positions(m.vertices)
+    fw = w[m.faces]
+    n = w.max() + 1
+    a = np.concatenate([fw[:, 0], fw[:, 1]])
+    b = np.concatenate([fw[:, 1], fw[:, 2]])
+    _, lab = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
+    fl = lab[fw[:, 0]]
+    out = []
+    for p in np.unique(fl):
+        vv = m.vertices[m.faces[fl == p]].reshape(-1, 3)
+        out.append(((vv.min(0) + vv.max(0)) / 2, vv.max(0) - vv.min(0)))
+    return out
+
+
+def khronos_errors(name, convention=Convention.GL, ignore_sign=False, res=768):
+    """Mean angle (degrees), per normal-mapped tile, between its rendered normals and those of
+    the reference dome of its row, at the same offsets from their centres."""
+    path = os.path.join(DATA, f"{name}.glb")
+    m = load_mesh(path)
+    if ignore_sign:
+        t = m.tangents.copy()
+        t[:, 3] = 1.0
+        m = dataclasses.replace(m, tangents=t)
+    v = decode_normal(file_texture(path, "normalTexture"), convention)
+    v /= np.linalg.norm(v, axis=2, keepdims=True)
+    lo, hi = m.bounds()
+    c = (lo + hi) / 2
+    half = max(hi[0] - lo[0], hi[1] - lo[1]) / 2 * 1.05
+    dist = 200.0  # nearly orthographic: the same offset lands on the same pixel offset
+    cam = Camera(eye=(c[0], c[1], dist), target=(c[0], c[1], 0), fov=2 * np.degrees(np.arctan(half / dist)))
+    fr = render(m, cam, Maps(normal=v), RenderOptions(width=res, height=res, lit=False))
+    P = cam.projection(1.0, dist - 5, dist + 5) @ cam.view()
+
+    def pix(pts):
+        h = np.c_[pts, np.ones(len(pts))] @ P.T
+        ndc = h[:, :3] / h[:, 3:]
+        return np.c_[(ndc[:, 0] + 1) / 2 * res, (1 - ndc[:, 1]) / 2 * res].astype(int)
+
+    parts = _parts(m)
+    domes = [p for p in parts if p[1][2] > 0.01 and abs(p[1][0] - 0.3) < 0.02]
+    tiles = [p for p in parts if p[1][2] < 1e-3 and abs(p[1][0] - 0.3) < 0.02 and abs(p[1][1] - 0.3) < 0.02]
+    g = np.linspace(-0.1, 0.1, 15)
+    off = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    off = off[np.hypot(off[:, 0], off[:, 1]) < 0.11]
+    errs = []
+    for tc, _ in tiles:
+        dc, dext = min((d for d in domes if abs(d[0][1] - tc[1]) < 0.05), key=lambda d: abs(d[0][0] - tc[0]))
+        pd = pix(np.c_[dc[0] + off[:, 0], dc[1] + off[:, 1], np.full(len(off), dc[2] + dext[2] / 2)])
+        pt = pix(np.c_[tc[0] + off[:, 0], tc[1] + off[:, 1], np.zeros(len(off))])
+        nd = fr.normal[pd[:, 1], pd[:, 0]].astype(float)
+        nt = fr.normal[pt[:, 1], pt[:, 0]].astype(float)
+        cosang = (nd * nt).sum(1) / np.linalg.norm(nd, axis=1) / np.linalg.norm(nt, axis=1)
+        errs.append(np.degrees(np.arccos(np.clip(cosang, -1, 1))).mean())
+    return np.array(errs), len(domes), len(tiles)
+
+
+def test_normal_tangent_test_tiles_shade_like_the_domes():
+    """NormalTangentTest has no TANGENT: bakery's MikkTSpace frames decode its map right."""
+    err, domes, tiles = khronos_errors("NormalTangentTest")
+    assert domes == 15 and tiles == 15
+    assert err.max() < 3.0, err
+    wrong, _, _ = khronos_errors("NormalTangentTest", convention=Convention.DX)
+    assert wrong.min() > 10.0
+
+
+def test_normal_tangent_mirror_test_uses_the_file_tangents():
+    m = load_mesh(os.path.join(DATA, "NormalTangentMirrorTest.glb"))
+    assert m.tangents is not None and (m.tangents[:, 3] < 0).any()
+    err, domes, tiles = khronos_errors("NormalTangentMirrorTest")
+    assert tiles == 30 and err.max() < 3.0, err
+    flipped, _, _ = khronos_errors("NormalTangentMirrorTest", convention=Convention.DX)
+    assert flipped.min() > 10.0
+    unsigned, _, _ = khronos_errors("NormalTangentMirrorTest", ignore_sign=True)
+    assert unsigned.max() > 10.0  # the mirrored tiles go wrong when the sign is ignored
+
+
+def test_preview_cli_image_aov_compare_and_turntable(tmp_path):
+    low = tmp_path / "low.obj"
+    save_obj(low, quad(0.0, 0.3))
+    r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "p.png"), "--size", "64x48", "-q"])
+    assert r.exit_code == 0, r.output
+    img, _ = read_image(tmp_path / "p.png")
+    assert img.shape == (48, 64, 3)
+    r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "n.exr"), "--size", "64x48", "--aov", "normal"])
+    assert r.exit_code == 0, r.output
+    aov, attrs = read_image(tmp_path / "n.exr")
+    assert aov.shape == (48, 64, 4) and attrs["bakery:aov"] == "normal"
+    hitp = aov[..., 3] > 0
+    assert np.allclose(np.linalg.norm(aov[hitp][:, :3], axis=1), 1, atol=1e-4)
+    r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "bad.png"), "--aov", "normal"])
+    assert r.exit_code == 2
+    r = CliRunner().invoke(cli, ["preview", str(low), "--high", str(low), "--compare", "-o", str(tmp_path / "c.png"),
+                                 "--size", "64x48"])
+    assert r.exit_code == 0, r.output
+    stats = json.loads((tmp_path / "c.json").read_text())
+    assert stats["angle_deg"]["max"] < 1e-3 and stats["pixels"] > 0 and "flat" in stats
+    sheet, _ = read_image(tmp_path / "c.png")
+    assert sheet.shape == (96, 128, 3)
+    r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "t.png"), "--size", "32x32", "--turntable", "4"])
+    assert r.exit_code == 0 and all((tmp_path / f"t_{i:03d}.png").exists() for i in range(4))
+    again = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "p.png")])
+    assert again.exit_code == 1 and "--overwrite" in again.stderr
+
+
+def test_renders_are_reproducible_to_the_byte(tmp_path):
+    low = tmp_path / "low.obj"
+    save_obj(low, quad(0.0, 0.3))
+    for name in ("a.png", "b.png"):
+        r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / name), "--size", "64x48", "--env", "sky",
+                                     "--supersample", "2", "-q"])
+        assert r.exit_code == 0
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
