@@ -96,6 +96,7 @@ class BakeOptions:
     mip_mode : filter the levels, or rebake them by ray casting.
     mip_container : one file per level, or one mipmapped EXR per map.
     normal_variance : keep each normal-map level's lost length (|mean n|) in the alpha channel.
+    preview : also render preview.png (the compare sheet) and preview.json (its statistics).
     """
 
     width: int = 1024
@@ -118,6 +119,7 @@ class BakeOptions:
     mip_mode: str = "filter"
     mip_container: str = "files"
     normal_variance: bool = False
+    preview: bool = False
 
     def __post_init__(self):
         if self.color_source is None:

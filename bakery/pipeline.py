@@ -103,6 +103,9 @@ def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -
             else:
                 for lvl in range(1, n):
                     out[f"{name}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
+    if options.preview:
+        out["preview"] = os.path.join(outdir, "preview.png")
+        out["preview_json"] = os.path.join(outdir, "preview.json")
     if with_low:
         out["low_glb"] = os.path.join(outdir, "low.glb")
         out["low_obj"] = os.path.join(outdir, "low.obj")
@@ -559,7 +562,8 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_lo
     return paths
 
 
-def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: _Timer) -> None:
+def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: _Timer,
+                 high: Mesh | None = None) -> None:
     """Write maps and the report; every file atomically."""
     os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
     jobs = []
@@ -603,6 +607,9 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
     if "low_glb" in paths:
         with timer.stage("write"):
             _write_low(result, paths, options)
+    if "preview" in paths:
+        with timer.stage("preview"):
+            _write_preview(result, paths, high)
     result.report["timings"] = dict(timer.t)
     result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
     write_json(paths["report"], result.report)
@@ -697,6 +704,21 @@ def _encode_level(name: str, kind, level, options: BakeOptions, result: BakeResu
     return data[:, :, 0] if data.shape[2] == 1 else data
 
 
+def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> None:
+    """The compare sheet of the bake: high, low, low with its maps, heat map; and its statistics."""
+    from .mips import linear_to_srgb
+    from .preview.camera import orbit
+    from .preview.render import Maps, RenderOptions, compare_sheet
+
+    low = result.low
+    cam = orbit(low.vertices[np.unique(low.faces)], 30.0, 20.0)
+    maps = Maps(normal=result.normal, color=None if result.color is None else linear_to_srgb(result.color))
+    sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2))
+    write_image(paths["preview"], sheet, bits=8, linear=False, dither=True)
+    write_json(paths["preview_json"], stats)
+    result.report["preview"] = stats
+
+
 def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
     """low.glb (TANGENT and the normal map embedded) and low.obj + low.mtl."""
     import tempfile
@@ -787,6 +809,6 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
             result.report["warnings"].append(f"{uv_report['overlapping_texels']} texels are covered by more than one triangle")
         result.report["settings"]["low"] = low_options.to_dict() if low_path is None else {"uv": low_options.uv}
     progress("write", 0, 1)
-    write_result(result, paths, options, timer)
+    write_result(result, paths, options, timer, high=high)
     progress("write", 1, 1)
     return result.report

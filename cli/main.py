@@ -59,7 +59,7 @@ def cli(verbose: bool) -> None:
 
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
-                  mip_container="files", normal_variance=False):
+                  mip_container="files", normal_variance=False, preview=False):
     from bakery.config import BakeOptions, ColorSource, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -71,7 +71,7 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         supersample=supersample, padding=padding, format=Format(fmt), convention=Convention(convention),
         color_source=ColorSource(color_source), color_frequency=color_frequency, color_amplitude=color_amplitude,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
-        normal_variance=normal_variance,
+        normal_variance=normal_variance, preview=preview,
     )
 
 
@@ -109,6 +109,7 @@ def bake_options(f):
                      show_default=True, help="Mips as one file per level, or one mipmapped EXR per map."),
         click.option("--normal-variance", is_flag=True,
                      help="Keep each normal mip level's lost length |mean n| (Toksvig) in the alpha channel."),
+        click.option("--preview", is_flag=True, help="Also render preview.png: high, low, low with maps, heat map."),
         click.option("--overwrite", is_flag=True, help="Replace existing output files."),
         click.option("--quiet", "-q", is_flag=True, help="No progress bars or summary."),
         click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout."),
@@ -187,9 +188,11 @@ def demo(outdir, **kw):
         high, low = write_demo_scene(os.path.join(outdir, "scene"), overwrite=kw["overwrite"])
     except (BakeryError, Exception) as exc:  # noqa: B014
         _fail(exc, _Ctx.verbose)
+    kw["preview"] = True  # the demo always shows its compare sheet
     _run_bake(high, low, outdir, **kw)
     if not kw["quiet"] and not kw["as_json"]:
-        click.echo(f"scene: {high} (high), {low} (low); maps and report.json in {outdir}", err=True)
+        click.echo(f"scene: {high} (high), {low} (low); maps, report.json and preview.png (high | low / "
+                   f"low with its maps | normal-angle heat map) in {outdir}", err=True)
 
 
 def _simple_run(fn, quiet_ok=True):

@@ -12,7 +12,7 @@ from ..errors import InputError, OptionError, OutputError
 from ..imageio import read_image, write_image
 from ..mesh import Mesh, load_mesh
 from .camera import Camera, orbit
-from .render import Maps, RenderOptions, compare_sheet, render
+from .render import Maps, RenderOptions, compare_sheet, prepare, render
 
 AOVS = ("normal", "depth", "uv", "mip-level")
 
@@ -89,8 +89,9 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
                       fov=camera_args.get("fov", 35.0)) for i in range(turntable)]
         paths = [f"{stem}_{i:03d}{ext}" for i in range(turntable)]
     _refuse(paths, overwrite)
+    prep = prepare(mesh, maps, options.filter)  # once for every frame
     for cam, path in zip(cams, paths):
-        frame = render(mesh, cam, maps, options)
+        frame = render(prep, cam, options=options)
         if aov is None:
             write_image(path, frame.image, bits=8, linear=False, dither=True)
         else:

@@ -86,9 +86,61 @@ def _frames(mesh: Mesh):
     return fr.tangent, fr.sign
 
 
-def render(mesh: Mesh, camera: Camera, maps: Maps = Maps(), options: RenderOptions = RenderOptions()) -> Frame:
-    """Render one frame of a mesh (with normals; UVs when it has maps)."""
+@dataclasses.dataclass
+class Prepared:
+    """What does not change from frame to frame: the mesh with normals, its face normals, the
+    tangent frames a normal map needs, each map's mip chain, the surface derivatives for bump."""
+
+    mesh: Mesh
+    face_normals: np.ndarray
+    maps: Maps
+    filter: str
+    tangent: np.ndarray | None = None
+    sign: np.ndarray | None = None
+    corners: np.ndarray | None = None  # (F, 3, k) P | N | UV | T | sign, interpolated in one pass
+    normal_tex: MappedTexture | None = None
+    bump_tex: MappedTexture | None = None
+    color_tex: MappedTexture | None = None
+    derivatives: tuple | None = None
+
+
+def prepare(mesh: Mesh, maps: Maps = Maps(), filter: str = "trilinear") -> Prepared:
+    """Per-scene work, done once for any number of frames."""
     mesh, _ = with_normals(mesh)
+    fn, _ = face_normals(mesh.vertices, mesh.faces)
+    p = Prepared(mesh=mesh, face_normals=fn, maps=maps, filter=filter)
+    if mesh.uv is None:
+        return p
+    if maps.normal is not None:
+        p.normal_tex = MappedTexture([lv.data for lv in build_chain(maps.normal, None, MipKind.NORMAL, padding=0)], filter)
+        p.tangent, p.sign = _frames(mesh)
+    if maps.bump is not None:
+        h = maps.bump.astype(np.float64)[:, :, None]
+        p.bump_tex = MappedTexture([lv.data for lv in build_chain(h, None, MipKind.HEIGHT, padding=0)], filter)
+        p.derivatives = _surface_derivatives(mesh)
+    if maps.color is not None:
+        # linear light, averaged arithmetically
+        lin = srgb_to_linear(maps.color)
+        p.color_tex = MappedTexture([lv.data for lv in build_chain(lin, None, MipKind.HEIGHT, padding=0)], filter)
+    return p
+
+
+def _corners(p: Prepared) -> np.ndarray:
+    """Every per-corner attribute side by side, so one interpolation serves them all."""
+    if p.corners is None:
+        m = p.mesh
+        parts = [m.vertices[m.faces], m.normals[m.faces]]
+        parts.append(m.uv[m.faces] if m.uv is not None else np.zeros((m.n_faces, 3, 2)))
+        if p.tangent is not None:
+            parts += [p.tangent, p.sign[:, :, None]]
+        p.corners = np.ascontiguousarray(np.concatenate(parts, axis=2))
+    return p.corners
+
+
+def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: RenderOptions = RenderOptions()) -> Frame:
+    """Render one frame of a mesh (with normals; UVs when it has maps), or of a prepared scene."""
+    prep = mesh if isinstance(mesh, Prepared) else prepare(mesh, maps, options.filter)
+    mesh, maps = prep.mesh, prep.maps
     K = options.supersample
     W, H = options.width * K, options.height * K
     lo, hi = mesh.bounds()
@@ -101,13 +153,13 @@ def render(mesh: Mesh, camera: Camera, maps: Maps = Maps(), options: RenderOptio
     frag = rasterize(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
     on = np.flatnonzero(frag.mask)
     f, b = frag.face[on], frag.bary[on]
-    P = interpolate(mesh.vertices[mesh.faces], f, b)
-    Nraw = interpolate(mesh.normals[mesh.faces], f, b)
+    attrs = interpolate(_corners(prep), f, b)  # (n, 8 or 12): P, N, UV (, T, sign)
+    P, Nraw = attrs[:, 0:3], attrs[:, 3:6]
     nl = np.linalg.norm(Nraw, axis=1)
-    fn, _ = face_normals(mesh.vertices, mesh.faces)
+    fn = prep.face_normals
     n = np.where((nl > 1e-12)[:, None], Nraw / np.where(nl > 1e-12, nl, 1.0)[:, None], fn[f])
     has_uv = mesh.uv is not None
-    uv = interpolate(mesh.uv[mesh.faces], f, b) if has_uv else np.zeros((len(on), 2))
+    uv = attrs[:, 6:8]
     uv_img = np.zeros((H * W, 2))
     uv_img[on] = uv
     face_img = frag.face.reshape(H, W)
@@ -120,31 +172,25 @@ def render(mesh: Mesh, camera: Camera, maps: Maps = Maps(), options: RenderOptio
         return lod_cache[key]
 
     mip_level = np.zeros(len(on))
-    if has_uv and (maps.normal is not None or maps.bump is not None or maps.color is not None):
-        ref = maps.color if maps.color is not None else (maps.normal if maps.normal is not None else maps.bump)
-        mip_level = lod_from_uv(uv_img.reshape(H, W, 2), face_img, ref.shape[0], ref.shape[1]).reshape(-1)[on]
-    if has_uv and maps.normal is not None:
-        tex = MappedTexture([lv.data for lv in build_chain(maps.normal, None, MipKind.NORMAL, padding=0)], options.filter)
-        c = tex.sample(uv, lod_for(tex))
-        T, s = _frames(mesh)
-        Tp = interpolate(T, f, b)
-        sp = np.where(interpolate(s[:, :, None], f, b)[:, 0] >= 0, 1.0, -1.0)
+    ref = prep.color_tex or prep.normal_tex or prep.bump_tex
+    if ref is not None:
+        mip_level = lod_for(ref)
+    if prep.normal_tex is not None:
+        c = prep.normal_tex.sample(uv, lod_for(prep.normal_tex))
+        Tp = attrs[:, 8:11]
+        sp = np.where(attrs[:, 11] >= 0, 1.0, -1.0)
         n = decode_normal_map(c, Nraw, Tp, sp)
-    if has_uv and maps.bump is not None:
-        h = maps.bump.astype(np.float64)
-        tex = MappedTexture([lv.data for lv in build_chain(h[:, :, None], None, MipKind.HEIGHT, padding=0)],
-                            options.filter)
+    if prep.bump_tex is not None:
+        tex = prep.bump_tex
         lod = lod_for(tex)
         du = np.array([1.0 / tex.width, 0.0])
         dv = np.array([0.0, 1.0 / tex.height])
         hu = (tex.sample(uv + du, lod) - tex.sample(uv - du, lod))[:, 0] / (2 * du[0])
         hv = (tex.sample(uv + dv, lod) - tex.sample(uv - dv, lod))[:, 0] / (2 * dv[1])
-        Pu, Pv = _surface_derivatives(mesh)
+        Pu, Pv = prep.derivatives
         n = bump_normal(n, Pu[f], Pv[f], hu, hv)
-    if has_uv and maps.color is not None:
-        tex = MappedTexture([lv.data for lv in build_chain(srgb_to_linear(maps.color), None, MipKind.HEIGHT, padding=0)],
-                            options.filter)  # already linear: averaged arithmetically
-        color = tex.sample(uv, lod_for(tex))
+    if prep.color_tex is not None:
+        color = prep.color_tex.sample(uv, lod_for(prep.color_tex))
     else:
         color = np.tile(np.asarray(srgb_to_linear(np.array(options.material.albedo))), (len(on), 1))
     # two-sided: a triangle seen from behind is shaded on the side the viewer sees
@@ -232,9 +278,9 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     """Four panels from one camera: high, low without maps, low with its maps, and a heat map of
     the angle between the high's and the mapped low's shading normals. Returns (image
     (2H, 2W, 3) sRGB, stats for the baked maps and, under "flat", for a flat map)."""
-    fh = render(high, camera, Maps(), options)
-    ff = render(low, camera, Maps(color=maps.color), options)
-    fm = render(low, camera, maps, options)
+    fh = render(prepare(high, Maps(), options.filter), camera, options=options)
+    ff = render(prepare(low, Maps(color=maps.color), options.filter), camera, options=options)
+    fm = render(prepare(low, maps, options.filter), camera, options=options)
     both = fh.mask & fm.mask
     stats = angle_stats(fh.normal, fm.normal, both)
     stats["flat"] = angle_stats(fh.normal, ff.normal, fh.mask & ff.mask)

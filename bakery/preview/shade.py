@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 
-from ..sampling import sample_bilinear, sample_nearest, sample_trilinear
+from ..sampling import MipAtlas, sample_bilinear, sample_nearest, sample_trilinear
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,13 +37,14 @@ class MappedTexture:
         self.levels = [np.asarray(lv, dtype=np.float32) for lv in levels]
         self.mode = mode
         self.height, self.width = self.levels[0].shape[:2]
+        self.atlas = MipAtlas(self.levels) if mode == "trilinear" else None
 
     def sample(self, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
         if self.mode == "nearest":
             return sample_nearest(self.levels[0], uv)
         if self.mode == "bilinear":
             return sample_bilinear(self.levels[0], uv)
-        return sample_trilinear(self.levels, uv, lod)
+        return sample_trilinear(self.atlas, uv, lod)
 
 
 def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int) -> np.ndarray:
@@ -53,34 +54,38 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     A neighbour on the same triangle is preferred (forward, else backward difference); where a
     pixel has none, any drawn neighbour; where none at all, level 0.
     """
-    H, W = face_img.shape
     scale = np.array([tex_w, tex_h], dtype=np.float64)
+    drawn = face_img >= 0
 
-    def diff(axis):
-        f = face_img
-        fwd = np.roll(uv_img, -1, axis=axis) - uv_img
-        bwd = uv_img - np.roll(uv_img, 1, axis=axis)
-        ff = np.roll(f, -1, axis=axis)
-        fb = np.roll(f, 1, axis=axis)
-        idx = np.arange(H if axis == 0 else W)
-        edge_f = (idx == (H if axis == 0 else W) - 1)
-        edge_b = idx == 0
-        if axis == 0:
-            edge_f, edge_b = edge_f[:, None], edge_b[:, None]
-        else:
-            edge_f, edge_b = edge_f[None, :], edge_b[None, :]
-        ok_f = (ff >= 0) & ~edge_f
-        ok_b = (fb >= 0) & ~edge_b
-        same_f = ok_f & (ff == f)
-        same_b = ok_b & (fb == f)
-        d = np.where(same_f[..., None], fwd, np.where(same_b[..., None], bwd,
-                     np.where(ok_f[..., None], fwd, np.where(ok_b[..., None], bwd, 0.0))))
-        return np.linalg.norm(d * scale, axis=-1)
+    def along(uv, f, d):
+        """Texel-space length of the UV step to the next pixel along axis 1 (rows as given)."""
+        n = f.shape[1]
+        step = np.zeros(uv.shape[:2])
+        if n < 2:
+            return step
+        fwd = np.linalg.norm((uv[:, 1:] - uv[:, :-1]) * scale, axis=-1)  # pixel j -> j+1, (H, n-1)
+        same = (f[:, 1:] == f[:, :-1]) & d[:, 1:] & d[:, :-1]
+        anyd = d[:, 1:] & d[:, :-1]
+        # forward for j < n-1, backward for j > 0: same triangle first, then any drawn neighbour
+        out = np.zeros(uv.shape[:2])
+        have = np.zeros(uv.shape[:2], bool)
+        for ok in (same, anyd):
+            fw = np.zeros_like(have)
+            fw[:, :-1] = ok
+            take = fw & ~have
+            out[:, :-1] = np.where(take[:, :-1], fwd, out[:, :-1])
+            have |= take
+            bw = np.zeros_like(have)
+            bw[:, 1:] = ok
+            take = bw & ~have
+            out[:, 1:] = np.where(take[:, 1:], fwd, out[:, 1:])
+            have |= take
+        return out
 
-    rho = np.maximum(diff(0), diff(1))
-    with np.errstate(divide="ignore"):
-        lod = np.where(rho > 1.0, np.log2(np.maximum(rho, 1.0)), 0.0)
-    return np.where(face_img >= 0, lod, 0.0)
+    rho = np.maximum(along(uv_img, face_img, drawn),
+                     along(uv_img.transpose(1, 0, 2), face_img.T, drawn.T).T)
+    lod = np.log2(np.maximum(rho, 1.0))
+    return np.where(drawn, lod, 0.0)
 
 
 def decode_normal_map(c: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> np.ndarray:

@@ -1,0 +1,61 @@
+#!/usr/bin/env python3
+"""Benchmark `bakery preview`'s rasterizer on one core; prints the README's table. Run by hand:
+
+    python samples/bench_preview.py
+
+A UV sphere (lat-long) with a 1024^2 normal map and a 1024^2 colour map, trilinear filtering,
+Phong with one light; time per frame at 1x and 2x2 (4 samples per pixel) supersampling, then
+how time grows with triangles (at 1024^2) and with pixels (at about 100k triangles).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+    from bakery.preview.camera import orbit
+    from bakery.preview.render import Maps, RenderOptions, prepare, render
+    from bakery.procedural import fbm
+    from bakery.scenes import uv_sphere
+
+    rng = np.random.default_rng(0)
+    n = np.zeros((1024, 1024, 3), np.float32)
+    g = fbm(np.c_[rng.random((1024 * 1024, 2)) * 8, np.zeros(1024 * 1024)], octaves=2).reshape(1024, 1024)
+    n[..., 0], n[..., 1] = 0.3 * np.cos(6 * g), 0.3 * np.sin(6 * g)
+    n[..., 2] = 1.0
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    color = rng.random((1024, 1024, 3)).astype(np.float32)
+    maps = Maps(normal=n, color=color)
+
+    def frame(lon, lat, w, h, k):
+        mesh = uv_sphere(lon, lat)
+        cam = orbit(mesh.vertices, 30, 20)
+        t0 = time.perf_counter()
+        prep = prepare(mesh, maps, "trilinear")  # tangents, mip chains: once per scene
+        t_prep = time.perf_counter() - t0
+        best = float("inf")
+        for _ in range(3):  # best of 3: this machine's timings vary between runs
+            t0 = time.perf_counter()
+            render(prep, cam, options=RenderOptions(width=w, height=h, supersample=k, filter="trilinear"))
+            best = min(best, time.perf_counter() - t0)
+        return mesh.n_faces, t_prep, best
+
+    print("one core; normal + colour maps (1024^2), trilinear, Phong; best of 3 frames")
+    print()
+    print("| triangles | pixels | supersampling | scene preparation s | seconds per frame |")
+    print("|---|---|---|---|---|")
+    rows = [(320, 160, 1024, 1024, 1), (320, 160, 1024, 1024, 2),
+            (160, 80, 1024, 1024, 1), (640, 320, 1024, 1024, 1),
+            (320, 160, 512, 512, 1), (320, 160, 2048, 2048, 1)]
+    for lon, lat, w, h, k in rows:
+        tris, tp, dt = frame(lon, lat, w, h, k)
+        print(f"| {tris:,} | {w}x{h} | {'1x' if k == 1 else f'{k}x{k}'} | {tp:.2f} | {dt:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
