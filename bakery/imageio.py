@@ -6,6 +6,7 @@ Normal maps are tagged linear; PNG 8-bit output is dithered deterministically.
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import os
 import tempfile
@@ -45,6 +46,25 @@ def quantize(image: np.ndarray, bits: int, *, dither: bool = False) -> np.ndarra
     else:
         np.rint(x, out=x)
     return x.astype(np.uint8 if bits == 8 else np.uint16)
+
+
+@contextlib.contextmanager
+def _atomic(path: str, suffix: str):
+    """A temporary file beside `path` (same suffix, so OpenImageIO picks the format), renamed
+    over `path` with the usual permissions when the block succeeds, removed when it fails."""
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=suffix, dir=directory)
+    os.close(fd)
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def write_image(
@@ -98,10 +118,7 @@ def write_image(
         # PNG text chunks hold strings only; EXR and TIFF keep numbers typed
         typed = isinstance(value, (int, float)) and suffix != ".png"
         spec.attribute(str(key), value if typed else repr(value) if isinstance(value, float) else str(value))
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=suffix, dir=directory)
-    os.close(fd)
-    try:
+    with _atomic(path, suffix) as tmp:
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"cannot write {path}: {oiio.geterror() or 'unknown OpenImageIO error'}")
@@ -110,14 +127,6 @@ def write_image(
         out.close()
         if not ok:
             raise OutputError(f"cannot write {path}: {err}")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def read_image(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
@@ -145,10 +154,7 @@ def write_mipmapped_exr(path: str | os.PathLike, levels: list[np.ndarray], *, bi
     import OpenImageIO as oiio
 
     path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".exr", dir=directory)
-    os.close(fd)
-    try:
+    with _atomic(path, ".exr") as tmp:
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.supports("mipmap"):
             raise OutputError(f"cannot write mipmapped {path}: {oiio.geterror()}")
@@ -175,14 +181,6 @@ def write_mipmapped_exr(path: str | os.PathLike, levels: list[np.ndarray], *, bi
             if not out.write_image(np.ascontiguousarray(data)):
                 raise OutputError(f"cannot write {path}: {out.geterror()}")
         out.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def read_mip_levels(path: str | os.PathLike) -> list[np.ndarray]:

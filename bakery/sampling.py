@@ -6,28 +6,39 @@ from __future__ import annotations
 import numpy as np
 
 
-def sample_bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear lookup with repeat addressing.
-
-    texture : (H, W, C) row 0 at the top; uv : (n, 2) bottom-left origin, texel centres as in
-    bakery.conventions. Returns (n, C) float64.
-    """
-    H, W, C = texture.shape
-    x = uv[:, 0] * W - 0.5
-    y = (1.0 - uv[:, 1]) * H - 0.5
+def _bilinear_flat(flat: np.ndarray, H, W, offset, uv: np.ndarray) -> np.ndarray:
+    """Bilinear lookups in a flat (texels, C) array holding images of H x W texels starting at
+    `offset` (scalars, or one per lookup), repeat addressing."""
+    # wrap into [0, 1) first: then neighbours are at most one texel outside, fixed without %
+    u = uv[:, 0] - np.floor(uv[:, 0])
+    v = 1.0 - uv[:, 1]
+    v = v - np.floor(v)
+    x = (u * W - 0.5).astype(np.float32)
+    y = (v * H - 0.5).astype(np.float32)
     x0 = np.floor(x)
     y0 = np.floor(y)
     fx = (x - x0)[:, None]
     fy = (y - y0)[:, None]
     x0 = x0.astype(np.int64)
     y0 = y0.astype(np.int64)
-    # flat row indices of the four neighbours (repeat addressing), one take each
-    r0, r1 = (y0 % H) * W, ((y0 + 1) % H) * W
-    c0, c1 = x0 % W, (x0 + 1) % W
-    flat = texture.reshape(H * W, C)
+    c0 = np.where(x0 < 0, W - 1, x0)
+    c1 = np.where(x0 + 1 >= W, 0, x0 + 1)
+    ya = np.where(y0 < 0, H - 1, y0)
+    yb = np.where(y0 + 1 >= H, 0, y0 + 1)
+    r0, r1 = offset + ya * W, offset + yb * W
     top = np.take(flat, r0 + c0, axis=0) * (1 - fx) + np.take(flat, r0 + c1, axis=0) * fx
     bot = np.take(flat, r1 + c0, axis=0) * (1 - fx) + np.take(flat, r1 + c1, axis=0) * fx
     return top * (1 - fy) + bot * fy
+
+
+def sample_bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear lookup with repeat addressing.
+
+    texture : (H, W, C) row 0 at the top; uv : (n, 2) bottom-left origin, texel centres as in
+    bakery.conventions. Returns (n, C).
+    """
+    H, W, C = texture.shape
+    return _bilinear_flat(texture.reshape(H * W, C), H, W, 0, uv)
 
 
 def sample_nearest(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -52,28 +63,7 @@ class MipAtlas:
 
     def bilinear(self, uv: np.ndarray, level: np.ndarray) -> np.ndarray:
         """Bilinear lookups (n, C) at integer levels (n,), repeat addressing."""
-        H, W, off = self.h[level], self.w[level], self.offset[level]
-        # wrap into [0, 1) first: then neighbours are at most one texel outside, fixed without %
-        u = uv[:, 0] - np.floor(uv[:, 0])
-        v = 1.0 - uv[:, 1]
-        v = v - np.floor(v)
-        x = (u * W - 0.5).astype(np.float32)
-        y = (v * H - 0.5).astype(np.float32)
-        x0 = np.floor(x)
-        y0 = np.floor(y)
-        fx = (x - x0)[:, None]
-        fy = (y - y0)[:, None]
-        x0 = x0.astype(np.int64)
-        y0 = y0.astype(np.int64)
-        c0 = np.where(x0 < 0, W - 1, x0)
-        c1 = np.where(x0 + 1 >= W, 0, x0 + 1)
-        ya = np.where(y0 < 0, H - 1, y0)
-        yb = np.where(y0 + 1 >= H, 0, y0 + 1)
-        r0, r1 = off + ya * W, off + yb * W
-        f = self.flat
-        top = np.take(f, r0 + c0, axis=0) * (1 - fx) + np.take(f, r0 + c1, axis=0) * fx
-        bot = np.take(f, r1 + c0, axis=0) * (1 - fx) + np.take(f, r1 + c1, axis=0) * fx
-        return top * (1 - fy) + bot * fy
+        return _bilinear_flat(self.flat, self.h[level], self.w[level], self.offset[level], uv)
 
 
 def sample_trilinear(levels, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
