@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
@@ -11,6 +10,7 @@ from ..conventions import Convention, decode_normal
 from ..errors import InputError, OptionError, OutputError
 from ..imageio import read_image, write_image
 from ..mesh import Mesh, load_mesh
+from ..pipeline import write_json
 from .camera import Camera, orbit
 from .render import Maps, RenderOptions, compare_sheet, prepare, render
 
@@ -76,7 +76,7 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
         _refuse([out, stats_path], overwrite)
         sheet, stats = compare_sheet(high, mesh, maps, camera, options)
         write_image(out, sheet, bits=8, linear=False, dither=True)
-        _write_json(stats_path, stats)
+        write_json(stats_path, stats)
         outputs += [out, stats_path]
         summary["stats"] = stats
         return summary
@@ -107,11 +107,3 @@ def _refuse(paths, overwrite):
     for p in paths:
         if os.path.exists(p) and not overwrite:
             raise OutputError(f"{p} exists (use --overwrite to replace it)")
-
-
-def _write_json(path: str, data: dict) -> None:
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2, allow_nan=False)
-        fh.write("\n")
-    os.replace(tmp, path)
