@@ -37,7 +37,12 @@ def repair(mesh: Mesh) -> tuple[Mesh, dict]:
     used = np.zeros(len(unique), bool)
     used[f.reshape(-1)] = True
     remap = np.cumsum(used) - 1
+    # edges shared by more than two faces, and open (boundary) edges: reported, not changed
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, per_edge = np.unique(edges, axis=0, return_counts=True) if len(edges) else (None, np.zeros(0))
     counts = {
+        "non_manifold_edges": int((per_edge > 2).sum()),
+        "boundary_edges": int((per_edge == 1).sum()),
         "merged_vertices": int(len(mesh.vertices) - len(unique)),
         "dropped_degenerate_faces": int(repeated.sum() + zero.sum()),
         "dropped_duplicate_faces": int(dup),

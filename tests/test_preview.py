@@ -254,3 +254,34 @@ def test_renders_are_reproducible_to_the_byte(tmp_path):
                                      "--supersample", "2", "-q"])
         assert r.exit_code == 0
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+def test_bump_map_tilts_the_normal_by_the_height_slope():
+    """A ramp h = s u on the quad [-1, 1]^2 (u = (x + 1) / 2): dh/dx = s / 2, so Blinn's normal is
+    normalize(-s / 2, 0, 1)."""
+    m = quad()
+    s = 0.6
+    u = (np.arange(64) + 0.5) / 64
+    bump = np.tile(s * u[None, :], (64, 1))
+    cam = Camera(eye=(0.0, 0.0, 4.0), target=(0, 0, 0), fov=30)
+    fr = render(m, cam, Maps(bump=bump), RenderOptions(width=64, height=64, lit=False, filter="bilinear"))
+    want = np.array([-s / 2, 0, 1]) / np.linalg.norm([-s / 2, 0, 1])
+    inner = fr.mask.copy()
+    inner[:, :8] = inner[:, -8:] = False  # away from the ramp's wrap-around at u = 0 / 1
+    ang = np.degrees(np.arccos(np.clip(fr.normal[inner] @ want, -1, 1)))
+    assert np.median(ang) < 0.5
+
+
+def test_cube_map_faces_follow_the_largest_component():
+    from bakery.preview.shade import cube_lookup, sky, sky_cube
+
+    # six faces of constant colour: each axis direction must pick its own face
+    faces = [np.full((8, 8, 3), i / 5.0, np.float32) for i in range(6)]
+    axes = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    assert np.allclose(cube_lookup(faces, axes * 0.7 + 0.001)[:, 0], np.arange(6) / 5.0)
+    # the procedural sky looked up through its cube matches the sky function itself
+    d = np.random.default_rng(2).normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    away = np.abs(d[:, 1]) > 0.05  # off the sharp horizon line
+    err = np.abs(cube_lookup(sky_cube(128), d) - sky(d))[away]
+    assert np.median(err) < 0.01
