@@ -36,9 +36,11 @@ def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
     return b + fill * ((4 - len(b) % 4) % 4)
 
 
-def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None) -> None:
+def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None,
+             color_png: bytes | None = None) -> None:
     """Write a .glb: POSITION, NORMAL, TEXCOORD_0 (V flipped), TANGENT (w = +-1), uint32
-    indices, and a material whose normalTexture is the embedded PNG (OpenGL +Y, linear)."""
+    indices, and a material whose normalTexture is the embedded PNG (OpenGL +Y, linear) and,
+    when given, whose baseColorTexture is the embedded colour PNG (sRGB)."""
     path = os.fspath(path)
     blobs: list[bytes] = []
     views: list[dict] = []
@@ -81,14 +83,21 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
         "meshes": [{"name": "low", "primitives": [{"attributes": attrs, "indices": indices, "material": 0}]}],
         "materials": [material],
     }
-    if normal_png is not None:
+    for name, png in (("normal", normal_png), ("color", color_png)):
+        if png is None:
+            continue
         offset = sum(len(b) for b in blobs)
-        blobs.append(_pad4(normal_png))
-        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(normal_png)})
-        doc["images"] = [{"bufferView": len(views) - 1, "mimeType": "image/png", "name": "normal"}]
+        blobs.append(_pad4(png))
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(png)})
+        doc.setdefault("images", []).append({"bufferView": len(views) - 1, "mimeType": "image/png", "name": name})
         doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
-        doc["textures"] = [{"source": 0, "sampler": 0}]
-        material["normalTexture"] = {"index": 0}
+        doc.setdefault("textures", []).append({"source": len(doc["images"]) - 1, "sampler": 0})
+        index = len(doc["textures"]) - 1
+        if name == "normal":
+            material["normalTexture"] = {"index": index}
+        else:
+            material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": index}
+            material["pbrMetallicRoughness"]["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
     doc["accessors"] = accessors
     doc["bufferViews"] = views
     binary = b"".join(blobs)
@@ -102,13 +111,16 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
     ])
 
 
-def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str | None) -> None:
-    """OBJ (v / vt / vn) with an MTL whose normal map is `normal_map` (a file name beside it)."""
+def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str | None,
+                           color_map: str | None = None) -> None:
+    """OBJ (v / vt / vn) with an MTL naming the normal map and colour map (file names beside it)."""
     path = os.fspath(path)
     base = os.path.splitext(path)[0]
     mtl = base + ".mtl"
     lines = ["# written by bakery", "newmtl baked", "Kd 0.8 0.8 0.8", "Ks 0 0 0"]
     if normal_map:
         lines += [f"norm {normal_map}", f"map_Bump -bm 1 {normal_map}"]
+    if color_map:
+        lines += [f"map_Kd {color_map}"]
     _atomic_write(mtl, [("\n".join(lines) + "\n").encode()])
     save_obj(path, mesh, mtllib=os.path.basename(mtl), material="baked")

@@ -740,8 +740,13 @@ def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) 
                 write_image(p, encode_normal(result.normal, Convention.GL), bits=16, linear=True)
                 with open(p, "rb") as fh:
                     png = fh.read()
-    save_glb(paths["low_glb"], mesh, tangents, png)
-    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None)
+    color_png = None
+    if "color" in paths:
+        with open(paths["color"], "rb") as fh:
+            color_png = fh.read()
+    save_glb(paths["low_glb"], mesh, tangents, png, color_png)
+    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None,
+                           os.path.basename(paths["color"]) if "color" in paths else None)
 
 
 def write_json(path: str, data: dict) -> None:
@@ -793,6 +798,8 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         uv_report = {"parameterization": pinfo}
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
     result = bake_meshes(high, low, options, progress=progress, timer=timer)
+    if uv_report is None and low_options.uv != "xatlas":
+        result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
     if uv_report is not None:
         from .uv import uv_stats
 
