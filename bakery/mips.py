@@ -118,15 +118,15 @@ def build_chain(image: np.ndarray, coverage: np.ndarray | None, kind: MipKind, *
     sizes = level_sizes(H, W)[: levels or None]
     # the filtered quantity: linear light for colour, vectors for normals
     work = srgb_to_linear(img) if kind is MipKind.COLOR else img
-    out = [_finish(work, cov, kind, padding, normal_variance, None)]
-    length = np.ones((H, W)) if kind is MipKind.NORMAL else None
+    out = [_finish(work, cov, kind, padding, normal_variance)]
     for size in sizes[1:]:
+        # the raw averages go on down the chain; only the written level is renormalized / encoded
         work, cov = downsample(work, cov, size)
-        out.append(_finish(work, cov, kind, padding, normal_variance, length))
+        out.append(_finish(work, cov, kind, padding, normal_variance))
     return out
 
 
-def _finish(work, cov, kind, padding, variance, _):
+def _finish(work, cov, kind, padding, variance):
     """Encode one level for its kind and pad its empty texels."""
     length = None
     data = work

@@ -353,7 +353,7 @@ def _dilate(maps: dict, coverage: np.ndarray, hit: np.ndarray, padding: int) -> 
     must = coverage & ~hit
     out = {}
     for name, img in maps.items():
-        bg = FLAT_NORMAL if name == "normal" else (0.0 if name != "color" else 0.0)
+        bg = FLAT_NORMAL if name == "normal" else 0.0
         arr = img if img.ndim == 3 else img[:, :, None]
         filled, _ = nearest_fill(arr, hit, radius=padding, must_fill=must, background=bg)
         out[name] = filled if img.ndim == 3 else filled[:, :, 0]

@@ -97,3 +97,11 @@ def test_back_facing_shell_does_not_hide_the_surface_behind_it():
     assert angle_deg(r.normal, tilt).max() < 0.01
     assert r.report["counts"]["backface_hits"] == 0
     assert np.allclose(r.height, 0.03 - 0.1 * ((np.arange(16) + 0.5) / 16 - 0.5)[None, :], atol=1e-6)
+
+
+def test_8k_wide_map():
+    """An 8192-texel dimension (a strip, to stay quick) bakes finite and fully covered."""
+    r = bake_meshes(heightfield_high(64), unit_quad(), BakeOptions(width=8192, height=4, front=(0.1, False),
+                                                                   rear=(0.1, False)))
+    assert r.normal.shape == (4, 8192, 3) and np.isfinite(r.normal).all()
+    assert r.report["counts"]["texels"] == 8192 * 4 and r.report["counts"]["misses"] == 0
