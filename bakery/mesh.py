@@ -189,7 +189,13 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         raise InputError(f"{what} file not found: {path}")
     if os.path.splitext(path)[1].lower() not in SUPPORTED_SUFFIXES:
         raise InputError(f"{what} {path}: unsupported format (expected one of {', '.join(SUPPORTED_SUFFIXES)})")
-    gltf_tangents = _gltf_tangents(path) if path.lower().endswith((".glb", ".gltf")) else []
+    gltf = None
+    if path.lower().endswith((".glb", ".gltf")):
+        try:
+            gltf = _gltf_document(path)  # read once: TANGENT and textures, which trimesh does not keep
+        except Exception:  # trimesh reports an unreadable file itself
+            gltf = None
+    gltf_tangents = _gltf_tangents(gltf) if gltf is not None else []
     verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
     have_normals = have_uv = have_tangents = have_colors = True
@@ -253,7 +259,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         uv=np.concatenate(uvs) if have_uv and uvs else None,
         tangents=np.concatenate(tans) if have_tangents and tans else None,
         colors=np.concatenate(cols) if have_colors and cols else None,
-        texture=file_texture(path, "baseColorTexture"),
+        texture=file_texture(path, "baseColorTexture", gltf=gltf),
         name=path,
     )
     return validate(mesh, what=what)
@@ -289,12 +295,9 @@ def _gltf_document(path: str) -> tuple[dict, bytes]:
     return doc, binary
 
 
-def _gltf_tangents(path: str) -> list[tuple[np.ndarray, np.ndarray]]:
+def _gltf_tangents(gltf: tuple) -> list[tuple[np.ndarray, np.ndarray]]:
     """(POSITION (n, 3) float32, TANGENT (n, 4) float64) of every glTF primitive that has TANGENT."""
-    try:
-        doc, binary = _gltf_document(path)
-    except Exception:  # trimesh reports unreadable files; tangents are extra
-        return []
+    doc, binary = gltf
 
     def accessor(i, width):
         a = doc["accessors"][i]
@@ -322,13 +325,12 @@ def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def file_texture(path: str, slot: str = "baseColorTexture") -> Optional[np.ndarray]:
+def file_texture(path: str, slot: str = "baseColorTexture", *, gltf: tuple | None = None) -> Optional[np.ndarray]:
     """The first texture a mesh file names for a slot, as (H, W, 3) float32 (as stored: sRGB
     colour, or encoded normals), or None. slot: "baseColorTexture" (OBJ map_Kd) or
-    "normalTexture" (OBJ norm / map_Bump). A named but unreadable texture is an InputError."""
+    "normalTexture" (OBJ norm / map_Bump). A named but unreadable texture is an InputError.
+    gltf : the (document, binary) of a glTF file already read by _gltf_document."""
     keys = {"baseColorTexture": ("map_Kd",), "normalTexture": ("norm", "map_Bump", "bump")}[slot]
-    import json
-    import struct
     import tempfile
 
     from .imageio import read_image
@@ -339,7 +341,15 @@ def file_texture(path: str, slot: str = "baseColorTexture") -> Optional[np.ndarr
     blob = None
     if suffix == ".obj":
         with open(path, "rb") as fh:
-            libs = [ln.split(None, 1)[1].strip().decode("utf-8", "replace") for ln in fh if ln.startswith(b"mtllib")]
+            data = fh.read()
+        # a byte search finds the (rare) mtllib lines without splitting a large file into lines
+        libs = []
+        at = data.find(b"mtllib")
+        while at >= 0:
+            if at == 0 or data[at - 1:at] in (b"\n", b"\r"):
+                end = data.find(b"\n", at)
+                libs.append(data[at + 6:end if end >= 0 else None].strip().decode("utf-8", "replace"))
+            at = data.find(b"mtllib", at + 6)
         for lib in libs:
             mtl = os.path.join(folder, lib)
             if not os.path.isfile(mtl):
@@ -353,17 +363,7 @@ def file_texture(path: str, slot: str = "baseColorTexture") -> Optional[np.ndarr
             if image_path:
                 break
     elif suffix in (".glb", ".gltf"):
-        with open(path, "rb") as fh:
-            data = fh.read()
-        binary = b""
-        if suffix == ".glb":
-            jlen = struct.unpack_from("<I", data, 12)[0]
-            doc = json.loads(data[20:20 + jlen])
-            if len(data) > 28 + jlen:
-                blen = struct.unpack_from("<I", data, 20 + jlen)[0]
-                binary = data[28 + jlen:28 + jlen + blen]
-        else:
-            doc = json.loads(data)
+        doc, binary = gltf if gltf is not None else _gltf_document(path)
         for mat in doc.get("materials", []):
             tex = (mat.get("pbrMetallicRoughness", {}).get("baseColorTexture") if slot == "baseColorTexture"
                    else mat.get("normalTexture"))
