@@ -114,23 +114,6 @@ def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -
     return out
 
 
-def _overlap_free(low: Mesh, pinfo: dict, uvo) -> tuple[Mesh, dict]:
-    """Chart-based methods must not overlap: triangles that do (slivers xatlas folded, box charts
-    that fold over themselves) get charts of their own and everything is packed anew.
-    Projections keep their layout; what overlaps is reported."""
-    from .uv import UVMethod, detach_and_repack, overlapping_faces
-
-    if uvo.method not in (UVMethod.XATLAS, UVMethod.BOX):
-        return low, pinfo
-    repacks = []
-    for _ in range(4):  # packing anew can fold another sliver: repeat until clean
-        if not overlapping_faces(low, uvo.resolution).size:
-            break
-        low, rinfo = detach_and_repack(low, uvo)
-        repacks.append(rinfo)
-    return low, (pinfo | {"repack": repacks}) if repacks else pinfo
-
-
 def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer, progress: Progress = _no_progress
              ) -> tuple[Mesh, dict]:
     """A game-ready low from the high alone: simplified, with charts and smooth normals.
@@ -138,7 +121,7 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
     Returns the low and the report's `uv` section (what was done, repairs, parameterization).
     """
     from .simplify import components, repair, simplify_fast, simplify_with_uv, target_faces
-    from .uv import UVMethod, UVOptions, detach_and_repack, parameterize
+    from .uv import UVMethod, UVOptions, make_overlap_free, parameterize
 
     info: dict = {"order": low_options.order.value}
     uvo = UVOptions(method=UVMethod(low_options.uv), resolution=resolution, padding=low_options.chart_padding,
@@ -157,7 +140,6 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
         progress("parameterize", 0, 1)
         with timer.stage("parameterize"):
             low, pinfo = parameterize(low, uvo)
-            low, pinfo = _overlap_free(low, pinfo, uvo)
         progress("parameterize", 1, 1)
     else:
         progress("parameterize", 0, 1)
@@ -171,8 +153,7 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
             low = simplify_with_uv(charted, target)
         progress("simplify", 1, 1)
         with timer.stage("parameterize"):
-            low, rinfo = detach_and_repack(low, uvo)
-            pinfo = pinfo | {"repack": rinfo}
+            low, pinfo = make_overlap_free(low, uvo, pinfo)
     info["parameterization"] = pinfo
     return dataclasses.replace(low, name="low (generated)"), info
 
@@ -793,7 +774,6 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
                             padding=low_options.chart_padding, texels_per_unit=low_options.texels_per_unit,
                             timeout=low_options.uv_timeout)
             low, pinfo = parameterize(low, uvo)
-            low, pinfo = _overlap_free(low, pinfo, uvo)
         progress("parameterize", 1, 1)
         uv_report = {"parameterization": pinfo}
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)

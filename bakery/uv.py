@@ -482,27 +482,36 @@ def parameterize(mesh: Mesh, options: UVOptions) -> tuple[Mesh, dict]:
         except XatlasFailed as exc:
             log.info("%s; falling back to box projection", exc)
             info.update(method="box", fallback_from="xatlas", fallback_reason=str(exc))
-            out = box(mesh, padding_uv=pad_uv)
-            return _no_self_overlap(out, mesh, pad_uv, info), info
+            return make_overlap_free(box(mesh, padding_uv=pad_uv), options, info)
         info.update(xinfo)
-        return dataclasses.replace(
-            mesh, vertices=mesh.vertices[vmap], faces=faces,
-            normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv, tangents=None), info
+        out = dataclasses.replace(mesh, vertices=mesh.vertices[vmap], faces=faces,
+                                  normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv, tangents=None)
+        return make_overlap_free(out, options, info)
     if options.method is UVMethod.PLANAR:
         return planar(mesh, margin=pad_uv), info
     if options.method is UVMethod.CYLINDRICAL:
         return cylindrical(mesh, margin=pad_uv), info
     if options.method is UVMethod.SPHERICAL:
         return spherical(mesh, margin=pad_uv), info
-    out = box(mesh, padding_uv=pad_uv)
-    return _no_self_overlap(out, mesh, pad_uv, info), info
+    return make_overlap_free(box(mesh, padding_uv=pad_uv), options, info)
 
 
-def _no_self_overlap(out: Mesh, original: Mesh, pad_uv: float, info: dict) -> Mesh:
-    """Box charts can fold over themselves on complex shapes; then lay out every triangle alone."""
-    stats = uv_stats(out, resolution=256)
-    if stats["overlapping_texels"] == 0 and stats["flipped_triangles"] == 0:
-        return out
-    info["box_overlaps"] = stats["overlapping_texels"]
-    info["method"] = info["method"] + "+per-triangle"
-    return per_triangle(original, padding_uv=pad_uv)
+def make_overlap_free(mesh: Mesh, options: UVOptions, info: dict | None = None) -> tuple[Mesh, dict]:
+    """Chart-based UVs must not overlap: triangles that do (slivers xatlas folded, box charts that
+    fold over themselves, collapses that moved a chart boundary) get charts of their own and the
+    atlas is packed anew, until no texel of the bake resolution is covered twice. Where xatlas
+    cannot pack (it crashed), every triangle is laid out on its own instead."""
+    info = dict(info or {})
+    repacks = []
+    for _ in range(4):  # packing anew can fold another sliver: repeat until clean
+        if not overlapping_faces(mesh, options.resolution).size:
+            break
+        mesh, rinfo = detach_and_repack(mesh, options)
+        repacks.append(rinfo)
+        if "repack_failed" in rinfo:
+            mesh = per_triangle(mesh, padding_uv=options.padding / float(options.resolution))
+            info["method"] = info.get("method", "") + "+per-triangle"
+            break
+    if repacks:
+        info["repack"] = repacks
+    return mesh, info
