@@ -36,7 +36,11 @@ def main() -> None:
     ap.add_argument("--orders", default="simplify-first,uv-first")
     ap.add_argument("--faces", type=int, default=5000)
     ap.add_argument("--res", type=int, default=1024)
+    ap.add_argument("--sweep", default="", help="instead: low triangle counts to try on the first size, e.g. "
+                    "1000,2500,5000,10000,20000 (simplify-first): the simplification-ratio trade")
     args = ap.parse_args()
+    if args.sweep:
+        return sweep(args)
     stages = ["load", "simplify", "parameterize", "tangents", "raycast", "sample", "encode", "dilate", "write"]
     print(f"low of {args.faces} triangles, {args.res}^2 maps; errors in degrees against the analytic normals")
     print()
@@ -69,6 +73,48 @@ def main() -> None:
                     f"{rep['counts']['low_triangles']}", f"{u['chart_count']}", f"{u['utilization']:.2f}",
                     f"{u['l2_stretch']:.3f}", f"{u['angle_distortion']:.3f}", f"{baked.mean():.4f}", f"{flat.mean():.3f}"]
                 print("| " + " | ".join(cells) + " |", flush=True)
+
+
+def sweep(args) -> None:
+    """Low triangle count against time, deviation and accuracy, on one high."""
+    from bakery.config import BakeOptions, LowOptions
+    from bakery.conventions import decode_normal
+    from bakery.imageio import Format, read_image
+    from bakery.mesh import load_mesh, save_ply
+    from bakery.pipeline import bake_files
+    from bakery.scenes import BumpySphere, cube_sphere
+    from bakery.verify import decode_map, flat_map, texel_frames
+
+    surface = BumpySphere()
+    size = args.sizes.split(",")[0]
+    d, faces = cube_sphere(SIZES[size])
+    print(f"simplify-first on a {len(faces):,}-triangle high, {args.res}^2 maps")
+    print()
+    print("| low tris | ratio | simplify s | parameterize s | total s | deviation mean | deviation max | "
+          "baked mean (deg) | flat mean (deg) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory(prefix="bakery-sweep-") as tmp:
+        high = os.path.join(tmp, "high.ply")
+        save_ply(high, surface.mesh(d, faces))
+        for n in (int(x) for x in args.sweep.split(",")):
+            out = os.path.join(tmp, f"low{n}")
+            t0 = time.perf_counter()
+            rep = bake_files(high, None, out, BakeOptions(width=args.res, height=args.res, format=Format.EXR),
+                             low_options=LowOptions(faces=n))
+            total = time.perf_counter() - t0
+            low = load_mesh(os.path.join(out, "low.obj"))
+            img, _ = read_image(os.path.join(out, "normal.exr"))
+            nm = decode_normal(img)
+            fr = texel_frames(low, args.res, args.res)
+            truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal)[:, None] * fr.normal)
+            ang = lambda a: np.degrees(np.arccos(np.clip(np.sum(a * truth, axis=1), -1, 1)))  # noqa: E731
+            baked = ang(decode_map(fr, nm / np.linalg.norm(nm, axis=2, keepdims=True)))
+            flat = ang(flat_map(fr))
+            dev = rep["uv"]["simplification_deviation"]
+            t = rep["timings"]
+            print(f"| {rep['counts']['low_triangles']} | {rep['counts']['low_triangles'] / len(faces):.3f} | "
+                  f"{t['simplify']:.2f} | {t['parameterize']:.2f} | {total:.1f} | {dev['mean']:.2e} | {dev['max']:.2e} | "
+                  f"{baked.mean():.4f} | {flat.mean():.3f} |", flush=True)
 
 
 if __name__ == "__main__":
