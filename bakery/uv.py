@@ -371,21 +371,29 @@ def pack_charts(corner_uv: np.ndarray, chart: np.ndarray, padding_uv: float) -> 
 
 
 def _shelves(size: np.ndarray, pad: float) -> tuple[np.ndarray, float]:
-    """Place boxes on shelves of width 1, tallest first; returns positions and the height used."""
+    """Place boxes on shelves of width 1, tallest first; returns positions and the height used.
+
+    The loop runs over shelves (about sqrt(n) of them), each filled with one searchsorted on the
+    running widths."""
     order = np.argsort(-size[:, 1], kind="stable")
+    w = size[order, 0] + pad
+    h = size[order, 1]
+    csum = np.concatenate([[0.0], np.cumsum(w)])
     pos = np.zeros_like(size)
-    x = y = pad
-    shelf_h = 0.0
-    # a Python loop over charts (not texels or triangles): chart counts are small
-    for i in order:
-        w, h = size[i]
-        if x + w + pad > 1.0 and x > pad:
-            y += shelf_h + pad
-            x, shelf_h = pad, 0.0
-        pos[i] = (x, y)
-        x += w + pad
-        shelf_h = max(shelf_h, h)
-    return pos, max(y + shelf_h + pad, x if y == pad else 0.0)
+    y = pad
+    i = 0
+    n = len(order)
+    while i < n:
+        # boxes i..j-1 fit when pad + their padded widths <= 1 (at least one per shelf)
+        j = max(i + 1, int(np.searchsorted(csum, csum[i] + 1.0 - pad, side="right")) - 1)
+        j = min(j, n)
+        xs = pad + csum[i:j] - csum[i]
+        pos[order[i:j], 0] = xs
+        pos[order[i:j], 1] = y
+        y += h[i] + pad  # the shelf is as tall as its first (tallest) box
+        i = j
+    width = float((pos[:, 0] + size[:, 0]).max() + pad) if n else 0.0
+    return pos, max(y, width if y <= pad else 0.0)
 
 
 # -- statistics ----------------------------------------------------------------------------

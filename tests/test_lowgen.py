@@ -164,3 +164,26 @@ def test_cli_survives_the_xatlas_crash(tmp_path):
     assert any("xatlas failed" in w for w in rep["warnings"])
     assert rep["uv"]["parameterization"]["method"].startswith("box")
     assert rep["uv"]["overlapping_texels"] == 0
+
+
+def test_shelf_packing_never_overlaps_and_fits():
+    from bakery.uv import pack_charts
+
+    rng = np.random.default_rng(5)
+    n = 300
+    # one right triangle per chart, of random size: its box is the chart's box
+    sizes = rng.random((n, 2)) * [0.3, 0.2] + 0.01
+    tri = np.zeros((n, 3, 2))
+    tri[:, 1, 0] = sizes[:, 0]
+    tri[:, 2, 1] = sizes[:, 1]
+    uv = pack_charts(tri, np.arange(n), padding_uv=0.002)
+    assert uv.min() >= 0 and uv.max() <= 1
+    lo, hi = uv.min(axis=1), uv.max(axis=1)
+    overlap_x = (lo[:, None, 0] < hi[None, :, 0]) & (lo[None, :, 0] < hi[:, None, 0])
+    overlap_y = (lo[:, None, 1] < hi[None, :, 1]) & (lo[None, :, 1] < hi[:, None, 1])
+    both = overlap_x & overlap_y
+    np.fill_diagonal(both, False)
+    assert not both.any()
+    # relative sizes are kept (one scale for all charts)
+    scale = (hi - lo) / sizes
+    assert np.allclose(scale, scale[0, 0], rtol=1e-9)
