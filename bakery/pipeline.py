@@ -550,31 +550,30 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
     jobs = []
     if result.normal is not None:
         rgb = encode_normal(result.normal, options.convention)
-        fmt = options.format
         jobs.append(dict(
-            path=paths["normal"], image=rgb,
-            bits="half" if fmt is Format.EXR else (8 if fmt is Format.PNG8 else 16),
-            linear=True, dither=fmt is Format.PNG8,
+            path=paths["normal"], image=rgb, bits=_file_bits("normal", paths["normal"], options),
+            linear=True, dither=options.format is Format.PNG8,
             metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
         ))
     if "height" in paths:
         jobs.append(dict(
-            path=paths["height"], image=result.height, bits="float", linear=True,
+            path=paths["height"], image=result.height, bits=_file_bits("height", paths["height"], options), linear=True,
             metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
                       "bakery:max": result.report["height"]["max"]},
         ))
     if "bump" in paths:
         b = result.report["bump"]
         jobs.append(dict(
-            path=paths["bump"], image=(result.height - b["offset"]) / b["scale"], bits=16, linear=True,
+            path=paths["bump"], image=_bump(result.height, result.report), bits=_file_bits("bump", paths["bump"], options),
+            linear=True,
             metadata={"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
                       "bakery:units": "mesh"},
         ))
     if "color" in paths:
         from .mips import linear_to_srgb
 
-        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32), bits=8,
-                         linear=False, dither=True, metadata={"bakery:kind": "color"}))
+        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32),
+                         bits=_file_bits("color", paths["color"], options), linear=False, dither=True, metadata={"bakery:kind": "color"}))
     if options.mips:
         with timer.stage("mips"):
             jobs += _mip_jobs(result, paths, options)
@@ -619,29 +618,25 @@ def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -
     if "height" in paths:
         sources["height"] = (MipKind.HEIGHT, result.height)
     if "bump" in paths:
-        b = result.report["bump"]
-        sources["bump"] = (MipKind.BUMP, (result.height - b["offset"]) / b["scale"])
+        sources["bump"] = (MipKind.BUMP, _bump(result.height, result.report))
     if "color" in paths:
         sources["color"] = (MipKind.COLOR, linear_to_srgb(result.color))
     levels_report = {}
     for name, (kind, img) in sources.items():
         if options.mip_mode == "rebake":
-            chain = _rebaked_chain(result, name, kind, options)
+            chain = _rebaked_chain(result, name, options)
         else:
             chain = build_chain(img, result.coverage, kind, padding=options.padding,
                                 normal_variance=options.normal_variance)
         levels_report[name] = len(chain)
-        encoded = [_encode_level(name, kind, lvl, options, result) for lvl in chain]
+        encoded = [_encode_level(name, lvl, options) for lvl in chain]
         if options.mip_container == "exr":
-            jobs.append(dict(path=paths[f"{name}_mips"], image=None, levels=encoded, bits="half", linear=name != "color",
-                             metadata={"bakery:kind": name}))
+            path = paths[f"{name}_mips"]
+            jobs.append(dict(path=path, image=None, levels=encoded, bits=_file_bits(name, path, options),
+                             linear=name != "color", metadata={"bakery:kind": name}))
         else:
             for i, data in enumerate(encoded[1:], start=1):
-                main = paths[name]
-                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data,
-                                 bits="float" if main.endswith(".exr") and name == "height" else (
-                                     "half" if main.endswith(".exr") else (8 if name == "color" or (
-                                         name == "normal" and options.format is Format.PNG8) else 16)),
+                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=_file_bits(name, paths[name], options),
                                  linear=name != "color", dither=name == "color",
                                  metadata={"bakery:kind": name, "bakery:mip_level": i}))
     result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
@@ -654,17 +649,21 @@ def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -
     return jobs
 
 
-def _rebaked_chain(result: BakeResult, name: str, kind, options: BakeOptions):
+def _bump(height: np.ndarray, report: dict) -> np.ndarray:
+    """Heights normalized to 0..1 with the report's bump offset and scale."""
+    b = report["bump"]
+    return (height - b["offset"]) / b["scale"]
+
+
+def _rebaked_chain(result: BakeResult, name: str, options: BakeOptions):
+    """Level 0 and the rebaked levels of one map, as a chain."""
     from .mips import MipLevel, linear_to_srgb
 
     chain = []
-    base = {"normal": result.normal, "height": result.height, "color": result.color}
-    levels = [({"normal": base["normal"], "height": base["height"], "color": base["color"]}, result.coverage)]
-    levels += result.rebaked or []
-    for maps, cov in levels:
+    level0 = {"normal": result.normal, "height": result.height, "color": result.color}
+    for maps, cov in [(level0, result.coverage)] + (result.rebaked or []):
         if name == "bump":
-            b = result.report["bump"]
-            data = (maps["height"] - b["offset"]) / b["scale"]
+            data = _bump(maps["height"], result.report)
         elif name == "color":
             data = linear_to_srgb(maps["color"])
         else:
@@ -674,7 +673,7 @@ def _rebaked_chain(result: BakeResult, name: str, kind, options: BakeOptions):
     return chain
 
 
-def _encode_level(name: str, kind, level, options: BakeOptions, result: BakeResult) -> np.ndarray:
+def _encode_level(name: str, level, options: BakeOptions) -> np.ndarray:
     """A level's pixels as written: normals encoded (alpha = length with variance), others as they are."""
     data = level.data
     if name == "normal":
@@ -683,6 +682,18 @@ def _encode_level(name: str, kind, level, options: BakeOptions, result: BakeResu
             return np.concatenate([rgb, level.length[:, :, None].astype(np.float32)], axis=2)
         return rgb
     return data[:, :, 0] if data.shape[2] == 1 else data
+
+
+def _file_bits(name: str, path: str, options: BakeOptions):
+    """How a map's files store it: heights as float, normal EXRs as half, colour 8-bit, the
+    rest 16-bit (normals 8-bit with png8)."""
+    if name == "height":
+        return "float"
+    if path.endswith(".exr"):
+        return "half"
+    if name == "color" or (name == "normal" and options.format is Format.PNG8):
+        return 8
+    return 16
 
 
 def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> None:
