@@ -114,6 +114,14 @@ def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -
     return out
 
 
+def _uv_options(low_options: LowOptions, resolution: int):
+    """The parameterization options a bake at `resolution` texels asks for."""
+    from .uv import UVMethod, UVOptions
+
+    return UVOptions(method=UVMethod(low_options.uv), resolution=resolution, padding=low_options.chart_padding,
+                     texels_per_unit=low_options.texels_per_unit, timeout=low_options.uv_timeout)
+
+
 def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer, progress: Progress = _no_progress
              ) -> tuple[Mesh, dict]:
     """A game-ready low from the high alone: simplified, with charts and smooth normals.
@@ -121,11 +129,10 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer
     Returns the low and the report's `uv` section (what was done, repairs, parameterization).
     """
     from .simplify import components, repair, simplify_fast, simplify_with_uv, target_faces
-    from .uv import UVMethod, UVOptions, make_overlap_free, parameterize
+    from .uv import make_overlap_free, parameterize
 
     info: dict = {"order": low_options.order.value}
-    uvo = UVOptions(method=UVMethod(low_options.uv), resolution=resolution, padding=low_options.chart_padding,
-                    texels_per_unit=low_options.texels_per_unit, timeout=low_options.uv_timeout)
+    uvo = _uv_options(low_options, resolution)
     progress("simplify", 0, 1)
     with timer.stage("simplify"):
         clean, repairs = repair(high)
@@ -742,17 +749,10 @@ def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) 
 
 
 def write_json(path: str, data: dict) -> None:
-    """Write JSON atomically."""
-    tmp = f"{path}.tmp-{os.getpid()}"
-    try:
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write JSON atomically (NaN and Inf refused)."""
+    from .mesh import _atomic_write
+
+    _atomic_write(path, [(json.dumps(data, indent=2, allow_nan=False) + "\n").encode()])
 
 
 def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
@@ -776,15 +776,12 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     if low_path is None:
         low, uv_report = make_low(high, low_options, max(options.width, options.height), timer, progress)
     elif low.uv is None:
-        from .uv import UVMethod, UVOptions, parameterize
+        from .uv import parameterize
 
         progress("parameterize", 0, 1)
         with timer.stage("parameterize"):
             low, _ = with_normals(low)
-            uvo = UVOptions(method=UVMethod(low_options.uv), resolution=max(options.width, options.height),
-                            padding=low_options.chart_padding, texels_per_unit=low_options.texels_per_unit,
-                            timeout=low_options.uv_timeout)
-            low, pinfo = parameterize(low, uvo)
+            low, pinfo = parameterize(low, _uv_options(low_options, max(options.width, options.height)))
         progress("parameterize", 1, 1)
         uv_report = {"parameterization": pinfo}
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)

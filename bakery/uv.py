@@ -325,11 +325,18 @@ def per_triangle(mesh: Mesh, *, padding_uv: float = 2 / 1024) -> Mesh:
 
 def _face_components(mesh: Mesh, group: np.ndarray) -> np.ndarray:
     """Connected components of faces that share an edge (welded positions) and a group label."""
+    _, weld = weld_positions(mesh.vertices)
+    return _edge_components(weld[mesh.faces], group)[1]
+
+
+def _edge_components(f: np.ndarray, group: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+    """(count, label (F,)) of the components of faces f (F, 3) linked through shared edges (by
+    vertex index), only between faces of the same group when one is given."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    _, weld = weld_positions(mesh.vertices)
-    f = weld[mesh.faces]
+    if group is None:
+        group = np.zeros(len(f), dtype=np.int64)
     a = f.reshape(-1)
     b = np.roll(f, -1, axis=1).reshape(-1)
     lo, hi = np.minimum(a, b), np.maximum(a, b)
@@ -339,7 +346,7 @@ def _face_components(mesh: Mesh, group: np.ndarray) -> np.ndarray:
     k, fo = key[order], face[order]
     same = (k[1:] == k[:-1]) & (group[fo[1:]] == group[fo[:-1]])
     g = coo_matrix((np.ones(int(same.sum())), (fo[:-1][same], fo[1:][same])), shape=(len(f), len(f)))
-    return connected_components(g, directed=False)[1]
+    return connected_components(g, directed=False)
 
 
 def pack_charts(corner_uv: np.ndarray, chart: np.ndarray, padding_uv: float) -> np.ndarray:
@@ -408,9 +415,6 @@ def uv_stats(mesh: Mesh, *, resolution: int = 1024) -> dict:
     majority of their chart), overlapping_texels (covered by more than one triangle's
     interior), zero_area_uv_triangles.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     from .texels import UVRaster
 
     tri = mesh.vertices[mesh.faces]
@@ -422,16 +426,7 @@ def uv_stats(mesh: Mesh, *, resolution: int = 1024) -> dict:
     area_uv = np.abs(area_uv_signed)
     ok = (area3 > 0) & (area_uv > 0)
     # charts: faces sharing an edge by vertex index (vertices are split at UV seams)
-    f = mesh.faces
-    a = f.reshape(-1)
-    b = np.roll(f, -1, axis=1).reshape(-1)
-    key = np.minimum(a, b) * (int(f.max()) + 1) + np.maximum(a, b)
-    face = np.repeat(np.arange(len(f)), 3)
-    order = np.argsort(key, kind="stable")
-    k, fo = key[order], face[order]
-    same = k[1:] == k[:-1]
-    g = coo_matrix((np.ones(int(same.sum())), (fo[:-1][same], fo[1:][same])), shape=(len(f), len(f)))
-    n_charts, chart = connected_components(g, directed=False)
+    n_charts, chart = _edge_components(mesh.faces)
     pos = np.bincount(chart, weights=(area_uv_signed > 0) * area3, minlength=n_charts)
     neg = np.bincount(chart, weights=(area_uv_signed < 0) * area3, minlength=n_charts)
     majority_pos = pos >= neg
