@@ -53,6 +53,20 @@ class HeightField:
         n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
+    def texel_truth(self, height: int, width: int, mirror_left: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """The exact bake of this field onto unit_quad(mirror_left) at the texel centres:
+        tangent-space normals (H, W, 3) and heights (H, W)."""
+        from .conventions import texel_centers_uv
+
+        u, v = texel_centers_uv(height, width)
+        U, V = np.meshgrid(u, v)
+        X = np.where(U < 0.5, 0.5 - U, U) if mirror_left else U
+        n = self.normal(X, V)
+        if mirror_left:
+            # left half: T = -x (u grows with -x), sign -1, B = sign * cross(N, T) = +y
+            n[..., 0] = np.where(U < 0.5, -n[..., 0], n[..., 0])
+        return n, self.h(X, V)
+
 
 def heightfield_high(n: int = 512, field: HeightField | None = None) -> Mesh:
     """The height field on an n x n grid (2 n^2 triangles) with exact vertex normals."""

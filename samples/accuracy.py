@@ -42,7 +42,6 @@ def tangents_table():
 
 def plane_table():
     from bakery.config import BakeOptions
-    from bakery.conventions import texel_centers_uv
     from bakery.pipeline import bake_meshes
     from bakery.scenes import HeightField, heightfield_high, unit_quad
 
@@ -56,16 +55,11 @@ def plane_table():
         r = bake_meshes(high, unit_quad(mirror), BakeOptions(width=res, height=res, supersample=k,
                                                              front=(0.1, False), rear=(0.1, False)))
         dt = time.perf_counter() - t0
-        u, v = texel_centers_uv(res, res)
-        U, V = np.meshgrid(u, v)
-        X = np.where(U < 0.5, 0.5 - U, U) if mirror else U
-        n = field.normal(X, V)
-        if mirror:
-            n[..., 0] = np.where(U < 0.5, -n[..., 0], n[..., 0])
-        e = angle(r.normal.astype(np.float64), n)
         # supersampled texels average the normal over the texel: compare with the texel-centre
         # truth anyway, which is what a reader of the map assumes
-        he = np.abs(r.height - field.h(X, V)).max()
+        n, h = field.texel_truth(res, res, mirror)
+        e = angle(r.normal.astype(np.float64), n)
+        he = np.abs(r.height - h).max()
         print(f"| {res} | {k} | {'mirrored' if mirror else 'one'} | {e.mean():.4f} | {np.percentile(e, 99):.4f} | "
               f"{e.max():.4f} | {he:.1e} | {dt:.2f} |")
 

@@ -20,14 +20,32 @@ import numpy as np
 SIZES = {"100k": 92, "300k": 159, "1m": 289}  # cube-sphere n: 12 n^2 triangles
 
 
+def round_trip(out: str, res: int, surface) -> tuple[np.ndarray, np.ndarray]:
+    """Angles (degrees) at every texel between the analytic normals and the written map decoded
+    with the written low's frames, and the same for a flat map."""
+    from bakery.conventions import decode_normal
+    from bakery.imageio import read_image
+    from bakery.mesh import load_mesh
+    from bakery.verify import decode_map, flat_map, texel_frames
+
+    low = load_mesh(os.path.join(out, "low.obj"))
+    img, _ = read_image(os.path.join(out, "normal.exr"))
+    n = decode_normal(img)
+    fr = texel_frames(low, res, res)
+    truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal)[:, None] * fr.normal)
+
+    def angle(a):
+        return np.degrees(np.arccos(np.clip(np.sum(a * truth, axis=1), -1, 1)))
+
+    return angle(decode_map(fr, n / np.linalg.norm(n, axis=2, keepdims=True))), angle(flat_map(fr))
+
+
 def main() -> None:
     from bakery.config import BakeOptions, LowOptions, Order
-    from bakery.conventions import decode_normal
-    from bakery.imageio import Format, read_image
-    from bakery.mesh import load_mesh, save_ply
+    from bakery.imageio import Format
+    from bakery.mesh import save_ply
     from bakery.pipeline import bake_files
     from bakery.scenes import BumpySphere, cube_sphere
-    from bakery.verify import decode_map, flat_map, texel_frames
 
     surface = BumpySphere()
 
@@ -59,14 +77,7 @@ def main() -> None:
                 rep = bake_files(high, None, out, BakeOptions(width=args.res, height=args.res, format=Format.EXR),
                                  low_options=LowOptions(faces=args.faces, order=Order(order)))
                 total = time.perf_counter() - t0
-                low = load_mesh(os.path.join(out, "low.obj"))
-                img, _ = read_image(os.path.join(out, "normal.exr"))
-                n = decode_normal(img)
-                fr = texel_frames(low, args.res, args.res)
-                truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal)[:, None] * fr.normal)
-                angle = lambda a: np.degrees(np.arccos(np.clip(np.sum(a * truth, axis=1), -1, 1)))  # noqa: E731
-                baked = angle(decode_map(fr, n / np.linalg.norm(n, axis=2, keepdims=True)))
-                flat = angle(flat_map(fr))
+                baked, flat = round_trip(out, args.res, surface)
                 u = rep["uv"]
                 t = rep["timings"]
                 cells = [f"{len(faces):,}", order, f"{total:.1f}"] + [f"{t.get(s, 0.0):.2f}" for s in stages] + [
@@ -78,12 +89,10 @@ def main() -> None:
 def sweep(args) -> None:
     """Low triangle count against time, deviation and accuracy, on one high."""
     from bakery.config import BakeOptions, LowOptions
-    from bakery.conventions import decode_normal
-    from bakery.imageio import Format, read_image
-    from bakery.mesh import load_mesh, save_ply
+    from bakery.imageio import Format
+    from bakery.mesh import save_ply
     from bakery.pipeline import bake_files
     from bakery.scenes import BumpySphere, cube_sphere
-    from bakery.verify import decode_map, flat_map, texel_frames
 
     surface = BumpySphere()
     size = args.sizes.split(",")[0]
@@ -102,14 +111,7 @@ def sweep(args) -> None:
             rep = bake_files(high, None, out, BakeOptions(width=args.res, height=args.res, format=Format.EXR),
                              low_options=LowOptions(faces=n))
             total = time.perf_counter() - t0
-            low = load_mesh(os.path.join(out, "low.obj"))
-            img, _ = read_image(os.path.join(out, "normal.exr"))
-            nm = decode_normal(img)
-            fr = texel_frames(low, args.res, args.res)
-            truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal)[:, None] * fr.normal)
-            ang = lambda a: np.degrees(np.arccos(np.clip(np.sum(a * truth, axis=1), -1, 1)))  # noqa: E731
-            baked = ang(decode_map(fr, nm / np.linalg.norm(nm, axis=2, keepdims=True)))
-            flat = ang(flat_map(fr))
+            baked, flat = round_trip(out, args.res, surface)
             dev = rep["uv"]["simplification_deviation"]
             t = rep["timings"]
             print(f"| {rep['counts']['low_triangles']} | {rep['counts']['low_triangles'] / len(faces):.3f} | "

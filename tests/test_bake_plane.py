@@ -14,14 +14,7 @@ FIELD = HeightField()
 
 def _truth(res, mirror):
     """Exact tangent-space normals and heights at the texel centres."""
-    u, v = texel_centers_uv(res, res)
-    U, V = np.meshgrid(u, v)
-    X = np.where(U < 0.5, 0.5 - U, U) if mirror else U
-    n = FIELD.normal(X, V)
-    if mirror:
-        # left half: T = -x (u grows with -x), sign -1, B = sign * cross(N, T) = +y
-        n[..., 0] = np.where(U < 0.5, -n[..., 0], n[..., 0])
-    return n, FIELD.h(X, V)
+    return FIELD.texel_truth(res, res, mirror)
 
 
 def _opts(res, **kw):
