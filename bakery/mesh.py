@@ -180,7 +180,8 @@ def _trimesh_parts(path: str):
 
 def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
     """Load OBJ, GLB/glTF, PLY (and STL, OFF) into one Mesh: scene nodes flattened with their
-    transforms, polygons triangulated by trimesh, per-vertex normals and UVs kept as stored.
+    transforms, polygons triangulated, per-vertex normals and UVs kept as stored. Plain binary
+    PLY and OBJ files are read by numpy (readers.py), everything else by trimesh.
 
     Raises InputError for a missing, unreadable, empty or invalid file.
     """
@@ -196,6 +197,17 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         except Exception:  # trimesh reports an unreadable file itself
             gltf = None
     gltf_tangents = _gltf_tangents(gltf) if gltf is not None else []
+    plain = _read_plain(path)
+    if plain is not None:
+        mesh = Mesh(
+            vertices=plain["vertices"], faces=plain["faces"],
+            normals=_normalize_rows(plain["normals"])[0] if plain["normals"] is not None else None,
+            uv=plain["uv"], colors=_srgb_to_linear(plain["colors"]) if plain["colors"] is not None else None,
+            texture=file_texture(path, "baseColorTexture"), name=path,
+        )
+        if mesh.faces.size == 0:
+            raise InputError(f"{what} {path}: contains no triangles")
+        return validate(mesh, what=what)
     verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
     have_normals = have_uv = have_tangents = have_colors = True
@@ -263,6 +275,16 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         name=path,
     )
     return validate(mesh, what=what)
+
+
+def _read_plain(path: str) -> dict | None:
+    """A plain binary PLY or OBJ read without trimesh (see readers.py), or None."""
+    from .readers import read_plain
+
+    try:
+        return read_plain(path)
+    except (OSError, ValueError, IndexError, MemoryError):
+        return None  # trimesh reads it, or says why it cannot
 
 
 def _gltf_document(path: str) -> tuple[dict, bytes]:
