@@ -86,9 +86,6 @@ def mikktspace(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray) -> T
     -------
     TangentFrames
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     P = np.asarray(positions, dtype=np.float64)
     N = np.asarray(normals, dtype=np.float64)
     T = np.asarray(uvs, dtype=np.float64)
@@ -167,8 +164,7 @@ def mikktspace(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray) -> T
     src = f_rows[same] * 3 + ci[same]
     dst = g[same] * 3 + (gs[same] + 1) % 3
     n_nodes = 3 * F
-    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n_nodes, n_nodes))
-    _, label = connected_components(graph, directed=False)
+    label = _fan_components(n_nodes, src, dst)
 
     # -- step 5: per-group tangent (mikktspace EvalTspace)
     n = N.reshape(F, 3, 3)
@@ -224,3 +220,30 @@ def mikktspace(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray) -> T
 def mesh_tangents(mesh) -> TangentFrames:
     """MikkTSpace frames of a :class:`bakery.mesh.Mesh` with normals and UVs."""
     return mikktspace(mesh.vertices[mesh.faces], mesh.normals[mesh.faces], mesh.uv[mesh.faces])
+
+
+def _fan_components(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Connected components of an undirected graph whose components are small (corners around
+    one vertex): every node takes the smallest node index of its component.
+
+    Min-label propagation along the edges with pointer jumping; the rounds grow with the
+    logarithm of a fan's size, not with the mesh.
+    """
+    label = np.arange(n)
+    if not len(src):
+        return label
+    while True:
+        low = np.minimum(label[src], label[dst])
+        new = label.copy()
+        np.minimum.at(new, label[src], low)  # hook each edge's two roots onto the smaller
+        np.minimum.at(new, label[dst], low)
+        new = np.minimum(new, new[label])
+        while True:  # pointer jumping: follow labels to their roots
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, label):
+            return label
+        label = new
+

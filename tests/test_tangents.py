@@ -65,3 +65,25 @@ def test_degenerate_input_is_finite_and_counted():
     # the good pair gets T = +x, sign +1 (u along x, v along y)
     assert np.allclose(r.tangent[:2], [1, 0, 0], atol=1e-12)
     assert (r.sign[:2] == 1).all()
+
+
+def test_corner_groups_match_scipy_components():
+    # the numpy component labelling behind the corner groups, against scipy's, on random
+    # graphs and on a long shuffled path (the worst case for propagation)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from bakery.tangents import _fan_components
+
+    rng = np.random.default_rng(3)
+    cases = [(rng.integers(0, 5000, 4000), rng.integers(0, 5000, 4000), 5000)]
+    p = rng.permutation(20000)
+    cases.append((p[:-1], p[1:], 20000))
+    cases.append((np.zeros(0, np.int64), np.zeros(0, np.int64), 7))
+    for src, dst, n in cases:
+        ours = _fan_components(n, src, dst)
+        _, ref = connected_components(coo_matrix((np.ones(len(src)), (src, dst)), shape=(n, n)), directed=False)
+        # the same partition: a one-to-one map between the two labellings
+        pairs = np.unique(np.stack([ours, ref], axis=1), axis=0)
+        assert len(pairs) == len(np.unique(ours)) == len(np.unique(ref))
+        assert (ours <= np.arange(n)).all()
