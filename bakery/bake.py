@@ -12,32 +12,29 @@ from __future__ import annotations
 import numpy as np
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (np.cross without its axis juggling)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("ij,ij->i", a, b)
+    """Dot products of components-first (3, n) arrays."""
+    out = a[0] * b[0]
+    out += a[1] * b[1]
+    out += a[2] * b[2]
+    return out
 
 
 def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, int]:
     """Tangent-space unit vectors of world normals.
 
+    Arrays are components first, (3, n), so that every step runs over contiguous rows.
+
     Parameters
     ----------
-    n_world : (n, 3) float64 unit target normals (the high mesh's)
-    N : (n, 3) float64 interpolated low normals, unnormalized
-    T : (n, 3) float64 interpolated low tangents, unnormalized
+    n_world : (3, n) float64 unit target normals (the high mesh's)
+    N : (3, n) float64 interpolated low normals, unnormalized
+    T : (3, n) float64 interpolated low tangents, unnormalized
     sign : (n,) float64 bitangent sign (+1 / -1)
 
     Returns
     -------
-    c : (n, 3) float64 unit vectors
+    c : (3, n) float64 unit vectors
     singular : number of samples whose frame was singular and was orthonormalized instead
     """
     # With B = s (N x T), the rows of det(M) M^-1 reduce by the vector triple product to
@@ -50,18 +47,28 @@ def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.nd
     NN = _dot(N, N)
     TT = _dot(T, T)
     c = np.empty_like(n_world)
-    c[:, 0] = tn * NN - nn_ * nt
-    c[:, 1] = sign * _dot(cross(N, T), n_world)
-    c[:, 2] = nn_ * TT - tn * nt
-    gram = TT * NN - nt * nt  # |N x T|^2
-    singular = ~(gram > 1e-18 * TT * NN) | ~(NN > 0) | ~(TT > 0)
-    if singular.any():
-        c[singular] = _orthonormal_fallback(n_world[singular], N[singular], T[singular], sign[singular])
+    np.multiply(tn, NN, out=c[0])
+    c[0] -= nn_ * nt
+    # (N x T).n, component by component
+    np.multiply(N[1] * T[2] - N[2] * T[1], n_world[0], out=c[1])
+    c[1] += (N[2] * T[0] - N[0] * T[2]) * n_world[1]
+    c[1] += (N[0] * T[1] - N[1] * T[0]) * n_world[2]
+    c[1] *= sign
+    np.multiply(nn_, TT, out=c[2])
+    c[2] -= tn * nt
+    gram = TT * NN
+    singular = ~(gram - nt * nt > 1e-18 * gram) | ~(NN > 0) | ~(TT > 0)  # |N x T|^2 ~ 0
+    n_singular = int(np.count_nonzero(singular))
+    if n_singular:
+        c[:, singular] = _orthonormal_fallback(n_world[:, singular].T, N[:, singular].T, T[:, singular].T,
+                                               sign[singular]).T
     length = np.sqrt(_dot(c, c))
     bad = ~(length > 0)
-    c[bad] = (0.0, 0.0, 1.0)
-    length[bad] = 1.0
-    return c / length[:, None], int(singular.sum())
+    if bad.any():
+        c[:, bad] = np.array([[0.0], [0.0], [1.0]])
+        length[bad] = 1.0
+    c /= length
+    return c, n_singular
 
 
 def _orthonormal_fallback(n, N, T, sign):

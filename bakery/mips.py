@@ -20,7 +20,7 @@ import enum
 
 import numpy as np
 
-from .dilate import nearest_fill
+from .dilate import FillPlan
 
 
 class MipKind(enum.Enum):
@@ -138,9 +138,10 @@ def _finish(work, cov, kind, padding, variance):
         data = linear_to_srgb(work)
     covered = cov > 1e-12
     background = np.array([0.0, 0.0, 1.0]) if kind is MipKind.NORMAL else 0.0
-    filled, _ = nearest_fill(data.astype(np.float32), covered, radius=padding, background=background)
+    plan = FillPlan(covered, radius=padding)
+    filled = plan.apply(data.astype(np.float32), background)
     if length is not None:
-        length = nearest_fill(length.astype(np.float32)[:, :, None], covered, radius=padding, background=1.0)[0][:, :, 0]
+        length = plan.apply(length.astype(np.float32)[:, :, None], 1.0)[:, :, 0]
     return MipLevel(data=filled, coverage=cov.astype(np.float32), length=length)
 
 

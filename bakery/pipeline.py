@@ -19,7 +19,7 @@ import numpy as np
 from . import bake as encode_mod
 from .config import BakeOptions, LowOptions, MapKind, Order
 from .conventions import FLAT_NORMAL, Convention, encode_normal, resolve_distance
-from .dilate import nearest_fill
+from .dilate import FillPlan
 from .errors import BakeryError, InputError, OutputError
 from .imageio import Format, write_image
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
@@ -246,7 +246,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         if want_normal:
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-        high_corners = high.normals[high.faces]
+        hc = high.normals[high.faces]  # per corner, as n0 | n1 - n0 | n2 - n0 for u, v interpolation
+        high_corners = np.concatenate([hc[:, 0], hc[:, 1] - hc[:, 0], hc[:, 2] - hc[:, 0]], axis=1)
     level_args = dict(low=low, low_corners=low_corners, high_corners=high_corners, high_fn=high_fn, caster=caster,
                       front=front, rear=rear, want_normal=want_normal, color_fn=color_fn, options=options,
                       timer=timer)
@@ -338,12 +339,12 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high_corners, high_fn, cas
 
 def _dilate(maps: dict, coverage: np.ndarray, hit: np.ndarray, padding: int) -> dict:
     """Pad every map outward from the texels that were hit; misses inside charts are filled too."""
-    must = coverage & ~hit
+    plan = FillPlan(hit, radius=padding, must_fill=coverage & ~hit)  # one distance transform for all maps
     out = {}
     for name, img in maps.items():
         bg = FLAT_NORMAL if name == "normal" else 0.0
         arr = img if img.ndim == 3 else img[:, :, None]
-        filled, _ = nearest_fill(arr, hit, radius=padding, must_fill=must, background=bg)
+        filled = plan.apply(arr, bg)
         out[name] = filled if img.ndim == 3 else filled[:, :, 0]
     return out
 
@@ -383,7 +384,7 @@ class _TileContext:
     """What every tile reads (meshes, caster) and writes (disjoint rows of the images)."""
 
     low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
-    high_corners: np.ndarray  # (Fh, 3, 3) vertex normals
+    high_corners: np.ndarray  # (Fh, 9) vertex normals n0 | n1 - n0 | n2 - n0
     high_fn: np.ndarray  # (Fh, 3) face normals
     caster: RayCaster
     front: float
@@ -447,47 +448,58 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     times = dict.fromkeys(_TILE_STAGES, 0.0)
     t0 = time.perf_counter()
     tile = raster.rasterize(*band)
-    n = len(tile.face)
+    n = len(tile.run)
     counts["samples"] = n
     counts["uv_overlap_samples"] = tile.overlaps
     W = ctx.W
     if n == 0:
         times["sample"] = time.perf_counter() - t0
         return counts, times, band[1] - band[0]
-    attrs = _interp(ctx.low_corners, tile.face, tile.bary)  # (n, 6 or 10): P, N, T, sign
-    P, N = attrs[:, 0:3], attrs[:, 3:6]
-    nlen = np.sqrt(np.einsum("ij,ij->i", N, N))
-    dirs = N / np.where(nlen > 0, nlen, 1.0)[:, None]
+    # the low's P | N (| T | sign) are affine along each run of samples; components first
+    start, step = tile.affine(ctx.low_corners)
+    PN = tile.at_samples(start[:, :6], step[:, :6])
+    P, N = PN[0:3], PN[3:6]
+    nlen = np.sqrt(encode_mod._dot(N, N))
+    dirs = N / np.where(nlen > 0, nlen, 1.0)
     t1 = time.perf_counter()
     times["sample"] = t1 - t0
 
-    hits = ctx.caster.closest_hits(P, dirs, ctx.front, ctx.rear, parallel=parallel_rays)
+    hits = ctx.caster.closest_hits(P, dirs, ctx.front, ctx.rear, parallel=parallel_rays, components_first=True)
     t2 = time.perf_counter()
     times["raycast"] = t2 - t1
     counts["rays"] = hits.rays
 
     ok = hits.hit & (nlen > 0)
-    n_ok = int(ok.sum())
+    n_ok = int(np.count_nonzero(ok))
     counts["misses"] = n - n_ok
     if n_ok < n:
-        attrs, dirs = attrs[ok], dirs[ok]
-        hf, hb, hd = hits.face[ok], hits.bary[ok], hits.distance[ok]
-        tex = tile.texel[ok]
+        keep = np.flatnonzero(ok)
+        P, N, dirs = P[:, keep], N[:, keep], dirs[:, keep]
+        hf, hu, hv, hd = hits.face[keep], hits.u[keep], hits.v[keep], hits.distance[keep]
+        tex = tile.texel[keep]
     else:
-        hf, hb, hd, tex = hits.face, hits.bary, hits.distance, tile.texel
+        keep = None
+        hf, hu, hv, hd, tex = hits.face, hits.u, hits.v, hits.distance, tile.texel
     # high normal at the hit: its vertex normals interpolated, the face normal if they cancel
-    hn = _interp(ctx.high_corners, hf, hb)
-    hl = np.sqrt(np.einsum("ij,ij->i", hn, hn))
+    g = np.take(ctx.high_corners, hf, axis=0).T  # (9, n): n0 | n1 - n0 | n2 - n0
+    hu, hv = hu.astype(np.float64), hv.astype(np.float64)
+    hn = np.empty((3, len(hf)))
+    for c in range(3):
+        np.multiply(hu, g[3 + c], out=hn[c])
+        hn[c] += g[c]
+        hn[c] += hv * g[6 + c]
+    hl = np.sqrt(encode_mod._dot(hn, hn))
     zero = ~(hl > 1e-12)
     if zero.any():
-        hn[zero] = ctx.high_fn[hf[zero]]
+        hn[:, zero] = ctx.high_fn[hf[zero]].T
         hl[zero] = 1.0
-    hn /= hl[:, None]
-    counts["backface_hits"] = int((np.einsum("ij,ij->i", hn, dirs) < 0).sum())
+    hn /= hl
+    counts["backface_hits"] = int(np.count_nonzero(encode_mod._dot(hn, dirs) < 0))
 
     col = None
     if ctx.color_fn is not None:
-        hit_points = attrs[:, 0:3] + hd[:, None] * dirs  # on the high, object space
+        hit_points = (P + hd * dirs).T  # on the high, object space
+        hb = np.stack([1.0 - hu - hv, hu, hv], axis=1).astype(np.float64)
         col = ctx.color_fn(hf, hb, hit_points)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
@@ -520,21 +532,24 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
                 cs = np.bincount(tex, weights=col[:, k], minlength=size)
                 cout[got, k] = cs[got] / nhit[got]
     if ctx.want_normal:
-        s = np.where(attrs[:, 9] >= 0, 1.0, -1.0)
-        c, singular = encode_mod.tangent_space(hn, attrs[:, 3:6], attrs[:, 6:9], s)
+        frame = tile.at_samples(start[:, 6:10], step[:, 6:10], keep)  # T | sign
+        c, singular = encode_mod.tangent_space(hn, N, frame[0:3], np.where(frame[3] >= 0, 1.0, -1.0))
         counts["singular_frames"] = singular
         out = ctx.normal_img.reshape(-1, 3)[base:base + size]
-        out[...] = FLAT_NORMAL
         if one_per_texel:
-            out[tex] = c
+            if len(tex) < size:
+                out[...] = FLAT_NORMAL
+            for k in range(3):
+                out[tex, k] = c[k]
         else:
             # supersamples averaged as vectors, then renormalized
-            acc = np.empty((size, 3))
+            acc = np.empty((3, size))
             for k in range(3):
-                acc[:, k] = np.bincount(tex, weights=c[:, k], minlength=size)
-            length = np.sqrt(np.einsum("ij,ij->i", acc, acc))
+                acc[k] = np.bincount(tex, weights=c[k], minlength=size)
+            length = np.sqrt(encode_mod._dot(acc, acc))
             good = got & (length > 0)
-            out[good] = acc[good] / length[good, None]
+            out[...] = FLAT_NORMAL
+            out[good] = (acc[:, good] / length[good]).T
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 

@@ -25,15 +25,22 @@ class Hits:
     hit : (n,) bool, a hit within front/rear
     distance : (n,) float64 signed distance along the direction (positive outward), 0 on a miss
     face : (n,) int64 high triangle, -1 on a miss
-    bary : (n, 3) float64 barycentrics of the hit in that triangle
+    u, v : (n,) float32 Embree's barycentrics of the hit: point = (1-u-v) p0 + u p1 + v p2
     rays : number of rays cast
     """
 
     hit: np.ndarray
     distance: np.ndarray
     face: np.ndarray
-    bary: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
     rays: int
+
+    @property
+    def bary(self) -> np.ndarray:
+        """(n, 3) float64 barycentrics of the hit in its triangle."""
+        u, v = self.u.astype(np.float64), self.v.astype(np.float64)
+        return np.stack([1.0 - u - v, u, v], axis=1)
 
 
 class RayCaster:
@@ -80,7 +87,15 @@ class RayCaster:
         Ng (n, 3) float32 geometric normal, (v1 - v0) x (v2 - v0) unnormalized) when output is
         True, else (primID,) only.
         """
-        n = len(origins32)
+        # embreex writes the hit distance into the array it is given: pass a copy
+        return self._cast(origins32, dirs32, np.array(tfar32, np.float32), output=output, parallel=parallel)
+
+    def _cast(self, o32, d32, tfar32, *, output=True, parallel=True):
+        """:meth:`raw` on a tfar array the call may overwrite."""
+        n = len(o32)
+        if not parallel or self._pool is None or n <= _CHUNK:
+            r = self._scene.run(o32, d32, dists=tfar32, output=1 if output else 0)
+            return (r["primID"], r["tfar"], r["u"], r["v"], r["Ng"]) if output else (r,)
         prim = np.empty(n, np.int32)
         tfar = np.empty(n, np.float32) if output else None
         u = np.empty(n, np.float32) if output else None
@@ -89,8 +104,7 @@ class RayCaster:
 
         def run(lo: int) -> None:
             hi = min(n, lo + _CHUNK)
-            # embreex writes the hit distance into the array it is given: pass a copy
-            r = self._scene.run(origins32[lo:hi], dirs32[lo:hi], dists=tfar32[lo:hi].copy(), output=1 if output else 0)
+            r = self._scene.run(o32[lo:hi], d32[lo:hi], dists=tfar32[lo:hi], output=1 if output else 0)
             if output:
                 prim[lo:hi] = r["primID"]
                 tfar[lo:hi] = r["tfar"]
@@ -100,77 +114,78 @@ class RayCaster:
             else:
                 prim[lo:hi] = r
 
-        starts = range(0, n, _CHUNK)
-        if not parallel or self._pool is None or n <= _CHUNK:
-            for s in starts:
-                run(s)
-        else:
-            list(self._pool.map(run, starts))
+        list(self._pool.map(run, range(0, n, _CHUNK)))
         return (prim, tfar, u, v, ng) if output else (prim,)
 
     def closest_hits(self, origins: np.ndarray, dirs: np.ndarray, front: float, rear: float, *,
-                     parallel: bool = True) -> Hits:
+                     parallel: bool = True, components_first: bool = False) -> Hits:
         """From each origin, search along +dir up to `front` and along -dir up to `rear`,
         and keep the hit closest to the origin.
 
         origins : (n, 3) float64, dirs : (n, 3) float64 unit vectors; distances in mesh units.
+        With components_first, both are (3, n) instead.
         parallel : spread the rays over the thread pool (off when the caller is itself one of
         several threads).
         """
-        n = len(origins)
+        if not components_first:
+            origins, dirs = np.asarray(origins).T, np.asarray(dirs).T
+        n = origins.shape[1]
         # into the scene's frame: recentred and scaled, then float32
         o32 = np.empty((n, 3), np.float32)
-        np.multiply(np.subtract(origins, self.center), 1.0 / self.scale, out=o32, casting="same_kind")
-        d32 = np.asarray(dirs, dtype=np.float32)
+        d32 = np.empty((n, 3), np.float32)
+        inv = 1.0 / self.scale
+        for c in range(3):
+            np.multiply(origins[c] - self.center[c], inv, out=o32[:, c], casting="same_kind")
+            d32[:, c] = dirs[c]
         # a zero-length search still reports a surface exactly at the origin
         front_l, rear_l = max(front / self.scale, 1e-7), max(rear / self.scale, 1e-7)
         # outward first; the inward ray then only needs to look closer than a facing outward hit
-        out = self._first_facing(o32, d32, d32, np.full(n, front_l, np.float32), parallel)
-        reach = np.where(out[3], np.minimum(out[1], np.float32(rear_l)), np.float32(rear_l)).astype(np.float32)
-        inn = self._first_facing(o32, np.negative(d32), d32, reach, parallel)
-        rays = 2 * n + out[5] + inn[5]
-        prim_o, t_o, uv_o, face_o = out[0], np.where(out[0] >= 0, out[1], np.inf), out[2], out[3]
-        prim_i, t_i, uv_i, face_i = inn[0], np.where(inn[0] >= 0, inn[1], np.inf), inn[2], inn[3]
+        prim_o, t_o, u_o, v_o, face_o, extra_o = self._first_facing(o32, d32, d32, np.full(n, front_l, np.float32),
+                                                                    parallel)
+        reach = np.full(n, rear_l, np.float32)
+        np.minimum(reach, t_o, out=reach, where=face_o)
+        prim_i, t_i, u_i, v_i, face_i, extra_i = self._first_facing(o32, np.negative(d32), d32, reach, parallel)
+        hit_o, hit_i = prim_o >= 0, prim_i >= 0
         # the closest hit on a surface facing the low; failing that, the closest hit at all
-        use_out = np.where(face_o == face_i, t_o <= t_i, face_o)
-        hit = (prim_o >= 0) | (prim_i >= 0)
+        closer = np.where(hit_i, t_o <= t_i, True) & hit_o
+        use_out = np.where(face_o == face_i, closer, face_o)
+        hit = hit_o | hit_i
         face = np.where(use_out, prim_o, prim_i).astype(np.int64)
         face[~hit] = -1
-        buv = np.where(use_out[:, None], uv_o, uv_i).astype(np.float64)
-        bary = np.stack([1.0 - buv[:, 0] - buv[:, 1], buv[:, 0], buv[:, 1]], axis=1)
-        dist = np.where(use_out, t_o, -t_i).astype(np.float64) * self.scale
+        dist = np.where(use_out, t_o, -t_i).astype(np.float64)
+        dist *= self.scale
         dist[~hit] = 0.0
-        return Hits(hit=hit, distance=dist, face=face, bary=bary, rays=rays)
+        return Hits(hit=hit, distance=dist, face=face, u=np.where(use_out, u_o, u_i), v=np.where(use_out, v_o, v_i),
+                    rays=2 * n + extra_o + extra_i)
 
     def _first_facing(self, o32, d32, ref_dirs, tmax, parallel):
         """Cast, and where the first hit is on a surface facing away from `ref_dirs` (the low
         normal), cast once more from just past it, so that a thin shell's back does not hide
-        the surface behind it.
+        the surface behind it. `tmax` is overwritten.
 
-        Returns (prim (n,) int32, t (n,) float32 from the origin, uv (n, 2) float32,
-        facing (n,) bool, -, extra rays cast).
+        Returns (prim (n,) int32, t (n,) float32 from the origin, u, v (n,) float32,
+        facing (n,) bool, extra rays cast).
         """
-        prim, t, u, v, ng = self.raw(o32, d32, tmax, parallel=parallel)
-        uv = np.stack([u, v], axis=1)
+        tmax_in = tmax.copy()
+        prim, t, u, v, ng = self._cast(o32, d32, tmax, parallel=parallel)
         facing = self._facing(prim, ng, ref_dirs)
         back = np.flatnonzero((prim >= 0) & ~facing)
-        extra = 0
         if back.size:
+            # the arrays may be embreex's own: take copies before writing into them
+            prim, t, u, v = prim.copy(), t.copy(), u.copy(), v.copy()
             # restart a hair beyond the back-facing hit, with what is left of the search
             step = t[back] * np.float32(1.0 + 1e-5) + np.float32(1e-6)
             o2 = o32[back] + step[:, None] * d32[back]
-            left = np.maximum(tmax[back] - step, np.float32(0.0)).astype(np.float32)
-            p2, t2, u2, v2, ng2 = self.raw(np.ascontiguousarray(o2), np.ascontiguousarray(d32[back]), left,
-                                           parallel=parallel)
-            extra = int(back.size)
-            f2 = self._facing(p2, ng2, ref_dirs[back])
-            take = f2  # a facing surface behind the back face wins
+            left = np.maximum(tmax_in[back] - step, np.float32(0.0)).astype(np.float32)
+            p2, t2, u2, v2, ng2 = self._cast(np.ascontiguousarray(o2), np.ascontiguousarray(d32[back]), left,
+                                             parallel=parallel)
+            take = self._facing(p2, ng2, ref_dirs[back])  # a facing surface behind the back face wins
             idx = back[take]
             prim[idx] = p2[take]
             t[idx] = t2[take] + step[take]
-            uv[idx, 0], uv[idx, 1] = u2[take], v2[take]
+            u[idx], v[idx] = u2[take], v2[take]
             facing[idx] = True
-        return prim, t, uv, facing, None, extra
+        return prim, t, u, v, facing, int(back.size)
 
     @staticmethod
     def _facing(prim, ng, ref_dirs):

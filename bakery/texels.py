@@ -13,6 +13,7 @@ Work is done in bands of sample rows (tiles), so memory stays bounded at any res
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Iterator
 
 import numpy as np
@@ -25,23 +26,51 @@ _EDGE_EPS = 1e-9
 
 @dataclasses.dataclass(frozen=True)
 class SampleTile:
-    """Samples of one band of texel rows.
+    """Samples of one band of texel rows, as runs along sample rows (see :class:`Runs`).
 
     row0, row1 : texel rows [row0, row1) of the image this tile covers
+    runs : the runs of the band (rows in the K-times sample grid)
+    run : (n,) int64 run of each sample; offset : (n,) int64 its position along the run
     texel : (n,) int64 flat texel index in the whole image (row * W + col), in no particular order
-    face : (n,) int64 low-mesh triangle of each sample
-    bary : (n, 3) float64 barycentric coordinates of each sample in its triangle
     overlaps : samples that more than one triangle's interior covered
     overlap_faces : (k,) int64 the triangles involved in those overlaps (unique)
     """
 
     row0: int
     row1: int
+    runs: "Runs"
+    run: np.ndarray
+    offset: np.ndarray
     texel: np.ndarray
-    face: np.ndarray
-    bary: np.ndarray
     overlaps: int
     overlap_faces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @functools.cached_property
+    def face(self) -> np.ndarray:
+        """(n,) int64 low-mesh triangle of each sample."""
+        return self.runs.tri[self.run]
+
+    @functools.cached_property
+    def bary(self) -> np.ndarray:
+        """(n, 3) float64 barycentric coordinates of each sample in its triangle."""
+        return self.runs.bary(self.run, self.offset)
+
+    def affine(self, corner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-corner attributes (F, 3, k) as (start, step) (S, k) along each run."""
+        c = corner[self.runs.tri]
+        return np.einsum("sc,sck->sk", self.runs.first, c), np.einsum("sc,sck->sk", self.runs.step, c)
+
+    def at_samples(self, start: np.ndarray, step: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
+        """Affine attributes (from :meth:`affine`) at the samples (or at samples[which]), components
+        first: (k, n) float64, each component a contiguous row."""
+        run, offset = (self.run, self.offset) if which is None else (self.run[which], self.offset[which])
+        offset = offset.astype(np.float64)
+        start_t, step_t = np.ascontiguousarray(start.T), np.ascontiguousarray(step.T)
+        out = np.empty((start_t.shape[0], len(run)))
+        for c in range(len(out)):  # a handful of components, each a pass over the samples
+            np.take(start_t[c], run, out=out[c])
+            out[c] += offset * np.take(step_t[c], run)
+        return out
 
 
 def interpolate(corner: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -84,15 +113,71 @@ class TriangleScanner:
         self.tris = tris[np.argsort(self.imin[tris], kind="stable")]
         self._t_imin, self._t_imax = self.imin[self.tris], self.imax[self.tris]
 
+    def runs(self, s0: int, s1: int) -> "Runs":
+        """The covered pixels of rows [s0, s1) as runs: one per (triangle, row) where the row's
+        centre line crosses the triangle."""
+        hi = np.searchsorted(self._t_imin, s1, side="left")
+        cand = self.tris[:hi][self._t_imax[:hi] >= s0]
+        return _runs(self.pix, self.area, cand, self.jmin, self.jmax, self.imin, self.imax, s0, s1)
+
     def scan(self, s0: int, s1: int, budget: int = 1 << 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every (pixel, triangle) pair of rows [s0, s1) whose pixel centre is inside the triangle.
 
         Returns flat pixel index (row * W + col) (n,), triangle (n,), barycentrics (n, 3);
-        a pixel covered by several triangles appears once per triangle.
+        a pixel covered by several triangles appears once per triangle. Runs are expanded in
+        chunks of at most about `budget` pixels.
         """
-        hi = np.searchsorted(self._t_imin, s1, side="left")
-        cand = self.tris[:hi][self._t_imax[:hi] >= s0]
-        return _scan_band(self.pix, self.area, cand, self.jmin, self.jmax, self.imin, self.imax, s0, s1, self.W, budget)
+        r = self.runs(s0, s1)
+        pixels, faces, barys = [], [], []
+        csum = np.cumsum(r.count)
+        start = 0
+        while start < len(r.tri):
+            done = csum[start - 1] if start else 0
+            stop = max(int(np.searchsorted(csum, done + budget, side="right")), start + 1)
+            run, offset = _expand(r.count[start:stop])
+            run += start
+            pixels.append(r.row[run] * self.W + r.j0[run] + offset)
+            faces.append(r.tri[run])
+            barys.append(r.bary(run, offset))
+            start = stop
+        if pixels:
+            return np.concatenate(pixels), np.concatenate(faces), np.concatenate(barys)
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+
+
+@dataclasses.dataclass(frozen=True)
+class Runs:
+    """Covered pixels as runs along rows. Barycentrics are affine along a row, so they (and any
+    attribute interpolated with them) are `first + offset * step` along a run.
+
+    tri, row, j0, count : (S,) int64 triangle, pixel row, first column and length of each run
+    first : (S, 3) float64 barycentrics at the run's first pixel centre
+    step : (S, 3) float64 their change from one pixel to the next
+    """
+
+    tri: np.ndarray
+    row: np.ndarray
+    j0: np.ndarray
+    count: np.ndarray
+    first: np.ndarray
+    step: np.ndarray
+
+    def bary(self, run: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """(n, 3) barycentrics of pixels given as (run, offset), clamped into the triangle."""
+        w = np.take(self.first, run, axis=0)
+        w += offset[:, None] * np.take(self.step, run, axis=0)
+        np.clip(w, 0.0, 1.0, out=w)
+        w /= w.sum(axis=1, keepdims=True)
+        return w
+
+
+def _expand(count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(run, offset) of every pixel of runs with these lengths: run index and position in it."""
+    n = int(count.sum())
+    run = np.repeat(np.arange(len(count)), count)
+    offset = np.arange(n)
+    offset -= np.repeat(np.cumsum(count) - count, count)
+    return run, offset
 
 
 class UVRaster:
@@ -127,8 +212,9 @@ class UVRaster:
         """The covered samples of texel rows [row0, row1), one triangle per sample."""
         k = self.k
         s0, s1 = row0 * k, row1 * k  # sample rows of this band
-        sample, face, bary = self.scanner.scan(s0, s1, self.budget)
-        return _dedup_band(sample, face, bary, s0, s1, self.W, k, row0, row1)
+        runs = self.scanner.runs(s0, s1)
+        run, offset = _expand(runs.count)
+        return _dedup_band(runs, run, offset, s0, s1, self.W, k, row0, row1)
 
 
 def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usable=None) -> Iterator[SampleTile]:
@@ -138,72 +224,65 @@ def iter_tiles(uv_tri, height, width, *, supersample=1, max_samples=1 << 20, usa
         yield r.rasterize(row0, row1)
 
 
-def _scan_band(pix, area, cand, jmin, jmax, imin, imax, s0, s1, row_len, budget):
-    """Scanline rasterization of the candidate triangles over sample rows [s0, s1): all pairs."""
-    samples, faces, barys = [], [], []
-    if cand.size:
-        # one span per (triangle, sample row): where the row's centre line is inside
-        r_lo = np.maximum(imin[cand], s0)
-        r_hi = np.minimum(imax[cand], s1 - 1)
-        ny = r_hi - r_lo + 1
-        tri = np.repeat(cand, ny)
-        first = np.repeat(np.cumsum(ny) - ny, ny)
-        I = np.repeat(r_lo, ny) + (np.arange(len(tri)) - first)
-        j0, j1, base, slope = _spans(pix, area, tri, I + 0.5, jmin, jmax)
-        count = np.maximum(j1 - j0 + 1, 0)
-        keep = count > 0
-        tri, I, j0, count, base, slope = tri[keep], I[keep], j0[keep], count[keep], base[keep], slope[keep]
-        # expand spans into samples, in chunks of at most `budget` samples
-        csum = np.cumsum(count)
-        start = 0
-        while start < len(tri):
-            done = csum[start - 1] if start else 0
-            stop = max(int(np.searchsorted(csum, done + budget, side="right")), start + 1)
-            sl = slice(start, stop)
-            c = count[sl]
-            n = int(c.sum())
-            offset = np.arange(n) - np.repeat(np.cumsum(c) - c, c)
-            J = np.repeat(j0[sl], c) + offset
-            # barycentrics are affine along the row: w = base + slope * (x - x0)
-            dx = (J + 0.5) - np.repeat(pix[tri[sl], 0, 0], c)
-            w = np.repeat(base[sl], c, axis=0)
-            w += np.repeat(slope[sl], c, axis=0) * dx[:, None]
-            np.clip(w, 0.0, 1.0, out=w)
-            w /= w.sum(axis=1, keepdims=True)
-            samples.append(np.repeat(I[sl] * row_len, c) + J)
-            faces.append(np.repeat(tri[sl], c))
-            barys.append(w)
-            start = stop
-    if samples:
-        return np.concatenate(samples), np.concatenate(faces), np.concatenate(barys)
-    return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+def _runs(pix, area, cand, jmin, jmax, imin, imax, s0, s1) -> Runs:
+    """Scanline rasterization of the candidate triangles over pixel rows [s0, s1): one run per
+    (triangle, row) whose centre line is inside the triangle."""
+    if not cand.size:
+        e = np.zeros(0, np.int64)
+        return Runs(e, e, e, e, np.zeros((0, 3)), np.zeros((0, 3)))
+    r_lo = np.maximum(imin[cand], s0)
+    r_hi = np.minimum(imax[cand], s1 - 1)
+    ny = r_hi - r_lo + 1
+    tri = np.repeat(cand, ny)
+    first = np.repeat(np.cumsum(ny) - ny, ny)
+    I = np.repeat(r_lo, ny) + (np.arange(len(tri)) - first)
+    j0, j1, base, slope = _spans(pix, area, tri, I + 0.5, jmin, jmax)
+    count = j1 - j0 + 1
+    keep = count > 0
+    tri, I, j0, count, base, slope = tri[keep], I[keep], j0[keep], count[keep], base[keep], slope[keep]
+    # barycentrics are affine along the row: w = base + slope * (x - x0)
+    at_j0 = base + slope * ((j0 + 0.5) - pix[tri, 0, 0])[:, None]
+    return Runs(tri, I, j0, count, at_j0, slope)
 
 
-def _dedup_band(sample, face, bary, s0, s1, W, k, row0, row1):
+def _dedup_band(runs, run, offset, s0, s1, W, k, row0, row1) -> SampleTile:
     """One triangle per sample, the lowest index (no sort: a scatter-min over the band)."""
     row_len = W * k
     band = (s1 - s0) * row_len
-    local = sample - s0 * row_len
-    hits = np.bincount(local, minlength=band)
+    local = offset + ((runs.row - s0) * row_len + runs.j0)[run]
     overlaps = 0
     overlap_faces = np.zeros(0, np.int64)
-    if len(local) and hits.max() > 1:
-        dup = hits[local] > 1
+    if _runs_overlap(runs, row_len):
+        hits = np.bincount(local, minlength=band)
+        dup = np.flatnonzero(hits[local] > 1)
+        face = runs.tri[run[dup]]
         winner = np.full(band, np.iinfo(np.int64).max, dtype=np.int64)
-        np.minimum.at(winner, local[dup], face[dup])
-        keep = ~dup | (winner[local] == face)
+        np.minimum.at(winner, local[dup], face)
+        keep = np.ones(len(local), bool)
+        keep[dup] = winner[local[dup]] == face
         # overlaps: samples strictly inside more than one triangle (not just on a shared edge)
-        inner = dup & (bary > 1e-7).all(axis=1)
-        n_inner = np.bincount(local[inner], minlength=band)
+        inner = (runs.bary(run[dup], offset[dup]) > 1e-7).all(axis=1)
+        n_inner = np.bincount(local[dup[inner]], minlength=band)
         overlaps = int((n_inner > 1).sum())
         if overlaps:
-            overlap_faces = np.unique(face[inner & (n_inner[local] > 1)])
-        local, face, bary = local[keep], face[keep], bary[keep]
-    # sample (I, J) of the band's K-grid -> texel index in the whole image
-    I = local // row_len + s0
-    J = local % row_len
-    texel = (I // k) * W + (J // k)
-    return SampleTile(row0, row1, texel, face, bary, overlaps, overlap_faces)
+            overlap_faces = np.unique(face[inner & (n_inner[local[dup]] > 1)])
+        run, offset, local = run[keep], offset[keep], local[keep]
+    if k == 1:
+        texel = local + s0 * row_len
+    else:
+        # sample (I, J) of the K-grid -> texel (I // K, J // K) of the whole image
+        texel = ((runs.row // k) * W)[run] + (runs.j0[run] + offset) // k
+    return SampleTile(row0, row1, runs, run, offset, texel, overlaps, overlap_faces)
+
+
+def _runs_overlap(runs: Runs, row_len: int) -> bool:
+    """Whether any two runs of the same row share a pixel."""
+    if len(runs.tri) < 2:
+        return False
+    order = np.lexsort((runs.j0, runs.row))
+    key = runs.row[order] * (row_len + 2)
+    ends = np.maximum.accumulate(key + runs.j0[order] + runs.count[order] - 1)
+    return bool((key[1:] + runs.j0[order][1:] <= ends[:-1]).any())
 
 
 def _spans(pix, area, tri, y, jmin, jmax):
