@@ -98,6 +98,16 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     return n / safe[:, None], length
 
 
+def zero_area_faces(vertices: np.ndarray, faces: np.ndarray, *, chunk: int = 1 << 16) -> np.ndarray:
+    """(F,) bool: triangles of zero (or non-finite) 3D area, computed in chunks so that the
+    temporaries stay small whatever the mesh size."""
+    out = np.empty(len(faces), dtype=bool)
+    for lo in range(0, len(faces), chunk):
+        _, length = face_normals(vertices, faces[lo:lo + chunk])
+        out[lo:lo + chunk] = ~(length > 0)
+    return out
+
+
 def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Angle-weighted vertex normals over welded positions (as Blender computes them).
 

@@ -22,7 +22,7 @@ from .conventions import FLAT_NORMAL, Convention, encode_normal, resolve_distanc
 from .dilate import FillPlan
 from .errors import BakeryError, InputError, OutputError
 from .imageio import Format, write_image
-from .mesh import Mesh, face_normals, load_mesh, validate, with_normals
+from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
 from .rays import RayCaster
 from .tangents import mesh_tangents
 from .sampling import sample_bilinear
@@ -191,8 +191,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         uvt = low.uv[low.faces]
         uv_area = (uvt[:, 1, 0] - uvt[:, 0, 0]) * (uvt[:, 2, 1] - uvt[:, 0, 1]) - (uvt[:, 2, 0] - uvt[:, 0, 0]) * (uvt[:, 1, 1] - uvt[:, 0, 1])
         low_deg = ~(low_area > 0) | ~(np.abs(uv_area) > 0)
-        high_fn, high_area = face_normals(high.vertices, high.faces)
-        high_deg = ~(high_area > 0)
+        high_deg = zero_area_faces(high.vertices, high.faces)
         counts = {
             "texels": 0,
             "samples": 0,
@@ -246,9 +245,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         if want_normal:
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-        hc = high.normals[high.faces]  # per corner, as n0 | n1 - n0 | n2 - n0 for u, v interpolation
-        high_corners = np.concatenate([hc[:, 0], hc[:, 1] - hc[:, 0], hc[:, 2] - hc[:, 0]], axis=1)
-    level_args = dict(low=low, low_corners=low_corners, high_corners=high_corners, high_fn=high_fn, caster=caster,
+    level_args = dict(low=low, low_corners=low_corners, high=high, caster=caster,
                       front=front, rear=rear, want_normal=want_normal, color_fn=color_fn, options=options,
                       timer=timer)
     try:
@@ -319,7 +316,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     )
 
 
-def _bake_level(H, W, K, counts, *, low, low_corners, high_corners, high_fn, caster, front, rear, want_normal,
+def _bake_level(H, W, K, counts, *, low, low_corners, high, caster, front, rear, want_normal,
                 color_fn, options, timer, progress):
     """Cast and encode one map size: ({'normal', 'height', 'color'}: arrays, coverage, hit)."""
     maps = {"height": np.zeros((H, W), np.float32)}
@@ -331,7 +328,8 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high_corners, high_fn, cas
     hit_mask = np.zeros(H * W, bool)
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
-    ctx = _TileContext(low_corners, high_corners, high_fn, caster, front, rear, want_normal,
+    ctx = _TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, caster, front,
+                       rear, want_normal,
                        maps.get("normal"), maps["height"], coverage, hit_mask, W, K, color_fn, maps.get("color"))
     _run_tiles(raster, ctx, options.threads, counts, timer, progress)
     return maps, coverage.reshape(H, W), hit_mask.reshape(H, W)
@@ -384,8 +382,9 @@ class _TileContext:
     """What every tile reads (meshes, caster) and writes (disjoint rows of the images)."""
 
     low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
-    high_corners: np.ndarray  # (Fh, 9) vertex normals n0 | n1 - n0 | n2 - n0
-    high_fn: np.ndarray  # (Fh, 3) face normals
+    high_faces: np.ndarray  # (Fh, 3)
+    high_normals: np.ndarray  # (3, Vh) unit vertex normals, components first
+    high_vertices: np.ndarray  # (Vh, 3)
     caster: RayCaster
     front: float
     rear: float
@@ -481,17 +480,19 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
         keep = None
         hf, hu, hv, hd, tex = hits.face, hits.u, hits.v, hits.distance, tile.texel
     # high normal at the hit: its vertex normals interpolated, the face normal if they cancel
-    g = np.take(ctx.high_corners, hf, axis=0).T  # (9, n): n0 | n1 - n0 | n2 - n0
-    hu, hv = hu.astype(np.float64), hv.astype(np.float64)
+    tri = np.take(ctx.high_faces, hf, axis=0)
+    w1, w2 = hu.astype(np.float64), hv.astype(np.float64)
+    w0 = 1.0 - w1 - w2
     hn = np.empty((3, len(hf)))
     for c in range(3):
-        np.multiply(hu, g[3 + c], out=hn[c])
-        hn[c] += g[c]
-        hn[c] += hv * g[6 + c]
+        comp = ctx.high_normals[c]
+        np.multiply(w0, np.take(comp, tri[:, 0]), out=hn[c])
+        hn[c] += w1 * np.take(comp, tri[:, 1])
+        hn[c] += w2 * np.take(comp, tri[:, 2])
     hl = np.sqrt(encode_mod._dot(hn, hn))
     zero = ~(hl > 1e-12)
     if zero.any():
-        hn[:, zero] = ctx.high_fn[hf[zero]].T
+        hn[:, zero] = face_normals(ctx.high_vertices, tri[zero])[0].T
         hl[zero] = 1.0
     hn /= hl
     counts["backface_hits"] = int(np.count_nonzero(encode_mod._dot(hn, dirs) < 0))
@@ -499,7 +500,7 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     col = None
     if ctx.color_fn is not None:
         hit_points = (P + hd * dirs).T  # on the high, object space
-        hb = np.stack([1.0 - hu - hv, hu, hv], axis=1).astype(np.float64)
+        hb = np.stack([w0, w1, w2], axis=1)
         col = ctx.color_fn(hf, hb, hit_points)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W

@@ -65,13 +65,24 @@ class RayCaster:
         self.center = (lo + hi) / 2.0
         half = float(np.linalg.norm(hi - lo)) / 2.0
         self.scale = half if half > 0 else 1.0
-        local = ((self.vertices - self.center) / self.scale).astype(np.float32)
         self._scene = rtcore_scene.EmbreeScene()
-        TriangleMesh(self._scene, local, self.faces.astype(np.int32))
+        # Embree reads float3 vertices, and may load 16 bytes at the last one: one float of padding
+        local = np.zeros(3 * len(self.vertices) + 1, np.float32)
+        np.multiply(self.vertices - self.center, 1.0 / self.scale, out=local[:-1].reshape(-1, 3), casting="same_kind")
+        index = self.faces.astype(np.uint32)
+        self.shared = _attach_shared(self._scene, local, index)
+        if self.shared:
+            self._buffers = (local, index)  # Embree reads them in place for the scene's life
+        else:
+            TriangleMesh(self._scene, local[:-1].reshape(-1, 3), index.astype(np.int32))
         # commit (BVH build) now, not inside the first threaded call
         self._scene.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), dists=np.zeros(1, np.float32))
         self.threads = threads or os.cpu_count() or 1
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+
+    def __del__(self):
+        self._scene = None  # the scene goes before the buffers it reads
+        self._buffers = None
 
     def close(self) -> None:
         if self._pool is not None:
@@ -191,3 +202,111 @@ class RayCaster:
     def _facing(prim, ng, ref_dirs):
         """Hits whose triangle (by Embree's geometric normal) faces the reference direction's side."""
         return (prim >= 0) & (np.einsum("ij,ij->i", ng, ref_dirs.astype(np.float32, copy=False)) > 0)
+
+
+# -- building the scene without embreex's per-element copy ----------------------------------
+#
+# embreex's TriangleMesh copies every coordinate and index into Embree with Python-level
+# indexing: 0.26 s for a 500k-triangle mesh, a fifth of a 1024^2 bake. Embree itself can read
+# the numpy buffers in place (rtcSetSharedGeometryBuffer): that needs the scene and device
+# handles, which embreex keeps in its extension types' C structs. They are read here only after
+# the layout is proven on the live objects (a public field's value at its expected offset, the
+# device object's address at its offset, and Embree's own rtcGetSceneDevice agreeing); on any
+# doubt, the caller uses TriangleMesh. Results are identical either way (tested).
+
+_RTC_GEOMETRY_TYPE_TRIANGLE = 0
+_RTC_BUFFER_TYPE_INDEX, _RTC_BUFFER_TYPE_VERTEX = 0, 1
+_RTC_FORMAT_UINT3, _RTC_FORMAT_FLOAT3 = 0x5003, 0x9003
+_embree_lib = None
+
+
+def _embree():
+    """ctypes handle of the libembree4 that embreex loaded, or None."""
+    global _embree_lib
+    if _embree_lib is None:
+        import ctypes
+        import glob
+
+        import embreex
+
+        _embree_lib = False
+        root = os.path.dirname(os.path.abspath(embreex.__file__))
+        candidates = [p for pattern in ("../embreex.libs/libembree4*", ".dylibs/libembree4*", "libembree4*")
+                      for p in sorted(glob.glob(os.path.join(root, pattern)))]
+        try:
+            with open("/proc/self/maps") as fh:  # the copy already mapped into this process, first
+                candidates = sorted({ln.split()[-1] for ln in fh if "libembree4" in ln}) + candidates
+        except OSError:
+            pass
+        for path in candidates:
+            try:
+                lib = ctypes.CDLL(path)
+                fns = (lib.rtcNewGeometry, lib.rtcSetSharedGeometryBuffer, lib.rtcCommitGeometry,
+                       lib.rtcAttachGeometry, lib.rtcReleaseGeometry, lib.rtcGetSceneDevice, lib.rtcReleaseDevice)
+            except (OSError, AttributeError):
+                continue
+            vp, sz = ctypes.c_void_p, ctypes.c_size_t
+            fns[0].restype, fns[0].argtypes = vp, [vp, ctypes.c_int]
+            fns[1].restype, fns[1].argtypes = None, [vp, ctypes.c_int, ctypes.c_uint, ctypes.c_int, vp, sz, sz, sz]
+            fns[2].restype, fns[2].argtypes = None, [vp]
+            fns[3].restype, fns[3].argtypes = ctypes.c_uint, [vp, vp]
+            fns[4].restype, fns[4].argtypes = None, [vp]
+            fns[5].restype, fns[5].argtypes = vp, [vp]
+            fns[6].restype, fns[6].argtypes = None, [vp]
+            _embree_lib = lib
+            break
+    return _embree_lib or None
+
+
+def _handles(scene) -> tuple[int, int] | None:
+    """(RTCScene, RTCDevice) of an embreex EmbreeScene, when its C layout is the known one:
+    PyObject header, RTCScene scene_i, int is_committed, EmbreeDevice device (whose struct is a
+    header and RTCDevice device)."""
+    import ctypes
+    import gc
+
+    from embreex import rtcore
+
+    if type(scene).__basicsize__ != 40 or rtcore.EmbreeDevice.__basicsize__ != 24:
+        return None
+    referents = gc.get_referents(scene)
+    if len(referents) != 1 or type(referents[0]) is not rtcore.EmbreeDevice:
+        return None
+    device_obj = referents[0]
+    base = id(scene)
+    before = scene.is_committed
+    try:
+        scene.is_committed = 0x5A5A5A
+        if ctypes.c_int.from_address(base + 24).value != 0x5A5A5A:
+            return None
+    finally:
+        scene.is_committed = before
+    if ctypes.c_void_p.from_address(base + 32).value != id(device_obj):
+        return None
+    return ctypes.c_void_p.from_address(base + 16).value, ctypes.c_void_p.from_address(id(device_obj) + 16).value
+
+
+def _attach_shared(scene, vertices: np.ndarray, index: np.ndarray) -> bool:
+    """Attach a triangle geometry reading `vertices` ((3V + 1,) float32) and `index` ((F, 3)
+    uint32) in place; False (nothing attached) when this embreex is not the known one."""
+    lib = _embree()
+    handles = _handles(scene) if lib is not None else None
+    if handles is None or not all(handles) or scene.is_committed:
+        return False
+    scene_h, device_h = handles
+    owner = lib.rtcGetSceneDevice(scene_h)
+    lib.rtcReleaseDevice(owner)
+    if owner != device_h:
+        return False
+    geom = lib.rtcNewGeometry(device_h, _RTC_GEOMETRY_TYPE_TRIANGLE)
+    if not geom:
+        return False
+    lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_VERTEX, 0, _RTC_FORMAT_FLOAT3, vertices.ctypes.data, 0, 12,
+                                   (len(vertices) - 1) // 3)
+    lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_INDEX, 0, _RTC_FORMAT_UINT3, index.ctypes.data, 0, 12,
+                                   len(index))
+    lib.rtcCommitGeometry(geom)
+    lib.rtcAttachGeometry(scene_h, geom)
+    lib.rtcReleaseGeometry(geom)
+    return True
+

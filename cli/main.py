@@ -18,6 +18,28 @@ class _Ctx:
     verbose = False
 
 
+def _keep_freed_memory() -> None:
+    """Ask glibc to keep freed memory for reuse rather than hand it back to the kernel.
+
+    A bake allocates and frees the same tile-sized arrays over and over; by default glibc
+    serves arrays over its (adaptive) mmap threshold with fresh pages and trims freed ones, so
+    every tile pays page faults again (measured: 270k faults and 1.5 s of system time at 2048^2,
+    50k and 0.25 s with this). Peak memory stays what the largest tile needs. Not glibc: no-op.
+    """
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
+    mallopt(M_MMAP_THRESHOLD, 32 << 20)  # glibc's largest allowed value
+    mallopt(M_TRIM_THRESHOLD, 1 << 30)
+    mallopt(M_TOP_PAD, 64 << 20)
+
+
 def _fail(exc: BaseException, verbose: bool) -> None:
     """One line on stderr and exit 1 (traceback only with --verbose)."""
     from bakery.errors import BakeryError
@@ -54,6 +76,7 @@ def _summary(report: dict, outdir: str) -> str:
 def cli(verbose: bool) -> None:
     """bakery: bake tangent-space normal and height maps from a high mesh onto a low mesh."""
     _Ctx.verbose = verbose
+    _keep_freed_memory()
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING, format="%(name)s: %(message)s")
 
 

@@ -1,0 +1,47 @@
+"""The ray caster: the in-place scene build agrees with embreex's own, hits are exact."""
+
+import numpy as np
+
+import bakery.rays as rays
+from bakery.scenes import displaced_sphere
+
+
+def _rays(n, rng):
+    o = rng.normal(size=(n, 3)) * 0.3
+    d = rng.normal(size=(n, 3))
+    return o, d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_shared_buffers_build_the_same_scene_as_embreex(monkeypatch):
+    mesh = displaced_sphere(subdivisions=4)
+    rng = np.random.default_rng(5)
+    o, d = _rays(20000, rng)
+    fast = rays.RayCaster(mesh.vertices, mesh.faces)
+    assert fast.shared  # the installed embreex has the layout the fast path knows
+    with monkeypatch.context() as m:
+        m.setattr(rays, "_attach_shared", lambda *a: False)
+        slow = rays.RayCaster(mesh.vertices, mesh.faces)
+    assert not slow.shared
+    a = fast.closest_hits(o, d, 2.0, 2.0)
+    b = slow.closest_hits(o, d, 2.0, 2.0)
+    assert a.hit.mean() > 0.9
+    for name in ("hit", "face", "u", "v", "distance"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    fast.close()
+    slow.close()
+
+
+def test_hit_distance_on_a_plane_is_exact():
+    v = np.array([[-1, -1, 0.25], [1, -1, 0.25], [1, 1, 0.25], [-1, 1, 0.25]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    caster = rays.RayCaster(v, f)
+    xy = np.random.default_rng(1).uniform(-0.9, 0.9, size=(1000, 2))
+    o = np.c_[xy, np.zeros(1000)]
+    up = np.tile([0.0, 0.0, 1.0], (1000, 1))
+    h = caster.closest_hits(o, up, 0.5, 0.5)
+    assert h.hit.all()
+    np.testing.assert_allclose(h.distance, 0.25, atol=1e-6)
+    # from above, the same surface is found looking back along -normal (negative distance)
+    h2 = caster.closest_hits(o + [0, 0, 0.5], up, 0.1, 0.5)
+    np.testing.assert_allclose(h2.distance, -0.25, atol=1e-6)
+    caster.close()
