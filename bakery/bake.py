@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dot products of components-first (3, n) arrays."""
     out = a[0] * b[0]
     out += a[1] * b[1]
@@ -41,11 +41,11 @@ def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.nd
     #   B x N = s (T |N|^2 - N (N.T)),  N x T,  T x B = s (N |T|^2 - T (N.T)),
     # and det(M) = s (|T|^2 |N|^2 - (N.T)^2), whose sign is s: so c is, up to a positive factor,
     #   ((T.n)|N|^2 - (N.n)(N.T),  s (N x T).n,  (N.n)|T|^2 - (T.n)(N.T)).
-    tn = _dot(T, n_world)
-    nn_ = _dot(N, n_world)
-    nt = _dot(N, T)
-    NN = _dot(N, N)
-    TT = _dot(T, T)
+    tn = dot3(T, n_world)
+    nn_ = dot3(N, n_world)
+    nt = dot3(N, T)
+    NN = dot3(N, N)
+    TT = dot3(T, T)
     c = np.empty_like(n_world)
     np.multiply(tn, NN, out=c[0])
     c[0] -= nn_ * nt
@@ -62,7 +62,7 @@ def tangent_space(n_world: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.nd
     if n_singular:
         c[:, singular] = _orthonormal_fallback(n_world[:, singular].T, N[:, singular].T, T[:, singular].T,
                                                sign[singular]).T
-    length = np.sqrt(_dot(c, c))
+    length = np.sqrt(dot3(c, c))
     bad = ~(length > 0)
     if bad.any():
         c[:, bad] = np.array([[0.0], [0.0], [1.0]])

@@ -458,7 +458,7 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
     start, step = tile.affine(ctx.low_corners)
     PN = tile.at_samples(start[:, :6], step[:, :6])
     P, N = PN[0:3], PN[3:6]
-    nlen = np.sqrt(encode_mod._dot(N, N))
+    nlen = np.sqrt(encode_mod.dot3(N, N))
     dirs = N / np.where(nlen > 0, nlen, 1.0)
     t1 = time.perf_counter()
     times["sample"] = t1 - t0
@@ -489,13 +489,13 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
         np.multiply(w0, np.take(comp, tri[:, 0]), out=hn[c])
         hn[c] += w1 * np.take(comp, tri[:, 1])
         hn[c] += w2 * np.take(comp, tri[:, 2])
-    hl = np.sqrt(encode_mod._dot(hn, hn))
+    hl = np.sqrt(encode_mod.dot3(hn, hn))
     zero = ~(hl > 1e-12)
     if zero.any():
         hn[:, zero] = face_normals(ctx.high_vertices, tri[zero])[0].T
         hl[zero] = 1.0
     hn /= hl
-    counts["backface_hits"] = int(np.count_nonzero(encode_mod._dot(hn, dirs) < 0))
+    counts["backface_hits"] = int(np.count_nonzero(encode_mod.dot3(hn, dirs) < 0))
 
     col = None
     if ctx.color_fn is not None:
@@ -547,7 +547,7 @@ def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
             acc = np.empty((3, size))
             for k in range(3):
                 acc[k] = np.bincount(tex, weights=c[k], minlength=size)
-            length = np.sqrt(encode_mod._dot(acc, acc))
+            length = np.sqrt(encode_mod.dot3(acc, acc))
             good = got & (length > 0)
             out[...] = FLAT_NORMAL
             out[good] = (acc[:, good] / length[good]).T

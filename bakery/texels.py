@@ -7,6 +7,10 @@ its barycentric coordinates are all >= 0 (a tiny tolerance closes cracks between
 neighbouring triangles); when several triangles cover a sample (shared edges, overlapping
 charts) the lowest triangle index wins, so the result is deterministic.
 
+Covered samples come as runs: one per (triangle, sample row). Barycentrics are affine along a
+row, so every attribute interpolated with them is `start + offset * step` along a run, from
+two small per-run tables (:meth:`SampleTile.affine`, :meth:`SampleTile.at_samples`).
+
 Work is done in bands of sample rows (tiles), so memory stays bounded at any resolution.
 """
 
