@@ -86,6 +86,19 @@ def test_obj_layouts_and_polygons_match_trimesh(tmp_path, monkeypatch, layout):
     _same(fast, _through_trimesh(path, monkeypatch))
 
 
+def test_obj_with_objects_in_blocks_matches_trimesh(tmp_path, monkeypatch):
+    # two objects, each with its own v / vt / vn / f blocks: lines of a kind are not contiguous
+    second = QUAD_GRID.replace("o thing", "o other").replace("mtllib none.mtl\n", "")
+    second = "\n".join(ln if not ln.startswith("f ") else "f " + " ".join(
+        "/".join(str(int(i) + off) for i, off in zip(tok.split("/"), (7, 7, 2))) for tok in ln.split()[1:])
+        for ln in second.splitlines())
+    path = _write(tmp_path / "two.obj", QUAD_GRID + second + "\n")
+    assert read_plain(str(path)) is not None
+    fast = load_mesh(path)
+    assert fast.n_faces == 14
+    _same(fast, _through_trimesh(path, monkeypatch))
+
+
 @pytest.mark.parametrize("name", ["spot_triangulated.obj", "xatlas_sphere_low.obj"])
 def test_shipped_objs_match_trimesh(monkeypatch, name):
     path = os.path.join(DATA, name)
