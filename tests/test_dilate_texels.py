@@ -70,3 +70,38 @@ def test_parse_distance():
     assert parse_distance("2%") == (0.02, True)
     assert parse_distance("0.02d") == (0.02, True)
     assert parse_distance("0.5") == (0.5, False)
+
+
+def test_runs_match_brute_force_on_random_triangles():
+    # random (partly grid-snapped, overlapping, off-image) UV triangles, sizes and supersampling:
+    # every sample centre clearly inside some triangle is covered exactly once, by the lowest
+    # such triangle (or a lower one whose edge it lies on), with barycentrics that give it back
+    rng = np.random.default_rng(0)
+    for trial in range(60):
+        F = int(rng.integers(1, 10))
+        uv = rng.uniform(-0.1, 1.1, size=(F, 3, 2))
+        if trial % 3 == 0:
+            uv = np.round(uv * 8) / 8  # edges through sample centres
+        H, W, K = int(rng.integers(1, 16)), int(rng.integers(1, 16)), int(rng.integers(1, 4))
+        tiles = list(iter_tiles(uv, H, W, supersample=K, max_samples=int(rng.integers(20, 400))))
+        face = np.concatenate([t.face for t in tiles])
+        p = np.einsum("nc,ncd->nd", np.concatenate([t.bary for t in tiles]), uv[face])
+        J = np.rint(p[:, 0] * W * K - 0.5).astype(int)
+        I = np.rint((1 - p[:, 1]) * H * K - 0.5).astype(int)
+        assert np.array_equal(np.concatenate([t.texel for t in tiles]), (I // K) * W + J // K)
+        got = np.full((H * K, W * K), -1)
+        assert not (np.bincount(I * W * K + J, minlength=H * K * W * K) > 1).any()
+        got[I, J] = face
+        # brute force: barycentrics of every sample centre in every triangle
+        y, x = np.mgrid[0:H * K, 0:W * K]
+        x, y = (x + 0.5) / (W * K), 1 - (y + 0.5) / (H * K)
+        a, b, c = uv[:, 0], uv[:, 1], uv[:, 2]
+        d = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+        dx, dy = x[..., None] - a[:, 0], y[..., None] - a[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w1 = (dx * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * dy) / d
+            w2 = ((b[:, 0] - a[:, 0]) * dy - dx * (b[:, 1] - a[:, 1])) / d
+            inside = (np.minimum(np.minimum(w1, w2), 1 - w1 - w2) >= 1e-7) & (d != 0)
+        first = np.where(inside.any(axis=2), inside.argmax(axis=2), -1)
+        clear = first >= 0
+        assert (got[clear] >= 0).all() and (got[clear] <= first[clear]).all()
