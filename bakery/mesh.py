@@ -171,8 +171,9 @@ def validate(mesh: Mesh, *, need_uv: bool = False, what: str = "mesh") -> Mesh:
     return mesh
 
 
-def _trimesh_parts(path: str):
-    """Load a file with trimesh and yield (geometry, 4x4 transform) for every mesh instance."""
+def _trimesh_parts(path: str, gltf_tangents: list):
+    """Load a file with trimesh and yield (part, 4x4 transform) for every mesh instance; a part
+    is a dict of vertices, faces, normals, uv, tangents, colors (sRGB 0..1), each None if absent."""
     import trimesh  # heavy import, only when loading
 
     try:
@@ -184,14 +185,37 @@ def _trimesh_parts(path: str):
     for node in graph.nodes_geometry:
         transform, geom_name = graph[node]
         geom = loaded.geometry.get(geom_name)
-        if isinstance(geom, trimesh.Trimesh):
-            yield geom, np.asarray(transform, dtype=np.float64)
+        if not isinstance(geom, trimesh.Trimesh):
+            continue
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        # normals as the file stored them; trimesh keeps loaded normals in its cache
+        n = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
+        uv = getattr(geom.visual, "uv", None) if geom.visual is not None else None
+        t = geom.vertex_attributes.get("tangent") if hasattr(geom, "vertex_attributes") else None
+        if t is None and gltf_tangents:
+            # trimesh does not keep glTF TANGENT: take it from the primitive with these positions
+            raw = np.asarray(geom.vertices, dtype=np.float32)
+            for pos, tan in gltf_tangents:
+                if pos.shape == raw.shape and np.array_equal(pos, raw):
+                    t = tan
+                    break
+        vc = None
+        if geom.visual is not None and getattr(geom.visual, "kind", None) == "vertex":
+            vc = np.asarray(geom.visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
+        part = {"vertices": v, "faces": np.asarray(geom.faces, dtype=np.int64),
+                "normals": None if n is None else np.asarray(n, dtype=np.float64),
+                "uv": None if uv is None else np.asarray(uv, dtype=np.float64)[:, :2],
+                "tangents": t, "colors": vc}
+        yield part, np.asarray(transform, dtype=np.float64)
 
 
-def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
+def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = True) -> Mesh:
     """Load OBJ, GLB/glTF, PLY (and STL, OFF) into one Mesh: scene nodes flattened with their
     transforms, polygons triangulated, per-vertex normals and UVs kept as stored. Plain binary
-    PLY and OBJ files are read by numpy (readers.py), everything else by trimesh.
+    PLY, OBJ and glTF files are read by numpy (readers.py), everything else by trimesh.
+
+    texture : read the base-colour texture the file names (decoding it can take longer than the
+    geometry; only a colour bake needs it).
 
     Raises InputError for a missing, unreadable, empty or invalid file.
     """
@@ -203,69 +227,38 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
     gltf = None
     if path.lower().endswith((".glb", ".gltf")):
         try:
-            gltf = _gltf_document(path)  # read once: TANGENT and textures, which trimesh does not keep
+            gltf = _gltf_document(path)  # read once: geometry, TANGENT and textures
         except Exception:  # trimesh reports an unreadable file itself
             gltf = None
-    gltf_tangents = _gltf_tangents(gltf) if gltf is not None else []
-    plain = _read_plain(path)
-    if plain is not None:
-        mesh = Mesh(
-            vertices=plain["vertices"], faces=plain["faces"],
-            normals=_normalize_rows(plain["normals"])[0] if plain["normals"] is not None else None,
-            uv=plain["uv"], colors=_srgb_to_linear(plain["colors"]) if plain["colors"] is not None else None,
-            texture=file_texture(path, "baseColorTexture"), name=path,
-        )
-        if mesh.faces.size == 0:
-            raise InputError(f"{what} {path}: contains no triangles")
-        return validate(mesh, what=what)
+    parts = _read_plain(path, gltf)
+    if parts is None:
+        parts = _trimesh_parts(path, _gltf_tangents(gltf) if gltf is not None else [])
     verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
-    have_normals = have_uv = have_tangents = have_colors = True
-    for geom, transform in _trimesh_parts(path):
-        v = np.asarray(geom.vertices, dtype=np.float64)
-        f = np.asarray(geom.faces, dtype=np.int64)
+    have = dict.fromkeys(("normals", "uv", "tangents", "colors"), True)
+    for part, transform in parts:
+        v, f = part["vertices"], part["faces"]
         if f.size == 0:
             continue
         if f.min() < 0 or f.max() >= len(v):
             raise InputError(f"{what} {path}: face indices out of range [0, {len(v)})")
+        for key in have:  # an attribute is kept when every part has it
+            have[key] &= part[key] is not None and len(part[key]) == len(v)
         lin = transform[:3, :3]
         v = v @ lin.T + transform[:3, 3]
         flip = np.linalg.det(lin) < 0
-        # normals as the file stored them; trimesh keeps loaded normals in its cache
-        n = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
-        if n is not None and len(n) == len(v):
-            n = np.asarray(n, dtype=np.float64) @ np.linalg.inv(lin)  # inverse-transpose, row form
-            norms.append(n)
-        else:
-            have_normals = False
-        uv = getattr(geom.visual, "uv", None) if geom.visual is not None else None
-        if uv is not None and len(uv) == len(v):
-            uvs.append(np.asarray(uv, dtype=np.float64)[:, :2])
-        else:
-            have_uv = False
-        t = geom.vertex_attributes.get("tangent") if hasattr(geom, "vertex_attributes") else None
-        if t is None and gltf_tangents:
-            # trimesh does not keep glTF TANGENT: take it from the primitive with these positions
-            raw = np.asarray(geom.vertices, dtype=np.float32)
-            for pos, tan in gltf_tangents:
-                if pos.shape == raw.shape and np.array_equal(pos, raw):
-                    t = tan
-                    break
-        if t is not None and np.shape(t) == (len(v), 4):
-            t = np.asarray(t, dtype=np.float64).copy()
+        if have["normals"]:
+            norms.append(part["normals"] @ np.linalg.inv(lin))  # inverse-transpose, row form
+        if have["uv"]:
+            uvs.append(part["uv"])
+        if have["tangents"]:
+            t = np.asarray(part["tangents"], dtype=np.float64).copy()
             t[:, :3] = t[:, :3] @ lin.T
             if flip:
                 t[:, 3] = -t[:, 3]
             tans.append(t)
-        else:
-            have_tangents = False
-        vc = None
-        if geom.visual is not None and getattr(geom.visual, "kind", None) == "vertex":
-            vc = np.asarray(geom.visual.vertex_colors, dtype=np.float64)
-        if vc is not None and len(vc) == len(v):
-            cols.append(_srgb_to_linear(vc[:, :3] / 255.0))
-        else:
-            have_colors = False
+        if have["colors"]:
+            cols.append(_srgb_to_linear(part["colors"]))
         if flip:
             f = f[:, ::-1]
         verts.append(v)
@@ -273,27 +266,30 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh") -> Mesh:
         offset += len(v)
     if not faces:
         raise InputError(f"{what} {path}: contains no triangles")
-    vertices = np.concatenate(verts)
     mesh = Mesh(
-        vertices=vertices,
+        vertices=np.concatenate(verts),
         faces=np.concatenate(faces),
-        normals=_normalize_rows(np.concatenate(norms))[0] if have_normals and norms else None,
-        uv=np.concatenate(uvs) if have_uv and uvs else None,
-        tangents=np.concatenate(tans) if have_tangents and tans else None,
-        colors=np.concatenate(cols) if have_colors and cols else None,
-        texture=file_texture(path, "baseColorTexture", gltf=gltf),
+        normals=_normalize_rows(np.concatenate(norms))[0] if have["normals"] else None,
+        uv=np.concatenate(uvs) if have["uv"] else None,
+        tangents=np.concatenate(tans) if have["tangents"] else None,
+        colors=np.concatenate(cols) if have["colors"] else None,
+        texture=file_texture(path, "baseColorTexture", gltf=gltf) if texture else None,
         name=path,
     )
     return validate(mesh, what=what)
 
 
-def _read_plain(path: str) -> dict | None:
-    """A plain binary PLY or OBJ read without trimesh (see readers.py), or None."""
-    from .readers import read_plain
+def _read_plain(path: str, gltf: tuple | None):
+    """[(part, transform)] of a plain binary PLY, OBJ or glTF read without trimesh (see
+    readers.py), or None."""
+    from . import readers
 
     try:
-        return read_plain(path)
-    except (OSError, ValueError, IndexError, MemoryError):
+        if gltf is not None:
+            return readers.read_gltf(*gltf)
+        part = readers.read_plain(path)
+        return None if part is None else [(part | {"tangents": None}, np.eye(4))]
+    except (OSError, ValueError, IndexError, KeyError, TypeError, MemoryError):
         return None  # trimesh reads it, or says why it cannot
 
 

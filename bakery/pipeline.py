@@ -785,8 +785,8 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     with timer.stage("load"):
         if low_path is not None:
             # a missing low is reported before the (slow) high is read
-            low = load_mesh(low_path, what="low mesh")
-        high = load_mesh(high_path, what="high mesh")
+            low = load_mesh(low_path, what="low mesh", texture=False)
+        high = load_mesh(high_path, what="high mesh", texture=MapKind.COLOR in options.maps)
     progress("load", 2, 2)
     uv_report = None
     if low_path is None:

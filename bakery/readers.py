@@ -1,4 +1,4 @@
-"""Numpy readers for the plain cases of the two simplest mesh formats: binary PLY and OBJ.
+"""Numpy readers for the plain cases of binary PLY, OBJ and glTF 2.0.
 
 `import trimesh` costs about 0.45 s here (it pulls in scipy.spatial and more), a third of a
 1024^2 bake's whole budget, so the cases that need no scene graph are read directly:
@@ -8,7 +8,9 @@
   element with one index list whose faces all have 3 corners (or all 4);
 - OBJ: ``v`` (3 numbers), ``vt``, ``vn``, ``f`` lines with one index layout throughout
   (``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``, positive indices), polygons fan-triangulated;
-  ``o``, ``g``, ``s``, ``usemtl``, ``mtllib`` and comments are skipped.
+  ``o``, ``g``, ``s``, ``usemtl``, ``mtllib`` and comments are skipped;
+- glTF / GLB with one buffer: the default scene's node hierarchy (matrix or TRS) over triangle
+  primitives with float POSITION, NORMAL, TEXCOORD_0 and TANGENT (see :func:`read_gltf`).
 
 Anything else returns None and the caller goes through trimesh, which reads everything. Both
 readers give the geometry trimesh gives (tests check it corner by corner on every fixture);
@@ -285,3 +287,122 @@ def _faces(text: bytes | None):
         return None
     layout = {(0, False): "v", (1, False): "v/vt", (2, True): "v//vn", (2, False): "v/vt/vn"}[key]
     return values.reshape(n, k).astype(np.int64), layout, corners
+
+
+# -- glTF 2.0 -------------------------------------------------------------------------------
+
+_GLTF_COMPONENTS = {5121: np.uint8, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_GLTF_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+# the attributes bakery reads, with the accessor type each must have (float components)
+_GLTF_ATTRIBUTES = {"POSITION": "VEC3", "NORMAL": "VEC3", "TEXCOORD_0": "VEC2", "TANGENT": "VEC4"}
+
+
+def read_gltf(doc: dict, binary: bytes) -> list | None:
+    """[(part, 4x4 transform)] for every mesh primitive instance of the default scene of a glTF
+    document (JSON and its one binary buffer), or None unless the file is plain: one buffer,
+    triangle primitives, float positions / normals / UVs / tangents, no vertex colours,
+    compression, sparse accessors, morph targets, skins or required extensions.
+
+    Parts hold vertices, faces, normals, uv (V flipped to the OBJ convention: origin at the
+    bottom left), tangents (xyz, w) and colors (None), as trimesh's glTF loader gives them.
+    """
+    if doc.get("extensionsRequired") or len(doc.get("buffers", [])) != 1:
+        return None
+    if any("skin" in node for node in doc.get("nodes", [])):
+        return None
+    scenes = doc.get("scenes", [])
+    if not scenes:
+        return None
+    scene = scenes[doc.get("scene", 0)]
+    nodes = doc.get("nodes", [])
+    meshes = doc.get("meshes", [])
+    out = []
+    stack = [(i, np.eye(4)) for i in scene.get("nodes", [])]
+    seen = 0
+    while stack:
+        i, parent = stack.pop(0)
+        seen += 1
+        if seen > 100_000:
+            return None  # a cycle or a pathological graph: trimesh's problem
+        node = nodes[i]
+        world = parent @ _node_matrix(node)
+        if "mesh" in node:
+            for prim in meshes[node["mesh"]].get("primitives", []):
+                part = _primitive(doc, binary, prim)
+                if part is None:
+                    return None
+                out.append((part, world))
+        stack.extend((c, world) for c in node.get("children", []))
+    return out
+
+
+def _node_matrix(node: dict) -> np.ndarray:
+    if "matrix" in node:
+        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
+    q = np.asarray(node.get("rotation", (0.0, 0.0, 0.0, 1.0)), dtype=np.float64)
+    x, y, z, w = q / np.linalg.norm(q) if np.linalg.norm(q) > 0 else (0.0, 0.0, 0.0, 1.0)
+    rot = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+    m = np.eye(4)
+    m[:3, :3] = rot * np.asarray(node.get("scale", (1.0, 1.0, 1.0)), dtype=np.float64)
+    m[:3, 3] = node.get("translation", (0.0, 0.0, 0.0))
+    return m
+
+
+def _primitive(doc: dict, binary: bytes, prim: dict) -> dict | None:
+    attrs = prim.get("attributes", {})
+    if prim.get("mode", 4) != 4 or prim.get("targets") or prim.get("extensions") or "POSITION" not in attrs:
+        return None
+    if any(name.startswith("COLOR_") for name in attrs):
+        return None  # vertex colours: trimesh converts them
+    data = {}
+    for name, kind in _GLTF_ATTRIBUTES.items():
+        if name in attrs:
+            data[name] = _accessor(doc, binary, attrs[name], kind, float_only=True)
+            if data[name] is None:
+                return None
+    v = data["POSITION"].astype(np.float64)
+    if "indices" in prim:
+        idx = _accessor(doc, binary, prim["indices"], "SCALAR", float_only=False)
+        if idx is None or idx.size % 3:
+            return None
+        faces = idx.astype(np.int64).reshape(-1, 3)
+    else:
+        if len(v) % 3:
+            return None
+        faces = np.arange(len(v), dtype=np.int64).reshape(-1, 3)
+    uv = None
+    if "TEXCOORD_0" in data:
+        uv = data["TEXCOORD_0"].astype(np.float64)
+        uv[:, 1] = 1.0 - uv[:, 1]
+    return {
+        "vertices": v, "faces": faces,
+        "normals": data["NORMAL"].astype(np.float64) if "NORMAL" in data else None,
+        "uv": uv, "tangents": data["TANGENT"].astype(np.float64) if "TANGENT" in data else None, "colors": None,
+    }
+
+
+def _accessor(doc: dict, binary: bytes, index: int, kind: str, *, float_only: bool) -> np.ndarray | None:
+    """An accessor's elements as (count, width) (or (count,) for SCALAR), read in place."""
+    acc = doc["accessors"][index]
+    ctype = _GLTF_COMPONENTS.get(acc.get("componentType"))
+    if acc.get("type") != kind or ctype is None or "bufferView" not in acc or "sparse" in acc:
+        return None
+    if (ctype is np.float32) != float_only or acc.get("normalized"):
+        return None
+    view = doc["bufferViews"][acc["bufferView"]]
+    width = _GLTF_WIDTH[kind]
+    item = np.dtype(ctype).itemsize
+    stride = view.get("byteStride") or item * width
+    count = int(acc["count"])
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    need = stride * (count - 1) + item * width if count else 0
+    if start + need > len(binary) or need > view["byteLength"] or stride % item:
+        return None
+    flat = np.frombuffer(binary, dtype=np.dtype(ctype).newbyteorder("<"), count=need // item, offset=start)
+    out = np.lib.stride_tricks.as_strided(flat, shape=(count, width), strides=(stride, item))
+    out = np.ascontiguousarray(out)
+    return out[:, 0] if kind == "SCALAR" else out

@@ -14,7 +14,7 @@ DATA = os.path.join(os.path.dirname(__file__), "data")
 
 def _through_trimesh(path, monkeypatch):
     with monkeypatch.context() as m:
-        m.setattr(mesh_mod, "_read_plain", lambda p: None)
+        m.setattr(mesh_mod, "_read_plain", lambda *a: None)
         return load_mesh(path)
 
 
@@ -198,3 +198,80 @@ def test_truncated_ply_is_a_clear_error(tmp_path):
     assert read_plain(str(path)) is None
     with pytest.raises(mesh_mod.InputError):
         load_mesh(path)
+
+
+@pytest.mark.parametrize("name", ["NormalTangentTest.glb", "NormalTangentMirrorTest.glb"])
+def test_khronos_glb_matches_trimesh(monkeypatch, name):
+    path = os.path.join(DATA, name)
+    from bakery.mesh import _gltf_document
+    from bakery.readers import read_gltf
+
+    assert read_gltf(*_gltf_document(path)) is not None
+    fast = load_mesh(path, texture=False)
+    slow = _through_trimesh(path, monkeypatch)
+    _same(fast, slow)
+    assert (fast.tangents is None) == (slow.tangents is None)
+    if fast.tangents is not None:
+        np.testing.assert_allclose(_triangles_of(fast, fast.tangents), _triangles_of(slow, slow.tangents), atol=1e-12)
+
+
+def _triangles_of(mesh: Mesh, attr: np.ndarray) -> np.ndarray:
+    return _triangles(Mesh(vertices=mesh.vertices, faces=mesh.faces, uv=attr))
+
+
+def _gltf_scene(tmp_path, nodes, *, name="scene.gltf", extra=None):
+    """A .gltf with one quad mesh (positions, normals, UVs, uint16 indices in one buffer) and
+    the given node hierarchy."""
+    import base64
+    import json
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.3], [0, 1, 0]], np.float32)
+    nrm = np.tile(np.float32([0, 0, 1]), (4, 1))
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)
+    idx = np.array([0, 1, 2, 0, 2, 3], np.uint16)
+    blob = pos.tobytes() + nrm.tobytes() + uv.tobytes() + idx.tobytes()
+    views = [dict(buffer=0, byteOffset=0, byteLength=48), dict(buffer=0, byteOffset=48, byteLength=48),
+             dict(buffer=0, byteOffset=96, byteLength=32), dict(buffer=0, byteOffset=128, byteLength=12)]
+    acc = [dict(bufferView=0, componentType=5126, count=4, type="VEC3", min=[0, 0, 0], max=[1, 1, 0.3]),
+           dict(bufferView=1, componentType=5126, count=4, type="VEC3"),
+           dict(bufferView=2, componentType=5126, count=4, type="VEC2"),
+           dict(bufferView=3, componentType=5123, count=6, type="SCALAR")]
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes,
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3,
+                                       "material": 0}]}],
+           "materials": [{"pbrMetallicRoughness": {"metallicFactor": 0.0}}],
+           "accessors": acc, "bufferViews": views,
+           "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64,"
+                        + base64.b64encode(blob).decode()}]}
+    doc.update(extra or {})
+    path = tmp_path / name
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_gltf_node_transforms_match_trimesh(tmp_path, monkeypatch):
+    # a root with TRS (a rotation, a mirroring scale) and two instances of the mesh below it,
+    # one by matrix (column-major) and one by translation
+    nodes = [
+        {"children": [1, 2], "rotation": [0.0, 0.3826834, 0.0, 0.9238795], "scale": [1.0, -2.0, 0.5],
+         "translation": [5.0, 0.0, -1.0]},
+        {"mesh": 0, "matrix": [1, 0, 0, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0.5, 0.25, 2.0, 1]},
+        {"mesh": 0, "translation": [0.0, 3.0, 0.0]},
+    ]
+    path = _gltf_scene(tmp_path, nodes)
+    from bakery.mesh import _gltf_document
+    from bakery.readers import read_gltf
+
+    assert len(read_gltf(*_gltf_document(str(path)))) == 2
+    fast = load_mesh(path)
+    assert fast.n_faces == 4
+    _same(fast, _through_trimesh(path, monkeypatch))
+
+
+def test_gltf_with_required_extension_goes_to_trimesh(tmp_path):
+    from bakery.mesh import _gltf_document
+    from bakery.readers import read_gltf
+
+    path = _gltf_scene(tmp_path, [{"mesh": 0}], extra={"extensionsRequired": ["KHR_draco_mesh_compression"],
+                                                        "extensionsUsed": ["KHR_draco_mesh_compression"]})
+    assert read_gltf(*_gltf_document(str(path))) is None

@@ -64,14 +64,14 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
         raise OptionError("--aov writes float data: give an .exr output")
     if compare and not high_path:
         raise OptionError("--compare needs --high")
-    mesh = load_mesh(mesh_path, what="mesh")
+    mesh = load_mesh(mesh_path, what="mesh", texture=False)
     if (maps.normal is not None or maps.bump is not None or maps.color is not None) and mesh.uv is None:
         raise InputError(f"{mesh_path}: has no UVs to apply the maps with")
     camera = make_camera(mesh, **camera_args)
     outputs = []
     summary: dict = {"outputs": outputs}
     if compare:
-        high = load_mesh(high_path, what="high mesh")
+        high = load_mesh(high_path, what="high mesh", texture=False)
         stats_path = os.path.splitext(out)[0] + ".json"
         _refuse([out, stats_path], overwrite)
         sheet, stats = compare_sheet(high, mesh, maps, camera, options)
