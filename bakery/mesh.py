@@ -1,9 +1,10 @@
-"""Meshes: the array container every stage uses, loading through trimesh, validation.
+"""Meshes: the array container every stage uses, loading (numpy readers for plain PLY, OBJ and
+glTF files, trimesh for everything else), validation.
 
 A :class:`Mesh` is indexed triangles with optional per-vertex attributes. Vertices are
 split wherever an attribute is discontinuous (as OBJ and glTF loaders deliver them), so an
 attribute array has one row per vertex. UVs follow the OBJ convention (origin bottom-left);
-glTF's flipped V is converted by the loader (trimesh does it) and nowhere else.
+glTF's flipped V is converted by the loader (readers.py or trimesh) and nowhere else.
 """
 
 from __future__ import annotations
