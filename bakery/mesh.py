@@ -233,7 +233,11 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
             gltf = None
     parts = _read_plain(path, gltf)
     if parts is None:
-        parts = _trimesh_parts(path, _gltf_tangents(gltf) if gltf is not None else [])
+        try:
+            tangents = _gltf_tangents(gltf) if gltf is not None else []
+        except (KeyError, IndexError, TypeError, ValueError):
+            tangents = []  # a malformed document: trimesh says what is wrong with it
+        parts = _trimesh_parts(path, tangents)
     verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
     offset = 0
     have = dict.fromkeys(("normals", "uv", "tangents", "colors"), True)
@@ -326,25 +330,16 @@ def _gltf_document(path: str) -> tuple[dict, bytes]:
 
 def _gltf_tangents(gltf: tuple) -> list[tuple[np.ndarray, np.ndarray]]:
     """(POSITION (n, 3) float32, TANGENT (n, 4) float64) of every glTF primitive that has TANGENT."""
+    from .readers import gltf_accessor
+
     doc, binary = gltf
-
-    def accessor(i, width):
-        a = doc["accessors"][i]
-        if a.get("componentType") != 5126 or "bufferView" not in a:
-            return None
-        view = doc["bufferViews"][a["bufferView"]]
-        stride = view.get("byteStride", 4 * width)
-        start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
-        raw = np.frombuffer(binary, dtype=np.uint8, count=stride * (a["count"] - 1) + 4 * width, offset=start)
-        out = np.lib.stride_tricks.as_strided(raw, shape=(a["count"], 4 * width), strides=(stride, 1))
-        return np.ascontiguousarray(out).view(np.float32).reshape(a["count"], width)
-
     found = []
     for mesh in doc.get("meshes", []):
         for prim in mesh.get("primitives", []):
             attrs = prim.get("attributes", {})
             if "TANGENT" in attrs and "POSITION" in attrs:
-                pos, tan = accessor(attrs["POSITION"], 3), accessor(attrs["TANGENT"], 4)
+                pos = gltf_accessor(doc, binary, attrs["POSITION"], "VEC3", float_only=True)
+                tan = gltf_accessor(doc, binary, attrs["TANGENT"], "VEC4", float_only=True)
                 if pos is not None and tan is not None:
                     found.append((pos, tan.astype(np.float64)))
     return found

@@ -104,7 +104,7 @@ def _read_ply(data: bytes) -> dict | None:
         if not (rec["n"] == corners).all():
             return None  # mixed polygons: trimesh triangulates them
         pos += dtype.itemsize * count
-        faces = _fan(rec["i"].astype(np.int64))
+        faces = _fan_ragged(rec["i"].astype(np.int64).reshape(-1), np.full(count, corners))
     names = vertex.dtype.names if vertex is not None else ()
     if faces is None or not {"x", "y", "z"} <= set(names):
         return None
@@ -124,15 +124,6 @@ def _read_ply(data: bytes) -> dict | None:
 
 def _columns(rec: np.ndarray, names) -> np.ndarray:
     return np.stack([rec[c].astype(np.float64) for c in names], axis=1)
-
-
-def _fan(poly: np.ndarray) -> np.ndarray:
-    """(F, k) polygons -> (F * (k - 2), 3) triangles (0, i, i + 1), polygon by polygon."""
-    k = poly.shape[1]
-    if k == 3:
-        return np.ascontiguousarray(poly)
-    i = np.arange(1, k - 1)
-    return np.stack([np.repeat(poly[:, :1], k - 2, axis=1), poly[:, i], poly[:, i + 1]], axis=2).reshape(-1, 3)
 
 
 _OBJ_SKIP = (b"o", b"g", b"s", b"usemtl", b"mtllib")
@@ -361,12 +352,12 @@ def _primitive(doc: dict, binary: bytes, prim: dict) -> dict | None:
     data = {}
     for name, kind in _GLTF_ATTRIBUTES.items():
         if name in attrs:
-            data[name] = _accessor(doc, binary, attrs[name], kind, float_only=True)
+            data[name] = gltf_accessor(doc, binary, attrs[name], kind, float_only=True)
             if data[name] is None:
                 return None
     v = data["POSITION"].astype(np.float64)
     if "indices" in prim:
-        idx = _accessor(doc, binary, prim["indices"], "SCALAR", float_only=False)
+        idx = gltf_accessor(doc, binary, prim["indices"], "SCALAR", float_only=False)
         if idx is None or idx.size % 3:
             return None
         faces = idx.astype(np.int64).reshape(-1, 3)
@@ -385,7 +376,7 @@ def _primitive(doc: dict, binary: bytes, prim: dict) -> dict | None:
     }
 
 
-def _accessor(doc: dict, binary: bytes, index: int, kind: str, *, float_only: bool) -> np.ndarray | None:
+def gltf_accessor(doc: dict, binary: bytes, index: int, kind: str, *, float_only: bool) -> np.ndarray | None:
     """An accessor's elements as (count, width) (or (count,) for SCALAR), read in place."""
     acc = doc["accessors"][index]
     ctype = _GLTF_COMPONENTS.get(acc.get("componentType"))
