@@ -250,10 +250,12 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         for key in have:  # an attribute is kept when every part has it
             have[key] &= part[key] is not None and len(part[key]) == len(v)
         lin = transform[:3, :3]
-        v = v @ lin.T + transform[:3, 3]
+        moved = not np.array_equal(transform, np.eye(4))
+        if moved:
+            v = v @ lin.T + transform[:3, 3]
         flip = np.linalg.det(lin) < 0
         if have["normals"]:
-            norms.append(part["normals"] @ np.linalg.inv(lin))  # inverse-transpose, row form
+            norms.append(part["normals"] @ np.linalg.inv(lin) if moved else part["normals"])  # inverse-transpose
         if have["uv"]:
             uvs.append(part["uv"])
         if have["tangents"]:
@@ -267,17 +269,18 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         if flip:
             f = f[:, ::-1]
         verts.append(v)
-        faces.append(f + offset)
+        faces.append(f + offset if offset else f)
         offset += len(v)
     if not faces:
         raise InputError(f"{what} {path}: contains no triangles")
+    join = lambda arrays: arrays[0] if len(arrays) == 1 else np.concatenate(arrays)  # noqa: E731
     mesh = Mesh(
-        vertices=np.concatenate(verts),
-        faces=np.concatenate(faces),
-        normals=_normalize_rows(np.concatenate(norms))[0] if have["normals"] else None,
-        uv=np.concatenate(uvs) if have["uv"] else None,
-        tangents=np.concatenate(tans) if have["tangents"] else None,
-        colors=np.concatenate(cols) if have["colors"] else None,
+        vertices=join(verts),
+        faces=join(faces),
+        normals=_normalize_rows(join(norms))[0] if have["normals"] else None,
+        uv=join(uvs) if have["uv"] else None,
+        tangents=join(tans) if have["tangents"] else None,
+        colors=join(cols) if have["colors"] else None,
         texture=file_texture(path, "baseColorTexture", gltf=gltf) if texture else None,
         name=path,
     )

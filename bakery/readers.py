@@ -199,6 +199,8 @@ def _read_obj(data: bytes) -> dict | None:
 
 def _fan_ragged(corner_vertex: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Polygons of `corners[i]` consecutive entries of corner_vertex -> fan triangles (0, j, j + 1)."""
+    if (corners == 3).all():
+        return corner_vertex.reshape(-1, 3).astype(np.int64, copy=False)
     first = np.cumsum(corners) - corners
     ntri = corners - 2
     poly = np.repeat(np.arange(len(corners)), ntri)
