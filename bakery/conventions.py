@@ -54,10 +54,11 @@ def uv_to_pixel(uv: np.ndarray, height: int, width: int) -> np.ndarray:
 
 def encode_normal(n: np.ndarray, convention: Convention = Convention.GL) -> np.ndarray:
     """Tangent-space unit normals (..., 3) to colours in [0, 1] (float32): c = 0.5 n + 0.5."""
-    c = np.asarray(n, dtype=np.float32) * 0.5 + 0.5
+    c = np.multiply(n, 0.5, dtype=np.float32)
+    c += 0.5
     if convention is Convention.DX:
         c[..., 1] = 1.0 - c[..., 1]
-    return np.clip(c, 0.0, 1.0)
+    return np.clip(c, 0.0, 1.0, out=c)
 
 
 def decode_normal(c: np.ndarray, convention: Convention = Convention.GL) -> np.ndarray:

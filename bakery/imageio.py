@@ -37,15 +37,22 @@ def _dither_noise(shape: tuple[int, ...]) -> np.ndarray:
 def quantize(image: np.ndarray, bits: int, *, dither: bool = False) -> np.ndarray:
     """Float [0, 1] to uint8 / uint16 codes; dithered (8-bit) adds uniform noise before floor."""
     top = (1 << bits) - 1
-    x = np.clip(np.asarray(image, dtype=np.float32), 0.0, 1.0)
-    x *= top
-    if dither:
-        x += _dither_noise(x.shape)
-        np.floor(x, out=x)
-        np.minimum(x, top, out=x)
-    else:
-        np.rint(x, out=x)
-    return x.astype(np.uint8 if bits == 8 else np.uint16)
+    image = np.asarray(image)
+    noise = _dither_noise(image.shape) if dither else None
+    out = np.empty(image.shape, np.uint8 if bits == 8 else np.uint16)
+    # a band of rows at a time: the float temporaries stay small (in cache, no fresh pages)
+    step = max(1, (1 << 16) // max(1, image[:1].size))
+    for r in range(0, len(image), step):
+        x = np.clip(image[r:r + step], 0.0, 1.0, dtype=np.float32)
+        x *= top
+        if dither:
+            x += noise[r:r + step]
+            np.floor(x, out=x)
+            np.minimum(x, top, out=x)
+        else:
+            np.rint(x, out=x)
+        out[r:r + step] = x
+    return out
 
 
 @contextlib.contextmanager
