@@ -201,7 +201,11 @@ class RayCaster:
     @staticmethod
     def _facing(prim, ng, ref_dirs):
         """Hits whose triangle (by Embree's geometric normal) faces the reference direction's side."""
-        return (prim >= 0) & (np.einsum("ij,ij->i", ng, ref_dirs.astype(np.float32, copy=False)) > 0)
+        ref = ref_dirs.astype(np.float32, copy=False)
+        dot = ng[:, 0] * ref[:, 0]  # column by column: twice as fast as einsum on (n, 3) float32
+        dot += ng[:, 1] * ref[:, 1]
+        dot += ng[:, 2] * ref[:, 2]
+        return (prim >= 0) & (dot > 0)
 
 
 # -- building the scene without embreex's per-element copy ----------------------------------
