@@ -55,32 +55,3 @@ class FillPlan:
         sub[self.want] = np.asarray(background, dtype=image.dtype)
         sub[self.take] = image[self.box][self.src]
         return out
-
-
-def nearest_fill(
-    image: np.ndarray,
-    filled: np.ndarray,
-    *,
-    radius: int,
-    must_fill: np.ndarray | None = None,
-    background: np.ndarray | float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Fill empty texels from their nearest filled texel (Euclidean distance in texels).
-
-    Parameters
-    ----------
-    image : (H, W, C) float32
-    filled : (H, W) bool, texels that hold baked values
-    radius : int
-        Texels farther than this from any filled texel get `background` (0: no padding).
-    must_fill : (H, W) bool, optional
-        Texels filled whatever their distance (misses inside charts).
-    background : (C,) or scalar value for texels left empty.
-
-    Returns
-    -------
-    out : (H, W, C) float32 filled image (a new array, or `image` itself when nothing was empty)
-    padded : (H, W) bool texels that received a copied value
-    """
-    plan = FillPlan(filled, radius=radius, must_fill=must_fill)
-    return plan.apply(image, background), plan.padded

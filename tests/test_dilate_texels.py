@@ -3,7 +3,7 @@
 import numpy as np
 
 from bakery.conventions import decode_normal, encode_normal, parse_distance, texel_centers_uv, Convention
-from bakery.dilate import nearest_fill
+from bakery.dilate import FillPlan
 from bakery.texels import iter_tiles
 
 
@@ -12,7 +12,8 @@ def test_padding_reaches_exactly_the_radius():
     filled = np.zeros((40, 40), bool)
     filled[18:22, 18:22] = True
     img[filled] = 7.0
-    out, padded = nearest_fill(img, filled, radius=5, background=-1.0)
+    plan = FillPlan(filled, radius=5)
+    out, padded = plan.apply(img, -1.0), plan.padded
     assert out[filled].min() == 7.0
     # 5 texels out from the square's edge along a row are padded, the 6th is background
     assert out[20, 22 + 4, 0] == 7.0 and out[20, 22 + 5, 0] == -1.0
@@ -24,7 +25,7 @@ def test_must_fill_holes_are_filled_whatever_the_distance():
     img = np.ones((30, 30, 3), np.float32)
     filled = np.ones((30, 30), bool)
     filled[5:25, 5:25] = False  # a miss hole 20 texels wide
-    out, _ = nearest_fill(img, filled, radius=2, must_fill=~filled, background=0.0)
+    out = FillPlan(filled, radius=2, must_fill=~filled).apply(img, 0.0)
     assert (out == 1.0).all()
 
 
