@@ -36,12 +36,6 @@ class Hits:
     v: np.ndarray
     rays: int
 
-    @property
-    def bary(self) -> np.ndarray:
-        """(n, 3) float64 barycentrics of the hit in its triangle."""
-        u, v = self.u.astype(np.float64), self.v.astype(np.float64)
-        return np.stack([1.0 - u - v, u, v], axis=1)
-
 
 class RayCaster:
     """Embree scene of one triangle mesh.
