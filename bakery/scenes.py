@@ -96,6 +96,19 @@ def unit_quad(mirror_left: bool = False) -> Mesh:
     return Mesh(vertices=v, faces=faces, normals=np.tile([0.0, 0, 1], (8, 1)), uv=uv, name="quad-mirrored")
 
 
+def write_plane_scene(folder, n: int = 512) -> tuple[str, str]:
+    """The height-field plane as files: folder/high.ply (heightfield_high(n)) and folder/low.obj
+    (the unit quad). Returns their paths."""
+    import os
+
+    from .mesh import save_obj, save_ply
+
+    high, low = os.path.join(folder, "high.ply"), os.path.join(folder, "low.obj")
+    save_ply(high, heightfield_high(n))
+    save_obj(low, unit_quad())
+    return high, low
+
+
 def uv_sphere(n_lon: int = 48, n_lat: int = 24, radius: float = 1.0) -> Mesh:
     """A latitude-longitude sphere with UV u = longitude / 2 pi, v = 1 - colatitude / pi.
 

@@ -28,16 +28,6 @@ TARGET = {1024: 0.5, 2048: 1 / 3, 4096: 1 / 3}
 STAGES = ["load", "tangents", "sample", "raycast", "encode", "dilate", "write"]
 
 
-def make_scene(folder: str) -> tuple[str, str]:
-    from bakery.mesh import save_obj, save_ply
-    from bakery.scenes import heightfield_high, unit_quad
-
-    high, low = os.path.join(folder, "high.ply"), os.path.join(folder, "low.obj")
-    save_ply(high, heightfield_high(512))
-    save_obj(low, unit_quad())
-    return high, low
-
-
 def run_bake(high: str, low: str, out: str, res: int) -> tuple[float, float, dict]:
     """One `bakery bake` process: (wall seconds, peak RSS MiB, report)."""
     exe = shutil.which("bakery")
@@ -97,9 +87,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per resolution; the fastest is reported")
     args = ap.parse_args()
     resolutions = [int(r) for r in args.res.split(",")]
+    from bakery.scenes import write_plane_scene
+
     tmp = tempfile.mkdtemp(prefix="bakery-bench-")
     try:
-        high, low = make_scene(tmp)
+        high, low = write_plane_scene(tmp, 512)
         rows = []
         for res in resolutions:
             best = None

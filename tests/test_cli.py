@@ -9,15 +9,14 @@ from click.testing import CliRunner
 
 from bakery.imageio import read_image
 from bakery.mesh import Mesh, save_obj, save_ply
-from bakery.scenes import heightfield_high, unit_quad
+from bakery.scenes import heightfield_high, unit_quad, write_plane_scene
 from cli.main import cli
 
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory):
     d = tmp_path_factory.mktemp("scene")
-    save_ply(d / "high.ply", heightfield_high(64))
-    save_obj(d / "low.obj", unit_quad())
+    write_plane_scene(d, 64)
     return d
 
 

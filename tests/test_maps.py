@@ -12,11 +12,11 @@ from bakery.config import BakeOptions, ColorSource, MapKind
 from bakery.conventions import decode_normal, texel_centers_uv
 from bakery.heightmap import Kernel, height_to_normal
 from bakery.imageio import read_image, read_mip_levels, write_image
-from bakery.mesh import load_mesh, save_obj, save_ply
+from bakery.mesh import load_mesh, save_obj
 from bakery.mips import level_sizes
 from bakery.pipeline import bake_files, bake_meshes
 from bakery.procedural import solid_color
-from bakery.scenes import heightfield_high, unit_quad
+from bakery.scenes import heightfield_high, unit_quad, write_plane_scene
 from cli.main import cli
 from conftest import DATA, angle_deg
 
@@ -108,8 +108,7 @@ def test_solid_textures_are_deterministic_and_in_range(name):
 @pytest.fixture(scope="module")
 def plane_scene(tmp_path_factory):
     d = tmp_path_factory.mktemp("plane")
-    save_ply(d / "high.ply", heightfield_high(128))
-    save_obj(d / "low.obj", unit_quad())
+    write_plane_scene(d, 128)
     return d
 
 
