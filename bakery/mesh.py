@@ -18,6 +18,7 @@ from typing import Optional
 import numpy as np
 
 from .errors import InputError
+from .mips import srgb_to_linear
 
 log = logging.getLogger(__name__)
 
@@ -265,7 +266,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
                 t[:, 3] = -t[:, 3]
             tans.append(t)
         if have["colors"]:
-            cols.append(_srgb_to_linear(part["colors"]))
+            cols.append(srgb_to_linear(part["colors"]))
         if flip:
             f = f[:, ::-1]
         verts.append(v)
@@ -346,10 +347,6 @@ def _gltf_tangents(gltf: tuple) -> list[tuple[np.ndarray, np.ndarray]]:
                 if pos is not None and tan is not None:
                     found.append((pos, tan.astype(np.float64)))
     return found
-
-
-def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 def file_texture(path: str, slot: str = "baseColorTexture", *, gltf: tuple | None = None) -> Optional[np.ndarray]:
