@@ -1,4 +1,5 @@
-"""Plan and run a bake: load -> tangents -> (per tile: sample -> raycast -> encode) -> dilate -> write.
+"""Plan and run a bake: load -> (make the low) -> tangents -> bake loop (sample -> raycast ->
+encode, per band: tiles.py) -> dilate -> write (outputs.py).
 
 Only the stages the requested maps need are run: a height-only bake computes no tangents.
 The library never prints; it logs and reports progress through a callback
@@ -8,34 +9,28 @@ The library never prints; it logs and reports progress through a callback
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
-import os
 import time
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 
-from . import bake as encode_mod
-from .config import BakeOptions, LowOptions, MapKind, Order
-from .conventions import FLAT_NORMAL, Convention, encode_normal, resolve_distance
+from .config import BakeOptions, LowOptions, MapKind
+from .conventions import FLAT_NORMAL, resolve_distance
 from .dilate import FillPlan
-from .errors import BakeryError, InputError, OutputError
-from .imageio import Format, write_image
+from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
 from .rays import RayCaster
-from .tangents import mesh_tangents
 from .sampling import sample_bilinear
+from .stages import Progress, Timer, no_progress
+from .tangents import mesh_tangents
 from .texels import UVRaster
 from .texels import interpolate as _interp
+from .lowgen import make_low, unwrap_low
+from .outputs import check_outputs, write_result
+from .tiles import TileContext, run_tiles
 
 log = logging.getLogger(__name__)
-
-Progress = Callable[[str, int, int], None]
-
-
-def _no_progress(stage: str, done: int, total: int) -> None:
-    pass
 
 
 @dataclasses.dataclass
@@ -61,113 +56,10 @@ class BakeResult:
     rebaked: Optional[list] = None  # per level >= 1: (maps dict, coverage) baked at that size
 
 
-class _Timer:
-    def __init__(self):
-        self.t: dict[str, float] = {}
 
-    def add(self, stage: str, seconds: float) -> None:
-        self.t[stage] = self.t.get(stage, 0.0) + seconds
-
-    def stage(self, name: str):
-        timer = self
-
-        class _Ctx:
-            def __enter__(self):
-                self.t0 = time.perf_counter()
-
-            def __exit__(self, *exc):
-                timer.add(name, time.perf_counter() - self.t0)
-
-        return _Ctx()
-
-
-def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
-    """Files a bake writes in outdir, by name; with_low adds the low mesh files."""
-    out = {}
-    if MapKind.NORMAL in options.maps:
-        out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
-    if MapKind.HEIGHT in options.maps:
-        out["height"] = os.path.join(outdir, "height.exr")
-    if MapKind.BUMP in options.maps:
-        out["bump"] = os.path.join(outdir, "bump.png")
-    if MapKind.COLOR in options.maps:
-        out["color"] = os.path.join(outdir, "color.png")
-    if options.mips:
-        from .mips import level_sizes
-
-        n = len(level_sizes(options.height, options.width))
-        for name in [k for k in ("normal", "height", "bump", "color") if k in out]:
-            base, ext = os.path.splitext(out[name])
-            if options.mip_container == "exr":
-                out[f"{name}_mips"] = base + "_mips.exr"
-            else:
-                for lvl in range(1, n):
-                    out[f"{name}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
-    if options.preview:
-        out["preview"] = os.path.join(outdir, "preview.png")
-        out["preview_json"] = os.path.join(outdir, "preview.json")
-    if with_low:
-        out["low_glb"] = os.path.join(outdir, "low.glb")
-        out["low_obj"] = os.path.join(outdir, "low.obj")
-        out["low_mtl"] = os.path.join(outdir, "low.mtl")
-    out["report"] = os.path.join(outdir, "report.json")
-    return out
-
-
-def _uv_options(low_options: LowOptions, resolution: int):
-    """The parameterization options a bake at `resolution` texels asks for."""
-    from .uv import UVMethod, UVOptions
-
-    return UVOptions(method=UVMethod(low_options.uv), resolution=resolution, padding=low_options.chart_padding,
-                     texels_per_unit=low_options.texels_per_unit, timeout=low_options.uv_timeout)
-
-
-def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: _Timer, progress: Progress = _no_progress
-             ) -> tuple[Mesh, dict]:
-    """A game-ready low from the high alone: simplified, with charts and smooth normals.
-
-    Returns the low and the report's `uv` section (what was done, repairs, parameterization).
-    """
-    from .simplify import components, repair, simplify_fast, simplify_with_uv, target_faces
-    from .uv import make_overlap_free, parameterize
-
-    info: dict = {"order": low_options.order.value}
-    uvo = _uv_options(low_options, resolution)
-    progress("simplify", 0, 1)
-    with timer.stage("simplify"):
-        clean, repairs = repair(high)
-        repairs["parts"] = components(clean)
-        info["repairs"] = repairs
-        target = target_faces(clean.n_faces, low_options.faces, low_options.ratio)
-        info["target_faces"] = target
-    if low_options.order is Order.SIMPLIFY_FIRST:
-        with timer.stage("simplify"):
-            low = simplify_fast(clean, target)
-        progress("simplify", 1, 1)
-        progress("parameterize", 0, 1)
-        with timer.stage("parameterize"):
-            low, pinfo = parameterize(low, uvo)
-        progress("parameterize", 1, 1)
-    else:
-        progress("parameterize", 0, 1)
-        with timer.stage("parameterize"):
-            from .mesh import smooth_vertex_normals
-
-            clean = dataclasses.replace(clean, normals=smooth_vertex_normals(clean.vertices, clean.faces))
-            charted, pinfo = parameterize(clean, uvo)
-        progress("parameterize", 1, 1)
-        with timer.stage("simplify"):
-            low = simplify_with_uv(charted, target)
-        progress("simplify", 1, 1)
-        with timer.stage("parameterize"):
-            low, pinfo = make_overlap_free(low, uvo, pinfo)
-    info["parameterization"] = pinfo
-    return dataclasses.replace(low, name="low (generated)"), info
-
-
-def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = _no_progress, timer: _Timer | None = None) -> BakeResult:
+def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = no_progress, timer: Timer | None = None) -> BakeResult:
     """Bake maps of `high` onto `low` (which must have UVs). Pure: no files touched."""
-    timer = timer or _Timer()
+    timer = timer or Timer()
     warnings: list[str] = []
     validate(high, what="high mesh")
     validate(low, need_uv=True, what="low mesh")
@@ -261,7 +153,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
                 k_l = K * (1 << lvl)
                 sub = dict.fromkeys(counts, 0)
                 with timer.stage("rebake"):
-                    m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=_no_progress, **level_args)
+                    m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
                     rebaked.append((_dilate(m, cov_l, hit_l, options.padding), cov_l))
     finally:
         caster.close()
@@ -328,10 +220,10 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high, caster, front, rear,
     hit_mask = np.zeros(H * W, bool)
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
-    ctx = _TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, caster, front,
+    ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, caster, front,
                        rear, want_normal,
                        maps.get("normal"), maps["height"], coverage, hit_mask, W, K, color_fn, maps.get("color"))
-    _run_tiles(raster, ctx, options.threads, counts, timer, progress)
+    run_tiles(raster, ctx, options.threads, counts, timer, progress)
     return maps, coverage.reshape(H, W), hit_mask.reshape(H, W)
 
 
@@ -377,410 +269,16 @@ def _color_source(high: Mesh, options: BakeOptions):
     return lambda f, b, p: procedural.solid_color(src.value, p, **params)
 
 
-@dataclasses.dataclass
-class _TileContext:
-    """What every tile reads (meshes, caster) and writes (disjoint rows of the images)."""
-
-    low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
-    high_faces: np.ndarray  # (Fh, 3)
-    high_normals: np.ndarray  # (3, Vh) unit vertex normals, components first
-    high_vertices: np.ndarray  # (Vh, 3)
-    caster: RayCaster
-    front: float
-    rear: float
-    want_normal: bool
-    normal_img: Optional[np.ndarray]
-    height_img: np.ndarray
-    coverage: np.ndarray
-    hit_mask: np.ndarray
-    W: int
-    supersample: int
-    color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
-    color_img: Optional[np.ndarray] = None
-
-
-_TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
-_TILE_STAGES = ("sample", "raycast", "encode")
-
-
-def _run_tiles(raster, ctx: _TileContext, threads, counts: dict, timer: _Timer, progress: Progress) -> None:
-    """Bake every band; bands run in parallel threads (numpy and Embree release the GIL).
-
-    Stage times are thread-seconds scaled to the wall time of the whole tile phase, so the
-    report's timings add up to the run's duration.
-    """
-    from concurrent.futures import ThreadPoolExecutor
-
-    workers = max(1, min(threads or os.cpu_count() or 1, len(raster.bands)))
-    t0 = time.perf_counter()
-    stage_cpu = dict.fromkeys(_TILE_STAGES, 0.0)
-    done = 0
-    total = raster.H
-
-    def merge(result):
-        nonlocal done
-        c, t, rows = result
-        for key in _TILE_COUNTS:
-            counts[key] += c[key]
-        for key in _TILE_STAGES:
-            stage_cpu[key] += t[key]
-        done += rows
-        progress("bake", done, total)
-
-    progress("bake", 0, total)
-    if workers == 1:
-        for band in raster.bands:
-            merge(_bake_tile(raster, band, ctx, parallel_rays=True))
-    else:
-        with ThreadPoolExecutor(workers) as pool:
-            for result in pool.map(lambda band: _bake_tile(raster, band, ctx, parallel_rays=False), raster.bands):
-                merge(result)
-    wall = time.perf_counter() - t0
-    cpu = sum(stage_cpu.values()) or 1.0
-    for key in _TILE_STAGES:
-        timer.add(key, wall * stage_cpu[key] / cpu)
-
-
-def _bake_tile(raster, band, ctx: _TileContext, *, parallel_rays: bool):
-    """Rasterize, cast and encode one band of texel rows; returns (counts, thread-seconds, rows)."""
-    counts = dict.fromkeys(_TILE_COUNTS, 0)
-    times = dict.fromkeys(_TILE_STAGES, 0.0)
-    t0 = time.perf_counter()
-    tile = raster.rasterize(*band)
-    n = len(tile.run)
-    counts["samples"] = n
-    counts["uv_overlap_samples"] = tile.overlaps
-    W = ctx.W
-    if n == 0:
-        times["sample"] = time.perf_counter() - t0
-        return counts, times, band[1] - band[0]
-    # the low's P | N (| T | sign) are affine along each run of samples; components first
-    start, step = tile.affine(ctx.low_corners)
-    PN = tile.at_samples(start[:, :6], step[:, :6])
-    P, N = PN[0:3], PN[3:6]
-    nlen = np.sqrt(encode_mod.dot3(N, N))
-    dirs = N / np.where(nlen > 0, nlen, 1.0)
-    t1 = time.perf_counter()
-    times["sample"] = t1 - t0
-
-    hits = ctx.caster.closest_hits(P, dirs, ctx.front, ctx.rear, parallel=parallel_rays, components_first=True)
-    t2 = time.perf_counter()
-    times["raycast"] = t2 - t1
-    counts["rays"] = hits.rays
-
-    ok = hits.hit & (nlen > 0)
-    n_ok = int(np.count_nonzero(ok))
-    counts["misses"] = n - n_ok
-    if n_ok < n:
-        keep = np.flatnonzero(ok)
-        P, N, dirs = P[:, keep], N[:, keep], dirs[:, keep]
-        hf, hu, hv, hd = hits.face[keep], hits.u[keep], hits.v[keep], hits.distance[keep]
-        tex = tile.texel[keep]
-    else:
-        keep = None
-        hf, hu, hv, hd, tex = hits.face, hits.u, hits.v, hits.distance, tile.texel
-    # high normal at the hit: its vertex normals interpolated, the face normal if they cancel
-    tri = np.take(ctx.high_faces, hf, axis=0)
-    w1, w2 = hu.astype(np.float64), hv.astype(np.float64)
-    w0 = 1.0 - w1 - w2
-    hn = np.empty((3, len(hf)))
-    for c in range(3):
-        comp = ctx.high_normals[c]
-        np.multiply(w0, np.take(comp, tri[:, 0]), out=hn[c])
-        hn[c] += w1 * np.take(comp, tri[:, 1])
-        hn[c] += w2 * np.take(comp, tri[:, 2])
-    hl = np.sqrt(encode_mod.dot3(hn, hn))
-    zero = ~(hl > 1e-12)
-    if zero.any():
-        hn[:, zero] = face_normals(ctx.high_vertices, tri[zero])[0].T
-        hl[zero] = 1.0
-    hn /= hl
-    counts["backface_hits"] = int(np.count_nonzero(encode_mod.dot3(hn, dirs) < 0))
-
-    col = None
-    if ctx.color_fn is not None:
-        hit_points = (P + hd * dirs).T  # on the high, object space
-        hb = np.stack([w0, w1, w2], axis=1)
-        col = ctx.color_fn(hf, hb, hit_points)
-    # per-texel accumulation: every texel of the band's rows has all its samples here
-    base = tile.row0 * W
-    size = (tile.row1 - tile.row0) * W
-    cov = np.zeros(size, bool)
-    cov[tile.texel - base] = True
-    ctx.coverage[base:base + size] = cov
-    tex = tex - base
-    one_per_texel = ctx.supersample == 1  # then every texel has at most one sample: plain scatter
-    if one_per_texel:
-        got = np.zeros(size, bool)
-        got[tex] = True
-        hrow = np.zeros(size, np.float32)
-        hrow[tex] = hd
-    else:
-        nhit = np.bincount(tex, minlength=size)
-        got = nhit > 0
-        hsum = np.bincount(tex, weights=hd, minlength=size)
-        hrow = np.zeros(size, np.float32)
-        hrow[got] = hsum[got] / nhit[got]
-    ctx.hit_mask[base:base + size] = got
-    ctx.height_img.reshape(-1)[base:base + size] = hrow
-    if col is not None:
-        cout = ctx.color_img.reshape(-1, 3)[base:base + size]
-        cout[...] = 0.0
-        if one_per_texel:
-            cout[tex] = col
-        else:  # supersamples averaged in linear light
-            for k in range(3):
-                cs = np.bincount(tex, weights=col[:, k], minlength=size)
-                cout[got, k] = cs[got] / nhit[got]
-    if ctx.want_normal:
-        frame = tile.at_samples(start[:, 6:10], step[:, 6:10], keep)  # T | sign
-        c, singular = encode_mod.tangent_space(hn, N, frame[0:3], np.where(frame[3] >= 0, 1.0, -1.0))
-        counts["singular_frames"] = singular
-        out = ctx.normal_img.reshape(-1, 3)[base:base + size]
-        if one_per_texel:
-            if len(tex) < size:
-                out[...] = FLAT_NORMAL
-            for k in range(3):
-                out[tex, k] = c[k]
-        else:
-            # supersamples averaged as vectors, then renormalized
-            acc = np.empty((3, size))
-            for k in range(3):
-                acc[k] = np.bincount(tex, weights=c[k], minlength=size)
-            length = np.sqrt(encode_mod.dot3(acc, acc))
-            good = got & (length > 0)
-            out[...] = FLAT_NORMAL
-            out[good] = (acc[:, good] / length[good]).T
-    times["encode"] = time.perf_counter() - t2
-    return counts, times, band[1] - band[0]
-
-
-def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_low: bool = False) -> dict[str, str]:
-    """Paths to write; raises OutputError if any exists and overwrite is off."""
-    paths = output_paths(outdir, options, with_low=with_low)
-    if os.path.exists(outdir) and not os.path.isdir(outdir):
-        raise OutputError(f"output {outdir} exists and is not a directory")
-    existing = [p for p in paths.values() if os.path.exists(p)]
-    if existing and not overwrite:
-        raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")
-    return paths
-
-
-def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: _Timer,
-                 high: Mesh | None = None) -> None:
-    """Write maps and the report; every file atomically."""
-    os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
-    jobs = []
-    if result.normal is not None:
-        rgb = encode_normal(result.normal, options.convention)
-        jobs.append(dict(
-            path=paths["normal"], image=rgb, bits=_file_bits("normal", paths["normal"], options),
-            linear=True, dither=options.format is Format.PNG8,
-            metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
-        ))
-    if "height" in paths:
-        jobs.append(dict(
-            path=paths["height"], image=result.height, bits=_file_bits("height", paths["height"], options), linear=True,
-            metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
-                      "bakery:max": result.report["height"]["max"]},
-        ))
-    if "bump" in paths:
-        b = result.report["bump"]
-        jobs.append(dict(
-            path=paths["bump"], image=_bump(result.height, result.report), bits=_file_bits("bump", paths["bump"], options),
-            linear=True,
-            metadata={"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
-                      "bakery:units": "mesh"},
-        ))
-    if "color" in paths:
-        from .mips import linear_to_srgb
-
-        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32),
-                         bits=_file_bits("color", paths["color"], options), linear=False, dither=True, metadata={"bakery:kind": "color"}))
-    if options.mips:
-        with timer.stage("mips"):
-            jobs += _mip_jobs(result, paths, options)
-    with timer.stage("write"):
-        # files are encoded in parallel (OpenImageIO releases the GIL)
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(max(1, len(jobs))) as pool:
-            for f in [pool.submit(_write_job, dict(j)) for j in jobs]:
-                f.result()
-    if "low_glb" in paths:
-        with timer.stage("write"):
-            _write_low(result, paths, options)
-    if "preview" in paths:
-        with timer.stage("preview"):
-            _write_preview(result, paths, high)
-    result.report["timings"] = dict(timer.t)
-    result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
-    write_json(paths["report"], result.report)
-
-
-def _write_job(job: dict) -> None:
-    from .imageio import write_mipmapped_exr
-
-    levels = job.pop("levels", None)
-    if levels is not None:
-        job.pop("image")
-        job.pop("dither", None)
-        write_mipmapped_exr(job.pop("path"), levels, **job)
-    else:
-        write_image(job.pop("path"), job.pop("image"), **job)
-
-
-def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> list[dict]:
-    """Build every map's chain (or take the rebaked levels) and describe the files to write."""
-    from .mips import MipKind, build_chain, linear_to_srgb, padding_levels
-
-    jobs = []
-    sources = {}
-    if result.normal is not None and "normal" in paths:
-        sources["normal"] = (MipKind.NORMAL, result.normal)
-    if "height" in paths:
-        sources["height"] = (MipKind.HEIGHT, result.height)
-    if "bump" in paths:
-        sources["bump"] = (MipKind.BUMP, _bump(result.height, result.report))
-    if "color" in paths:
-        sources["color"] = (MipKind.COLOR, linear_to_srgb(result.color))
-    levels_report = {}
-    for name, (kind, img) in sources.items():
-        if options.mip_mode == "rebake":
-            chain = _rebaked_chain(result, name, options)
-        else:
-            chain = build_chain(img, result.coverage, kind, padding=options.padding,
-                                normal_variance=options.normal_variance)
-        levels_report[name] = len(chain)
-        encoded = [_encode_level(name, lvl, options) for lvl in chain]
-        if options.mip_container == "exr":
-            path = paths[f"{name}_mips"]
-            jobs.append(dict(path=path, image=None, levels=encoded, bits=_file_bits(name, path, options),
-                             linear=name != "color", metadata={"bakery:kind": name}))
-        else:
-            for i, data in enumerate(encoded[1:], start=1):
-                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=_file_bits(name, paths[name], options),
-                                 linear=name != "color", dither=name == "color",
-                                 metadata={"bakery:kind": name, "bakery:mip_level": i}))
-    result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
-                             "padding_survives_levels": padding_levels(options.padding)}
-    n = max(levels_report.values()) if levels_report else 0
-    if n > padding_levels(options.padding):
-        result.report["warnings"].append(
-            f"padding of {options.padding} texels keeps charts clear for {padding_levels(options.padding)} of {n} mip "
-            "levels when an engine builds mips itself; bakery's own chain pads every level")
-    return jobs
-
-
-def _bump(height: np.ndarray, report: dict) -> np.ndarray:
-    """Heights normalized to 0..1 with the report's bump offset and scale."""
-    b = report["bump"]
-    return (height - b["offset"]) / b["scale"]
-
-
-def _rebaked_chain(result: BakeResult, name: str, options: BakeOptions):
-    """Level 0 and the rebaked levels of one map, as a chain."""
-    from .mips import MipLevel, linear_to_srgb
-
-    chain = []
-    level0 = {"normal": result.normal, "height": result.height, "color": result.color}
-    for maps, cov in [(level0, result.coverage)] + (result.rebaked or []):
-        if name == "bump":
-            data = _bump(maps["height"], result.report)
-        elif name == "color":
-            data = linear_to_srgb(maps["color"])
-        else:
-            data = maps[name]
-        data = np.asarray(data, dtype=np.float32)
-        chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
-    return chain
-
-
-def _encode_level(name: str, level, options: BakeOptions) -> np.ndarray:
-    """A level's pixels as written: normals encoded (alpha = length with variance), others as they are."""
-    data = level.data
-    if name == "normal":
-        rgb = encode_normal(data, options.convention)
-        if level.length is not None:
-            return np.concatenate([rgb, level.length[:, :, None].astype(np.float32)], axis=2)
-        return rgb
-    return data[:, :, 0] if data.shape[2] == 1 else data
-
-
-def _file_bits(name: str, path: str, options: BakeOptions):
-    """How a map's files store it: heights as float, normal EXRs as half, colour 8-bit, the
-    rest 16-bit (normals 8-bit with png8)."""
-    if name == "height":
-        return "float"
-    if path.endswith(".exr"):
-        return "half"
-    if name == "color" or (name == "normal" and options.format is Format.PNG8):
-        return 8
-    return 16
-
-
-def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> None:
-    """The compare sheet of the bake: high, low, low with its maps, heat map; and its statistics."""
-    from .mips import linear_to_srgb
-    from .preview.camera import orbit
-    from .preview.render import Maps, RenderOptions, compare_sheet
-
-    low = result.low
-    cam = orbit(low.vertices[np.unique(low.faces)], 30.0, 20.0)
-    maps = Maps(normal=result.normal, color=None if result.color is None else linear_to_srgb(result.color))
-    sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2))
-    write_image(paths["preview"], sheet, bits=8, linear=False, dither=True)
-    write_json(paths["preview_json"], stats)
-    result.report["preview"] = stats
-
-
-def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
-    """low.glb (TANGENT and the normal map embedded) and low.obj + low.mtl."""
-    import tempfile
-
-    from .export import save_glb, save_obj_with_material, split_for_tangents
-
-    low = result.low
-    png = None
-    tangents = None
-    mesh = low
-    if result.normal is not None:
-        mesh, tangents = split_for_tangents(low, result.tangent, result.sign)
-        if options.format is not Format.EXR and options.convention is Convention.GL:
-            with open(paths["normal"], "rb") as fh:
-                png = fh.read()
-        else:  # glTF wants an OpenGL-convention PNG: encode one for the GLB
-            with tempfile.TemporaryDirectory(prefix="bakery-glb-") as tmp:
-                p = os.path.join(tmp, "normal.png")
-                write_image(p, encode_normal(result.normal, Convention.GL), bits=16, linear=True)
-                with open(p, "rb") as fh:
-                    png = fh.read()
-    color_png = None
-    if "color" in paths:
-        with open(paths["color"], "rb") as fh:
-            color_png = fh.read()
-    save_glb(paths["low_glb"], mesh, tangents, png, color_png)
-    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None,
-                           os.path.basename(paths["color"]) if "color" in paths else None)
-
-
-def write_json(path: str, data: dict) -> None:
-    """Write JSON atomically (NaN and Inf refused)."""
-    from .mesh import _atomic_write
-
-    _atomic_write(path, [(json.dumps(data, indent=2, allow_nan=False) + "\n").encode()])
-
-
 def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
                low_options: LowOptions | None = None, overwrite: bool = False,
-               progress: Progress = _no_progress) -> dict:
+               progress: Progress = no_progress) -> dict:
     """The `bakery bake` job: load the meshes (making the low when none is given, UVs when the
     low has none), bake, write the maps, the low (when bakery made or changed it) and
     report.json. Returns the report. Nothing is written unless the whole job succeeded.
     """
     low_options = low_options or LowOptions()
     check_outputs(outdir, options, overwrite, with_low=low_path is None)  # fail before the slow part
-    timer = _Timer()
+    timer = Timer()
     progress("load", 0, 2)
     with timer.stage("load"):
         if low_path is not None:
@@ -789,17 +287,11 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         high = load_mesh(high_path, what="high mesh", texture=MapKind.COLOR in options.maps)
     progress("load", 2, 2)
     uv_report = None
+    resolution = max(options.width, options.height)
     if low_path is None:
-        low, uv_report = make_low(high, low_options, max(options.width, options.height), timer, progress)
+        low, uv_report = make_low(high, low_options, resolution, timer, progress)
     elif low.uv is None:
-        from .uv import parameterize
-
-        progress("parameterize", 0, 1)
-        with timer.stage("parameterize"):
-            low, _ = with_normals(low)
-            low, pinfo = parameterize(low, _uv_options(low_options, max(options.width, options.height)))
-        progress("parameterize", 1, 1)
-        uv_report = {"parameterization": pinfo}
+        low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
     result = bake_meshes(high, low, options, progress=progress, timer=timer)
     if uv_report is None and low_options.uv != "xatlas":
@@ -808,7 +300,7 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         from .uv import uv_stats
 
         with timer.stage("parameterize"):
-            uv_report.update(uv_stats(result.low, resolution=max(options.width, options.height)))
+            uv_report.update(uv_stats(result.low, resolution=resolution))
         if result.report.get("deviation"):
             uv_report["simplification_deviation"] = result.report["deviation"]
         result.report["uv"] = uv_report

@@ -10,7 +10,7 @@ from ..conventions import Convention, decode_normal
 from ..errors import InputError, OptionError, OutputError
 from ..imageio import read_image, write_image
 from ..mesh import Mesh, load_mesh
-from ..pipeline import write_json
+from ..outputs import write_json
 from .camera import Camera, orbit
 from .render import Maps, RenderOptions, compare_sheet, prepare, render
 

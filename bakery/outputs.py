@@ -1,0 +1,272 @@
+"""Writing a bake's outputs: the file names a bake writes, the overwrite check, the maps and
+their mip chains (encoded in parallel, each file atomically), the low it was baked onto
+(low.glb, low.obj), the compare sheet, and report.json.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .config import BakeOptions, MapKind
+from .conventions import Convention, encode_normal
+from .errors import OutputError
+from .imageio import Format, write_image
+from .mesh import Mesh
+from .stages import Timer
+
+if TYPE_CHECKING:
+    from .pipeline import BakeResult
+
+
+def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
+    """Files a bake writes in outdir, by name; with_low adds the low mesh files."""
+    out = {}
+    if MapKind.NORMAL in options.maps:
+        out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
+    if MapKind.HEIGHT in options.maps:
+        out["height"] = os.path.join(outdir, "height.exr")
+    if MapKind.BUMP in options.maps:
+        out["bump"] = os.path.join(outdir, "bump.png")
+    if MapKind.COLOR in options.maps:
+        out["color"] = os.path.join(outdir, "color.png")
+    if options.mips:
+        from .mips import level_sizes
+
+        n = len(level_sizes(options.height, options.width))
+        for name in [k for k in ("normal", "height", "bump", "color") if k in out]:
+            base, ext = os.path.splitext(out[name])
+            if options.mip_container == "exr":
+                out[f"{name}_mips"] = base + "_mips.exr"
+            else:
+                for lvl in range(1, n):
+                    out[f"{name}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
+    if options.preview:
+        out["preview"] = os.path.join(outdir, "preview.png")
+        out["preview_json"] = os.path.join(outdir, "preview.json")
+    if with_low:
+        out["low_glb"] = os.path.join(outdir, "low.glb")
+        out["low_obj"] = os.path.join(outdir, "low.obj")
+        out["low_mtl"] = os.path.join(outdir, "low.mtl")
+    out["report"] = os.path.join(outdir, "report.json")
+    return out
+
+
+def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_low: bool = False) -> dict[str, str]:
+    """Paths to write; raises OutputError if any exists and overwrite is off."""
+    paths = output_paths(outdir, options, with_low=with_low)
+    if os.path.exists(outdir) and not os.path.isdir(outdir):
+        raise OutputError(f"output {outdir} exists and is not a directory")
+    existing = [p for p in paths.values() if os.path.exists(p)]
+    if existing and not overwrite:
+        raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")
+    return paths
+
+
+def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: Timer,
+                 high: Mesh | None = None) -> None:
+    """Write maps and the report; every file atomically."""
+    os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
+    jobs = []
+    if result.normal is not None:
+        rgb = encode_normal(result.normal, options.convention)
+        jobs.append(dict(
+            path=paths["normal"], image=rgb, bits=_file_bits("normal", paths["normal"], options),
+            linear=True, dither=options.format is Format.PNG8,
+            metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
+        ))
+    if "height" in paths:
+        jobs.append(dict(
+            path=paths["height"], image=result.height, bits=_file_bits("height", paths["height"], options), linear=True,
+            metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
+                      "bakery:max": result.report["height"]["max"]},
+        ))
+    if "bump" in paths:
+        b = result.report["bump"]
+        jobs.append(dict(
+            path=paths["bump"], image=_bump(result.height, result.report), bits=_file_bits("bump", paths["bump"], options),
+            linear=True,
+            metadata={"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
+                      "bakery:units": "mesh"},
+        ))
+    if "color" in paths:
+        from .mips import linear_to_srgb
+
+        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32),
+                         bits=_file_bits("color", paths["color"], options), linear=False, dither=True, metadata={"bakery:kind": "color"}))
+    if options.mips:
+        with timer.stage("mips"):
+            jobs += _mip_jobs(result, paths, options)
+    with timer.stage("write"):
+        # files are encoded in parallel (OpenImageIO releases the GIL)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max(1, len(jobs))) as pool:
+            for f in [pool.submit(_write_job, dict(j)) for j in jobs]:
+                f.result()
+    if "low_glb" in paths:
+        with timer.stage("write"):
+            _write_low(result, paths, options)
+    if "preview" in paths:
+        with timer.stage("preview"):
+            _write_preview(result, paths, high)
+    result.report["timings"] = dict(timer.t)
+    result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
+    write_json(paths["report"], result.report)
+
+
+def _write_job(job: dict) -> None:
+    from .imageio import write_mipmapped_exr
+
+    levels = job.pop("levels", None)
+    if levels is not None:
+        job.pop("image")
+        job.pop("dither", None)
+        write_mipmapped_exr(job.pop("path"), levels, **job)
+    else:
+        write_image(job.pop("path"), job.pop("image"), **job)
+
+
+def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> list[dict]:
+    """Build every map's chain (or take the rebaked levels) and describe the files to write."""
+    from .mips import MipKind, build_chain, linear_to_srgb, padding_levels
+
+    jobs = []
+    sources = {}
+    if result.normal is not None and "normal" in paths:
+        sources["normal"] = (MipKind.NORMAL, result.normal)
+    if "height" in paths:
+        sources["height"] = (MipKind.HEIGHT, result.height)
+    if "bump" in paths:
+        sources["bump"] = (MipKind.BUMP, _bump(result.height, result.report))
+    if "color" in paths:
+        sources["color"] = (MipKind.COLOR, linear_to_srgb(result.color))
+    levels_report = {}
+    for name, (kind, img) in sources.items():
+        if options.mip_mode == "rebake":
+            chain = _rebaked_chain(result, name, options)
+        else:
+            chain = build_chain(img, result.coverage, kind, padding=options.padding,
+                                normal_variance=options.normal_variance)
+        levels_report[name] = len(chain)
+        encoded = [_encode_level(name, lvl, options) for lvl in chain]
+        if options.mip_container == "exr":
+            path = paths[f"{name}_mips"]
+            jobs.append(dict(path=path, image=None, levels=encoded, bits=_file_bits(name, path, options),
+                             linear=name != "color", metadata={"bakery:kind": name}))
+        else:
+            for i, data in enumerate(encoded[1:], start=1):
+                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=_file_bits(name, paths[name], options),
+                                 linear=name != "color", dither=name == "color",
+                                 metadata={"bakery:kind": name, "bakery:mip_level": i}))
+    result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
+                             "padding_survives_levels": padding_levels(options.padding)}
+    n = max(levels_report.values()) if levels_report else 0
+    if n > padding_levels(options.padding):
+        result.report["warnings"].append(
+            f"padding of {options.padding} texels keeps charts clear for {padding_levels(options.padding)} of {n} mip "
+            "levels when an engine builds mips itself; bakery's own chain pads every level")
+    return jobs
+
+
+def _bump(height: np.ndarray, report: dict) -> np.ndarray:
+    """Heights normalized to 0..1 with the report's bump offset and scale."""
+    b = report["bump"]
+    return (height - b["offset"]) / b["scale"]
+
+
+def _rebaked_chain(result: BakeResult, name: str, options: BakeOptions):
+    """Level 0 and the rebaked levels of one map, as a chain."""
+    from .mips import MipLevel, linear_to_srgb
+
+    chain = []
+    level0 = {"normal": result.normal, "height": result.height, "color": result.color}
+    for maps, cov in [(level0, result.coverage)] + (result.rebaked or []):
+        if name == "bump":
+            data = _bump(maps["height"], result.report)
+        elif name == "color":
+            data = linear_to_srgb(maps["color"])
+        else:
+            data = maps[name]
+        data = np.asarray(data, dtype=np.float32)
+        chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
+    return chain
+
+
+def _encode_level(name: str, level, options: BakeOptions) -> np.ndarray:
+    """A level's pixels as written: normals encoded (alpha = length with variance), others as they are."""
+    data = level.data
+    if name == "normal":
+        rgb = encode_normal(data, options.convention)
+        if level.length is not None:
+            return np.concatenate([rgb, level.length[:, :, None].astype(np.float32)], axis=2)
+        return rgb
+    return data[:, :, 0] if data.shape[2] == 1 else data
+
+
+def _file_bits(name: str, path: str, options: BakeOptions):
+    """How a map's files store it: heights as float, normal EXRs as half, colour 8-bit, the
+    rest 16-bit (normals 8-bit with png8)."""
+    if name == "height":
+        return "float"
+    if path.endswith(".exr"):
+        return "half"
+    if name == "color" or (name == "normal" and options.format is Format.PNG8):
+        return 8
+    return 16
+
+
+def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> None:
+    """The compare sheet of the bake: high, low, low with its maps, heat map; and its statistics."""
+    from .mips import linear_to_srgb
+    from .preview.camera import orbit
+    from .preview.render import Maps, RenderOptions, compare_sheet
+
+    low = result.low
+    cam = orbit(low.vertices[np.unique(low.faces)], 30.0, 20.0)
+    maps = Maps(normal=result.normal, color=None if result.color is None else linear_to_srgb(result.color))
+    sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2))
+    write_image(paths["preview"], sheet, bits=8, linear=False, dither=True)
+    write_json(paths["preview_json"], stats)
+    result.report["preview"] = stats
+
+
+def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
+    """low.glb (TANGENT and the normal map embedded) and low.obj + low.mtl."""
+    import tempfile
+
+    from .export import save_glb, save_obj_with_material, split_for_tangents
+
+    low = result.low
+    png = None
+    tangents = None
+    mesh = low
+    if result.normal is not None:
+        mesh, tangents = split_for_tangents(low, result.tangent, result.sign)
+        if options.format is not Format.EXR and options.convention is Convention.GL:
+            with open(paths["normal"], "rb") as fh:
+                png = fh.read()
+        else:  # glTF wants an OpenGL-convention PNG: encode one for the GLB
+            with tempfile.TemporaryDirectory(prefix="bakery-glb-") as tmp:
+                p = os.path.join(tmp, "normal.png")
+                write_image(p, encode_normal(result.normal, Convention.GL), bits=16, linear=True)
+                with open(p, "rb") as fh:
+                    png = fh.read()
+    color_png = None
+    if "color" in paths:
+        with open(paths["color"], "rb") as fh:
+            color_png = fh.read()
+    save_glb(paths["low_glb"], mesh, tangents, png, color_png)
+    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None,
+                           os.path.basename(paths["color"]) if "color" in paths else None)
+
+
+def write_json(path: str, data: dict) -> None:
+    """Write JSON atomically (NaN and Inf refused)."""
+    from .mesh import _atomic_write
+
+    _atomic_write(path, [(json.dumps(data, indent=2, allow_nan=False) + "\n").encode()])
+
