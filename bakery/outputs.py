@@ -11,10 +11,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import BakeOptions, MapKind
+from .config import BakeOptions
 from .conventions import Convention, encode_normal
 from .errors import OutputError
 from .imageio import Format, write_image
+from .maps import requested
 from .mesh import Mesh
 from .stages import Timer
 
@@ -25,25 +26,22 @@ if TYPE_CHECKING:
 def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
     """Files a bake writes in outdir, by name; with_low adds the low mesh files."""
     out = {}
-    if MapKind.NORMAL in options.maps:
-        out["normal"] = os.path.join(outdir, "normal" + options.format.suffix)
-    if MapKind.HEIGHT in options.maps:
-        out["height"] = os.path.join(outdir, "height.exr")
-    if MapKind.BUMP in options.maps:
-        out["bump"] = os.path.join(outdir, "bump.png")
-    if MapKind.COLOR in options.maps:
-        out["color"] = os.path.join(outdir, "color.png")
+    specs = requested(options)
+    for spec in specs:
+        out[spec.stem] = os.path.join(outdir, spec.file_name(options))
     if options.mips:
         from .mips import level_sizes
 
         n = len(level_sizes(options.height, options.width))
-        for name in [k for k in ("normal", "height", "bump", "color") if k in out]:
-            base, ext = os.path.splitext(out[name])
+        for spec in specs:
+            if spec.mip is None:
+                continue
+            base, ext = os.path.splitext(out[spec.stem])
             if options.mip_container == "exr":
-                out[f"{name}_mips"] = base + "_mips.exr"
+                out[f"{spec.stem}_mips"] = base + "_mips.exr"
             else:
                 for lvl in range(1, n):
-                    out[f"{name}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
+                    out[f"{spec.stem}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
     if options.preview:
         out["preview"] = os.path.join(outdir, "preview.png")
         out["preview_json"] = os.path.join(outdir, "preview.json")
@@ -71,32 +69,11 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
     """Write maps and the report; every file atomically."""
     os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
     jobs = []
-    if result.normal is not None:
-        rgb = encode_normal(result.normal, options.convention)
-        jobs.append(dict(
-            path=paths["normal"], image=rgb, bits=_file_bits("normal", paths["normal"], options),
-            linear=True, dither=options.format is Format.PNG8,
-            metadata={"bakery:kind": "tangent-space normal", "bakery:convention": options.convention.value},
-        ))
-    if "height" in paths:
-        jobs.append(dict(
-            path=paths["height"], image=result.height, bits=_file_bits("height", paths["height"], options), linear=True,
-            metadata={"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": result.report["height"]["min"],
-                      "bakery:max": result.report["height"]["max"]},
-        ))
-    if "bump" in paths:
-        b = result.report["bump"]
-        jobs.append(dict(
-            path=paths["bump"], image=_bump(result.height, result.report), bits=_file_bits("bump", paths["bump"], options),
-            linear=True,
-            metadata={"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
-                      "bakery:units": "mesh"},
-        ))
-    if "color" in paths:
-        from .mips import linear_to_srgb
-
-        jobs.append(dict(path=paths["color"], image=linear_to_srgb(result.color).astype(np.float32),
-                         bits=_file_bits("color", paths["color"], options), linear=False, dither=True, metadata={"bakery:kind": "color"}))
+    for spec in requested(options):
+        image = spec.encode(result.images[spec.channel], result.report, options)
+        jobs.append(dict(path=paths[spec.stem], image=np.asarray(image, np.float32), bits=spec.bits(options),
+                         linear=spec.linear, dither=spec.dither(options),
+                         metadata=spec.metadata(result.report, options)))
     if options.mips:
         with timer.stage("mips"):
             jobs += _mip_jobs(result, paths, options)
@@ -132,36 +109,33 @@ def _write_job(job: dict) -> None:
 
 def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> list[dict]:
     """Build every map's chain (or take the rebaked levels) and describe the files to write."""
-    from .mips import MipKind, build_chain, linear_to_srgb, padding_levels
+    from .mips import MipLevel, build_chain, padding_levels
 
     jobs = []
-    sources = {}
-    if result.normal is not None and "normal" in paths:
-        sources["normal"] = (MipKind.NORMAL, result.normal)
-    if "height" in paths:
-        sources["height"] = (MipKind.HEIGHT, result.height)
-    if "bump" in paths:
-        sources["bump"] = (MipKind.BUMP, _bump(result.height, result.report))
-    if "color" in paths:
-        sources["color"] = (MipKind.COLOR, linear_to_srgb(result.color))
     levels_report = {}
-    for name, (kind, img) in sources.items():
+    for spec in requested(options):
+        if spec.mip is None:
+            continue
+        name = spec.stem
         if options.mip_mode == "rebake":
-            chain = _rebaked_chain(result, name, options)
+            # level 0 and the rebaked levels, each prepared as the chain would hold it
+            chain = []
+            for images, cov in [(result.images, result.coverage)] + (result.rebaked or []):
+                data = np.asarray(spec.prepare(images[spec.channel], result.report, options), dtype=np.float32)
+                chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
         else:
-            chain = build_chain(img, result.coverage, kind, padding=options.padding,
-                                normal_variance=options.normal_variance)
+            chain = build_chain(spec.prepare(result.images[spec.channel], result.report, options), result.coverage,
+                                spec.mip, padding=options.padding, normal_variance=options.normal_variance)
         levels_report[name] = len(chain)
-        encoded = [_encode_level(name, lvl, options) for lvl in chain]
+        encoded = [spec.finish(lvl.data, lvl.length, options) for lvl in chain]
         if options.mip_container == "exr":
             path = paths[f"{name}_mips"]
-            jobs.append(dict(path=path, image=None, levels=encoded, bits=_file_bits(name, path, options),
-                             linear=name != "color", metadata={"bakery:kind": name}))
+            jobs.append(dict(path=path, image=None, levels=encoded, bits="float" if spec.bits(options) == "float" else "half",
+                             linear=spec.linear, metadata={"bakery:kind": name}))
         else:
             for i, data in enumerate(encoded[1:], start=1):
-                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=_file_bits(name, paths[name], options),
-                                 linear=name != "color", dither=name == "color",
-                                 metadata={"bakery:kind": name, "bakery:mip_level": i}))
+                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=spec.bits(options), linear=spec.linear,
+                                 dither=spec.dither(options), metadata={"bakery:kind": name, "bakery:mip_level": i}))
     result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
                              "padding_survives_levels": padding_levels(options.padding)}
     n = max(levels_report.values()) if levels_report else 0
@@ -170,53 +144,6 @@ def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -
             f"padding of {options.padding} texels keeps charts clear for {padding_levels(options.padding)} of {n} mip "
             "levels when an engine builds mips itself; bakery's own chain pads every level")
     return jobs
-
-
-def _bump(height: np.ndarray, report: dict) -> np.ndarray:
-    """Heights normalized to 0..1 with the report's bump offset and scale."""
-    b = report["bump"]
-    return (height - b["offset"]) / b["scale"]
-
-
-def _rebaked_chain(result: BakeResult, name: str, options: BakeOptions):
-    """Level 0 and the rebaked levels of one map, as a chain."""
-    from .mips import MipLevel, linear_to_srgb
-
-    chain = []
-    level0 = {"normal": result.normal, "height": result.height, "color": result.color}
-    for maps, cov in [(level0, result.coverage)] + (result.rebaked or []):
-        if name == "bump":
-            data = _bump(maps["height"], result.report)
-        elif name == "color":
-            data = linear_to_srgb(maps["color"])
-        else:
-            data = maps[name]
-        data = np.asarray(data, dtype=np.float32)
-        chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
-    return chain
-
-
-def _encode_level(name: str, level, options: BakeOptions) -> np.ndarray:
-    """A level's pixels as written: normals encoded (alpha = length with variance), others as they are."""
-    data = level.data
-    if name == "normal":
-        rgb = encode_normal(data, options.convention)
-        if level.length is not None:
-            return np.concatenate([rgb, level.length[:, :, None].astype(np.float32)], axis=2)
-        return rgb
-    return data[:, :, 0] if data.shape[2] == 1 else data
-
-
-def _file_bits(name: str, path: str, options: BakeOptions):
-    """How a map's files store it: heights as float, normal EXRs as half, colour 8-bit, the
-    rest 16-bit (normals 8-bit with png8)."""
-    if name == "height":
-        return "float"
-    if path.endswith(".exr"):
-        return "half"
-    if name == "color" or (name == "normal" and options.format is Format.PNG8):
-        return 8
-    return 16
 
 
 def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> None:

@@ -16,7 +16,7 @@ from typing import Optional
 import numpy as np
 
 from .config import BakeOptions, LowOptions, MapKind
-from .conventions import FLAT_NORMAL, resolve_distance
+from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
@@ -27,6 +27,7 @@ from .tangents import mesh_tangents
 from .texels import UVRaster
 from .texels import interpolate as _interp
 from .lowgen import make_low, unwrap_low
+from .maps import channels_for
 from .outputs import check_outputs, write_result
 from .tiles import TileContext, run_tiles
 
@@ -37,24 +38,37 @@ log = logging.getLogger(__name__)
 class BakeResult:
     """Maps and diagnostics of a bake (arrays row 0 = top of the image).
 
-    normal : (H, W, 3) float32 tangent-space unit vectors (not encoded), or None
-    height : (H, W) float32 signed distance in mesh units, or None
+    images : channel name (maps.CHANNELS) -> (H, W) or (H, W, k) float32, padded, not encoded:
+        "normal" tangent-space unit vectors, "height" signed distance in mesh units, "color"
+        linear light
     coverage : (H, W) bool texels inside a chart
     hit : (H, W) bool texels with at least one ray hit
     report : dict, the JSON report
     """
 
-    normal: Optional[np.ndarray]
-    height: Optional[np.ndarray]
+    images: dict
     coverage: np.ndarray
     hit: np.ndarray
     report: dict
     low: Optional[Mesh] = None  # the low as baked (with its normals)
     tangent: Optional[np.ndarray] = None  # (F, 3, 3) MikkTSpace tangents the map encodes
     sign: Optional[np.ndarray] = None  # (F, 3)
-    color: Optional[np.ndarray] = None  # (H, W, 3) float32 linear-light colour
-    rebaked: Optional[list] = None  # per level >= 1: (maps dict, coverage) baked at that size
+    rebaked: Optional[list] = None  # per level >= 1: (images dict, coverage) baked at that size
 
+    @property
+    def normal(self) -> Optional[np.ndarray]:
+        """(H, W, 3) tangent-space unit vectors, when a normal map was baked."""
+        return self.images.get("normal")
+
+    @property
+    def height(self) -> np.ndarray:
+        """(H, W) signed distance along the low normal, mesh units."""
+        return self.images["height"]
+
+    @property
+    def color(self) -> Optional[np.ndarray]:
+        """(H, W, 3) linear-light colour, when a colour map was baked."""
+        return self.images.get("color")
 
 
 def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = no_progress, timer: Timer | None = None) -> BakeResult:
@@ -63,7 +77,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     warnings: list[str] = []
     validate(high, what="high mesh")
     validate(low, need_uv=True, what="low mesh")
-    want_normal = MapKind.NORMAL in options.maps
+    channels = channels_for(options)
+    want_normal = any(c.needs_tangents for c in channels)
     H, W, K = options.height, options.width, options.supersample
 
     # preparing the meshes (normals, degenerate faces) is part of loading them
@@ -138,10 +153,9 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
     level_args = dict(low=low, low_corners=low_corners, high=high, caster=caster,
-                      front=front, rear=rear, want_normal=want_normal, color_fn=color_fn, options=options,
-                      timer=timer)
+                      front=front, rear=rear, channels=channels, color_fn=color_fn, options=options, timer=timer)
     try:
-        maps, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
+        images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
         rebaked = None
         if options.mips and options.mip_mode == "rebake":
             from .mips import level_sizes
@@ -154,7 +168,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
                 sub = dict.fromkeys(counts, 0)
                 with timer.stage("rebake"):
                     m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
-                    rebaked.append((_dilate(m, cov_l, hit_l, options.padding), cov_l))
+                    rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
         caster.close()
 
@@ -172,12 +186,12 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     if counts["uv_overlap_samples"]:
         warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
 
-    hvals = maps["height"][hit_mask]
+    hvals = images["height"][hit_mask]
     height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
 
     progress("dilate", 0, 1)
     with timer.stage("dilate"):
-        maps = _dilate(maps, coverage, hit_mask, options.padding)
+        images = _dilate(images, coverage, hit_mask, options.padding, channels)
     progress("dilate", 1, 1)
 
     cast_s = timer.t["raycast"] - bvh_s
@@ -194,48 +208,38 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         lo, hi = height_stats["min"], height_stats["max"]
         scale = hi - lo if hi > lo else 1.0
         report["bump"] = {"offset": lo, "scale": scale, "meaning": "height = offset + scale * bump"}
-    return BakeResult(
-        normal=maps.get("normal"),
-        height=maps["height"] if (MapKind.HEIGHT in options.maps or MapKind.BUMP in options.maps) else None,
-        coverage=coverage,
-        hit=hit_mask,
-        report=report,
-        low=low,
-        tangent=tangent,
-        sign=sign,
-        color=maps.get("color"),
-        rebaked=rebaked,
-    )
+    return BakeResult(images=images, coverage=coverage, hit=hit_mask, report=report, low=low, tangent=tangent,
+                      sign=sign, rebaked=rebaked)
 
 
-def _bake_level(H, W, K, counts, *, low, low_corners, high, caster, front, rear, want_normal,
-                color_fn, options, timer, progress):
-    """Cast and encode one map size: ({'normal', 'height', 'color'}: arrays, coverage, hit)."""
-    maps = {"height": np.zeros((H, W), np.float32)}
-    if want_normal:
-        maps["normal"] = np.zeros((H, W, 3), np.float32)
-    if color_fn is not None:
-        maps["color"] = np.zeros((H, W, 3), np.float32)
+def _bake_level(H, W, K, counts, *, low, low_corners, high, caster, front, rear, channels, color_fn, options, timer,
+                progress):
+    """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
+    flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
     hit_mask = np.zeros(H * W, bool)
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
     ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, caster, front,
-                       rear, want_normal,
-                       maps.get("normal"), maps["height"], coverage, hit_mask, W, K, color_fn, maps.get("color"))
+                      rear, channels, flat, coverage, hit_mask, W, K, color_fn)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
-    return maps, coverage.reshape(H, W), hit_mask.reshape(H, W)
+    images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
+    return images, coverage.reshape(H, W), hit_mask.reshape(H, W)
 
 
-def _dilate(maps: dict, coverage: np.ndarray, hit: np.ndarray, padding: int) -> dict:
-    """Pad every map outward from the texels that were hit; misses inside charts are filled too."""
+def _dilate(images: dict, coverage: np.ndarray, hit: np.ndarray, padding: int, channels) -> dict:
+    """Pad the padded channels outward from the texels that were hit; misses inside charts are
+    filled too. The others are kept as they are."""
     plan = FillPlan(hit, radius=padding, must_fill=coverage & ~hit)  # one distance transform for all maps
     out = {}
-    for name, img in maps.items():
-        bg = FLAT_NORMAL if name == "normal" else 0.0
+    for ch in channels:
+        img = images[ch.name]
+        if not ch.padded:
+            out[ch.name] = img
+            continue
         arr = img if img.ndim == 3 else img[:, :, None]
-        filled = plan.apply(arr, bg)
-        out[name] = filled if img.ndim == 3 else filled[:, :, 0]
+        filled = plan.apply(arr, np.asarray(ch.empty))
+        out[ch.name] = filled if img.ndim == 3 else filled[:, :, 0]
     return out
 
 

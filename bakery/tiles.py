@@ -13,7 +13,6 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import bake as encode_mod
-from .conventions import FLAT_NORMAL
 from .mesh import face_normals
 from .rays import RayCaster
 from .stages import Progress, Timer
@@ -21,7 +20,7 @@ from .stages import Progress, Timer
 
 @dataclasses.dataclass
 class TileContext:
-    """What every tile reads (meshes, caster) and writes (disjoint rows of the images)."""
+    """What every tile reads (meshes, caster) and writes (disjoint rows of the channel images)."""
 
     low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
     high_faces: np.ndarray  # (Fh, 3)
@@ -30,15 +29,53 @@ class TileContext:
     caster: RayCaster
     front: float
     rear: float
-    want_normal: bool
-    normal_img: Optional[np.ndarray]
-    height_img: np.ndarray
-    coverage: np.ndarray
-    hit_mask: np.ndarray
+    channels: list  # the maps.Channel entries to accumulate
+    images: dict  # channel name -> (H * W, width) float32, written band by band
+    coverage: np.ndarray  # (H * W,) bool
+    hit_mask: np.ndarray  # (H * W,) bool
     W: int
     supersample: int
     color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
-    color_img: Optional[np.ndarray] = None
+
+
+@dataclasses.dataclass
+class HitSamples:
+    """The samples of a band whose rays hit, components first (m of them).
+
+    P, N, dirs : (3, m) low point, interpolated (unnormalized) low normal, unit ray direction
+    frame : (4, m) interpolated low tangent and sign, or None without tangents
+    normal : (3, m) unit high normal at the hit
+    distance : (m,) signed distance along the ray (positive outward)
+    face : (m,) high triangle; bary : (m, 3) float64 barycentrics in it
+    """
+
+    P: np.ndarray
+    N: np.ndarray
+    dirs: np.ndarray
+    frame: Optional[np.ndarray]
+    normal: np.ndarray
+    distance: np.ndarray
+    face: np.ndarray
+    bary: np.ndarray
+
+
+def _sample_normal(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
+    c, singular = encode_mod.tangent_space(s.normal, s.N, s.frame[0:3], np.where(s.frame[3] >= 0, 1.0, -1.0))
+    counts["singular_frames"] = singular
+    return c
+
+
+def _sample_color(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
+    hit_points = (s.P + s.distance * s.dirs).T  # on the high, object space
+    return ctx.color_fn(s.face, s.bary, hit_points).T
+
+
+# each channel's per-sample values (width, m) from the hits
+SAMPLERS = {
+    "normal": _sample_normal,
+    "height": lambda s, ctx, counts: s.distance[None, :],
+    "color": _sample_color,
+}
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
@@ -139,11 +176,9 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     hn /= hl
     counts["backface_hits"] = int(np.count_nonzero(encode_mod.dot3(hn, dirs) < 0))
 
-    col = None
-    if ctx.color_fn is not None:
-        hit_points = (P + hd * dirs).T  # on the high, object space
-        hb = np.stack([w0, w1, w2], axis=1)
-        col = ctx.color_fn(hf, hb, hit_points)
+    frame = tile.at_samples(start[:, 6:10], step[:, 6:10], keep) if ctx.low_corners.shape[2] > 6 else None
+    s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, face=hf,
+                   bary=np.stack([w0, w1, w2], axis=1))
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
@@ -155,44 +190,39 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     if one_per_texel:
         got = np.zeros(size, bool)
         got[tex] = True
-        hrow = np.zeros(size, np.float32)
-        hrow[tex] = hd
+        nhit = None
     else:
         nhit = np.bincount(tex, minlength=size)
         got = nhit > 0
-        hsum = np.bincount(tex, weights=hd, minlength=size)
-        hrow = np.zeros(size, np.float32)
-        hrow[got] = hsum[got] / nhit[got]
     ctx.hit_mask[base:base + size] = got
-    ctx.height_img.reshape(-1)[base:base + size] = hrow
-    if col is not None:
-        cout = ctx.color_img.reshape(-1, 3)[base:base + size]
-        cout[...] = 0.0
-        if one_per_texel:
-            cout[tex] = col
-        else:  # supersamples averaged in linear light
-            for k in range(3):
-                cs = np.bincount(tex, weights=col[:, k], minlength=size)
-                cout[got, k] = cs[got] / nhit[got]
-    if ctx.want_normal:
-        frame = tile.at_samples(start[:, 6:10], step[:, 6:10], keep)  # T | sign
-        c, singular = encode_mod.tangent_space(hn, N, frame[0:3], np.where(frame[3] >= 0, 1.0, -1.0))
-        counts["singular_frames"] = singular
-        out = ctx.normal_img.reshape(-1, 3)[base:base + size]
-        if one_per_texel:
-            if len(tex) < size:
-                out[...] = FLAT_NORMAL
-            for k in range(3):
-                out[tex, k] = c[k]
-        else:
-            # supersamples averaged as vectors, then renormalized
-            acc = np.empty((3, size))
-            for k in range(3):
-                acc[k] = np.bincount(tex, weights=c[k], minlength=size)
-            length = np.sqrt(encode_mod.dot3(acc, acc))
-            good = got & (length > 0)
-            out[...] = FLAT_NORMAL
-            out[good] = (acc[:, good] / length[good]).T
+    for ch in ctx.channels:
+        values = SAMPLERS[ch.name](s, ctx, counts)
+        _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 
+
+def _accumulate(ch, values: np.ndarray, tex: np.ndarray, got: np.ndarray, nhit: np.ndarray | None,
+                out: np.ndarray) -> None:
+    """A channel's per-sample values (width, m) into its texels `out` (size, width) float32.
+
+    tex : (m,) the texel of each sample; got : (size,) texels with a hit; nhit : samples per
+    texel (None when there is one sample per texel at most).
+    """
+    from .maps import Average
+
+    out[...] = ch.empty
+    if nhit is None:  # at most one sample per texel: plain scatter
+        for k in range(len(values)):
+            out[tex, k] = values[k]
+        return
+    size = len(out)
+    acc = np.empty((len(values), size))
+    for k in range(len(values)):
+        acc[k] = np.bincount(tex, weights=values[k], minlength=size)
+    if ch.average is Average.VECTOR:  # summed as vectors, then renormalized
+        length = np.sqrt(encode_mod.dot3(acc, acc))
+        good = got & (length > 0)
+        out[good] = (acc[:, good] / length[good]).T
+    else:
+        out[got] = (acc[:, got] / nhit[got]).T

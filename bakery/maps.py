@@ -1,0 +1,153 @@
+"""The map kinds a bake writes, as a table: each kind says what it samples, how its samples,
+supersamples and mip levels are averaged, whether it is padded, and how it is filed (name, bit
+depth, colour space, metadata). The bake loop and the writer loop over the requested kinds.
+
+A kind samples one *channel*: a per-texel quantity the bake loop accumulates from the samples'
+hits (several kinds may share one: height and bump both read the height channel).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Callable
+
+import numpy as np
+
+from .config import BakeOptions, MapKind
+from .conventions import FLAT_NORMAL, encode_normal
+from .imageio import Format
+from .mips import MipKind, linear_to_srgb
+
+
+class Average(enum.Enum):
+    """How a channel's samples (supersamples, and every sample of a texel) become one value."""
+
+    VECTOR = "vector"  # unit vectors summed, then renormalized
+    MEAN = "mean"  # arithmetic mean (colour: in linear light, as the channel holds it)
+
+
+@dataclasses.dataclass(frozen=True)
+class Channel:
+    """A per-texel quantity of the bake loop.
+
+    width : components per texel.
+    average : how the samples of a texel are combined (over the samples that hit).
+    empty : the value of a texel none of whose samples hit (before padding).
+    padded : filled outward from the charts (and into chart texels without a hit).
+    needs_tangents : needs the low's MikkTSpace frames.
+    """
+
+    name: str
+    width: int
+    average: Average
+    empty: tuple
+    padded: bool = True
+    needs_tangents: bool = False
+
+
+CHANNELS = {c.name: c for c in (
+    Channel("normal", 3, Average.VECTOR, tuple(FLAT_NORMAL), needs_tangents=True),  # tangent space
+    Channel("height", 1, Average.MEAN, (0.0,)),  # signed distance along the low normal, mesh units
+    Channel("color", 3, Average.MEAN, (0.0, 0.0, 0.0)),  # linear light
+)}
+
+
+def _normal_bits(options: BakeOptions):
+    return "half" if options.format is Format.EXR else 8 if options.format is Format.PNG8 else 16
+
+
+@dataclasses.dataclass(frozen=True)
+class MapSpec:
+    """How one kind of map is made from its channel and filed.
+
+    channel : the channel it reads.
+    stem : the file name without suffix; suffix : the file suffix for the options.
+    bits : bit depth for the options (8, 16, "half", "float").
+    linear : tagged linear (else sRGB).
+    dither : 8-bit output dithered.
+    mip : how its mip levels are averaged (None: no mip chain).
+    prepare : channel image -> what the mip chain is built from (the chain's own encoding:
+        unit vectors for normals, sRGB for colour), given the report and the options.
+    finish : a prepared level (data, length or None) -> the pixels written.
+    metadata : file attributes, given the report and the options.
+    """
+
+    kind: MapKind
+    channel: str
+    stem: str
+    suffix: Callable[[BakeOptions], str]
+    bits: Callable[[BakeOptions], object]
+    linear: bool
+    dither: Callable[[BakeOptions], bool]
+    mip: MipKind | None
+    prepare: Callable[[np.ndarray, dict, BakeOptions], np.ndarray]
+    finish: Callable[[np.ndarray, np.ndarray | None, BakeOptions], np.ndarray]
+    metadata: Callable[[dict, BakeOptions], dict]
+
+    def file_name(self, options: BakeOptions) -> str:
+        return self.stem + self.suffix(options)
+
+    def encode(self, image: np.ndarray, report: dict, options: BakeOptions) -> np.ndarray:
+        """The level-0 file pixels of a channel image."""
+        return self.finish(self.prepare(image, report, options), None, options)
+
+
+def _same(image, report, options):
+    return image
+
+
+def _plain(data, length, options):
+    return data[:, :, 0] if data.ndim == 3 and data.shape[2] == 1 else data
+
+
+def _normal_pixels(data, length, options):
+    """Unit vectors -> 0.5 n + 0.5 in the options' green convention (alpha = length with variance)."""
+    rgb = encode_normal(data, options.convention)
+    if length is not None:
+        return np.concatenate([rgb, length[:, :, None].astype(np.float32)], axis=2)
+    return rgb
+
+
+def bump_values(height: np.ndarray, report: dict) -> np.ndarray:
+    """Heights normalized to 0..1 with the report's bump offset and scale."""
+    b = report["bump"]
+    return (height - b["offset"]) / b["scale"]
+
+
+def _height_meta(report, options):
+    h = report["height"]
+    return {"bakery:kind": "height", "bakery:units": "mesh", "bakery:min": h["min"], "bakery:max": h["max"]}
+
+
+def _bump_meta(report, options):
+    b = report["bump"]
+    return {"bakery:kind": "bump", "bakery:height_offset": b["offset"], "bakery:height_scale": b["scale"],
+            "bakery:units": "mesh"}
+
+
+MAPS = {s.kind: s for s in (
+    MapSpec(MapKind.NORMAL, "normal", "normal", lambda o: o.format.suffix, _normal_bits, True,
+            lambda o: o.format is Format.PNG8, MipKind.NORMAL, _same, _normal_pixels,
+            lambda r, o: {"bakery:kind": "tangent-space normal", "bakery:convention": o.convention.value}),
+    MapSpec(MapKind.HEIGHT, "height", "height", lambda o: ".exr", lambda o: "float", True, lambda o: False,
+            MipKind.HEIGHT, _same, _plain, _height_meta),
+    MapSpec(MapKind.BUMP, "height", "bump", lambda o: ".png", lambda o: 16, True, lambda o: False, MipKind.BUMP,
+            lambda img, r, o: bump_values(img, r), _plain, _bump_meta),
+    MapSpec(MapKind.COLOR, "color", "color", lambda o: ".png", lambda o: 8, False, lambda o: True, MipKind.COLOR,
+            lambda img, r, o: linear_to_srgb(img), _plain, lambda r, o: {"bakery:kind": "color"}),
+)}
+
+# the order maps are listed and written in
+ORDER = (MapKind.NORMAL, MapKind.HEIGHT, MapKind.BUMP, MapKind.COLOR)
+
+
+def requested(options: BakeOptions) -> list[MapSpec]:
+    """The specs of the maps a bake writes, in file order."""
+    return [MAPS[k] for k in ORDER if k in options.maps]
+
+
+def channels_for(options: BakeOptions) -> list[Channel]:
+    """The channels the requested maps read, plus height (its range is in every report)."""
+    names = {"height"} | {s.channel for s in requested(options)}
+    return [c for c in CHANNELS.values() if c.name in names]
