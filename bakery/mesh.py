@@ -110,14 +110,8 @@ def zero_area_faces(vertices: np.ndarray, faces: np.ndarray, *, chunk: int = 1 <
     return out
 
 
-def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Angle-weighted vertex normals over welded positions (as Blender computes them).
-
-    vertices : (V, 3) float64, faces : (F, 3) int; returns (V, 3) float64 unit normals
-    (a vertex whose faces are all degenerate gets +Z).
-    """
-    _, weld = weld_positions(vertices)
-    fn, _ = face_normals(vertices, faces)
+def corner_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) float64 interior angle of each triangle at each corner (0 where an edge is zero)."""
     tri = vertices[faces]
     # interior angle at each corner from the two edges leaving it
     e1 = np.roll(tri, -1, axis=1) - tri
@@ -126,7 +120,18 @@ def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray
     l2 = np.linalg.norm(e2, axis=2)
     denom = l1 * l2
     cos = np.einsum("fck,fck->fc", e1, e2) / np.where(denom > 0, denom, 1.0)
-    angle = np.where(denom > 0, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+    return np.where(denom > 0, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+
+
+def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Angle-weighted vertex normals over welded positions (as Blender computes them).
+
+    vertices : (V, 3) float64, faces : (F, 3) int; returns (V, 3) float64 unit normals
+    (a vertex whose faces are all degenerate gets +Z).
+    """
+    _, weld = weld_positions(vertices)
+    fn, _ = face_normals(vertices, faces)
+    angle = corner_angles(vertices, faces)
     acc = np.zeros((int(weld.max()) + 1 if weld.size else 0, 3))
     contrib = angle[:, :, None] * fn[:, None, :]
     np.add.at(acc, weld[faces].reshape(-1), contrib.reshape(-1, 3))

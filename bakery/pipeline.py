@@ -20,7 +20,9 @@ from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
-from .rays import RayCaster
+from .rays import SceneSet
+from .raysource import RayNormals, make_ray_source
+from .raysource import deviation as measure_deviation
 from .sampling import sample_bilinear
 from .stages import Progress, Timer, no_progress
 from .tangents import mesh_tangents
@@ -127,18 +129,18 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     with timer.stage("load"):
         diag = high.diagonal()
 
+    with timer.stage("load"):
+        source = make_ray_source(low, RayNormals.LOW)
     progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
-    caster = RayCaster(high.vertices, high.faces, threads=options.threads)
+    scenes = SceneSet(high.vertices, high.faces, threads=options.threads)
     bvh_s = time.perf_counter() - t_bvh
     timer.add("raycast", bvh_s)  # the BVH build is part of the ray stage
     progress("bvh", 1, 1)
     deviation = None
     if options.front is None or options.rear is None:
-        from .simplify import deviation as measure
-
         with timer.stage("raycast"):
-            deviation = measure(high, low, caster=caster)
+            deviation = measure_deviation(low, source, scenes.closest_hits, search=0.1 * diag)
         auto = max(1.5 * deviation["max"], 1e-3 * diag)
         if deviation["miss_fraction"] > 0:
             auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
@@ -147,12 +149,14 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
     with timer.stage("sample"):
-        # per-corner attributes gathered once: low P | N (| T | sign), high normals
+        # per-corner attributes gathered once: low P | N (| the ray source's X) (| T | sign)
         low_parts = [low.vertices[low.faces], low.normals[low.faces]]
+        if source.corners is not None:
+            low_parts.append(source.corners)
         if want_normal:
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-    level_args = dict(low=low, low_corners=low_corners, high=high, caster=caster,
+    level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source,
                       front=front, rear=rear, channels=channels, color_fn=color_fn, options=options, timer=timer)
     try:
         images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
@@ -170,7 +174,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
                     m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
                     rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
-        caster.close()
+        scenes.close()
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
@@ -212,16 +216,16 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
                       sign=sign, rebaked=rebaked)
 
 
-def _bake_level(H, W, K, counts, *, low, low_corners, high, caster, front, rear, channels, color_fn, options, timer,
-                progress):
+def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, front, rear, channels, color_fn, options,
+                timer, progress):
     """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
     flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
     hit_mask = np.zeros(H * W, bool)
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
-    ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, caster, front,
-                      rear, channels, flat, coverage, hit_mask, W, K, color_fn)
+    ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, scenes, source,
+                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
     return images, coverage.reshape(H, W), hit_mask.reshape(H, W)

@@ -48,7 +48,8 @@ class RayCaster:
         Worker threads (default: all cores).
     """
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, threads: int | None = None):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, threads: int | None = None,
+                 pool: ThreadPoolExecutor | None = None):
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
 
@@ -72,7 +73,8 @@ class RayCaster:
         # commit (BVH build) now, not inside the first threaded call
         self._scene.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), dists=np.zeros(1, np.float32))
         self.threads = threads or os.cpu_count() or 1
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._own_pool = pool is None
+        self._pool = pool if pool is not None else ThreadPoolExecutor(self.threads) if self.threads > 1 else None
 
     def __del__(self):
         self._scene = None  # the scene goes before the buffers it reads
@@ -127,8 +129,8 @@ class RayCaster:
         """From each origin, search along +dir up to `front` and along -dir up to `rear`,
         and keep the hit closest to the origin.
 
-        origins : (n, 3) float64, dirs : (n, 3) float64 unit vectors; distances in mesh units.
-        With components_first, both are (3, n) instead.
+        origins : (n, 3) float64, dirs : (n, 3) float64 unit vectors; front, rear : mesh units,
+        one for all rays or (n,) one per ray. With components_first, origins and dirs are (3, n).
         parallel : spread the rays over the thread pool (off when the caller is itself one of
         several threads).
         """
@@ -143,11 +145,12 @@ class RayCaster:
             np.multiply(origins[c] - self.center[c], inv, out=o32[:, c], casting="same_kind")
             d32[:, c] = dirs[c]
         # a zero-length search still reports a surface exactly at the origin
-        front_l, rear_l = max(front / self.scale, 1e-7), max(rear / self.scale, 1e-7)
+        front_l = np.maximum(np.asarray(front, np.float64) / self.scale, 1e-7)
+        rear_l = np.maximum(np.asarray(rear, np.float64) / self.scale, 1e-7)
         # outward first; the inward ray then only needs to look closer than a facing outward hit
-        prim_o, t_o, u_o, v_o, face_o, extra_o = self._first_facing(o32, d32, d32, np.full(n, front_l, np.float32),
-                                                                    parallel)
-        reach = np.full(n, rear_l, np.float32)
+        prim_o, t_o, u_o, v_o, face_o, extra_o = self._first_facing(
+            o32, d32, d32, np.broadcast_to(front_l, (n,)).astype(np.float32), parallel)
+        reach = np.broadcast_to(rear_l, (n,)).astype(np.float32)
         np.minimum(reach, t_o, out=reach, where=face_o)
         prim_i, t_i, u_i, v_i, face_i, extra_i = self._first_facing(o32, np.negative(d32), d32, reach, parallel)
         hit_o, hit_i = prim_o >= 0, prim_i >= 0
@@ -200,6 +203,90 @@ class RayCaster:
         dot += ng[:, 1] * ref[:, 1]
         dot += ng[:, 2] * ref[:, 2]
         return (prim >= 0) & (dot > 0)
+
+
+class SceneSet:
+    """The high's Embree scenes for a bake: one over the whole high, or one per group of high
+    triangles (the high parts matched to a low part: see parts.py), so that a low part's rays
+    see only its own high parts. Groups of the same triangles share one scene; every scene is
+    built from its own triangles' vertices only (recentred and scaled on its own box, as if
+    that group were baked alone).
+
+    vertices : (V, 3) float64; faces : (F, 3) int
+    groups : list of (k,) int arrays of high triangles, one per group; None: one group, the whole high
+    threads : worker threads shared by all scenes (None: one per core)
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, groups: list | None = None, *,
+                 threads: int | None = None):
+        faces = np.asarray(faces, dtype=np.int64)
+        self.threads = threads or os.cpu_count() or 1
+        if groups is None:
+            self.scenes = [RayCaster(vertices, faces, threads=self.threads)]
+            self.face_maps = [None]
+            self.scene_of_group = np.zeros(1, np.int64)
+            self._pool = None
+            return
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self.scenes, self.face_maps, index, of_group = [], [], {}, []
+        for g in groups:
+            tris = np.unique(np.asarray(g, dtype=np.int64))
+            key = tris.tobytes()
+            if key not in index:
+                sub = faces[tris]
+                used = np.unique(sub)
+                remap = np.zeros(len(vertices), np.int64)
+                remap[used] = np.arange(len(used))
+                index[key] = len(self.scenes)
+                self.scenes.append(RayCaster(vertices[used], remap[sub], threads=self.threads, pool=self._pool))
+                self.face_maps.append(tris)
+            of_group.append(index[key])
+        self.scene_of_group = np.asarray(of_group, np.int64)
+
+    def close(self) -> None:
+        for s in self.scenes:
+            s.close()
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def closest_hits(self, origins: np.ndarray, dirs: np.ndarray, front, rear, *, group: np.ndarray | None = None,
+                     parallel: bool = True, components_first: bool = False) -> Hits:
+        """:meth:`RayCaster.closest_hits` with each ray against its group's scene.
+
+        group : (n,) int group of each ray (None: group 0). front, rear : scalars or (n,).
+        Hit faces are the high's own triangle indices.
+        """
+        if len(self.scenes) == 1:
+            hits = self.scenes[0].closest_hits(origins, dirs, front, rear, parallel=parallel,
+                                               components_first=components_first)
+            return hits if self.face_maps[0] is None else _map_faces(hits, self.face_maps[0])
+        scene = self.scene_of_group[np.zeros(len(origins[0] if components_first else origins), np.int64)
+                                    if group is None else group]
+        n = len(scene)
+        out = dict(hit=np.zeros(n, bool), distance=np.zeros(n), face=np.full(n, -1, np.int64),
+                   u=np.zeros(n, np.float32), v=np.zeros(n, np.float32))
+        rays = 0
+        order = np.argsort(scene, kind="stable")
+        cuts = np.flatnonzero(np.diff(scene[order])) + 1
+        for idx in np.split(order, cuts):
+            s = int(scene[idx[0]])
+            o = origins[:, idx] if components_first else origins[idx]
+            d = dirs[:, idx] if components_first else dirs[idx]
+            f = front[idx] if np.ndim(front) else front
+            r = rear[idx] if np.ndim(rear) else rear
+            h = _map_faces(self.scenes[s].closest_hits(o, d, f, r, parallel=parallel, components_first=components_first),
+                           self.face_maps[s])
+            for key in out:
+                out[key][idx] = getattr(h, key)
+            rays += h.rays
+        return Hits(rays=rays, **out)
+
+
+def _map_faces(hits: Hits, face_map: np.ndarray) -> Hits:
+    """Hits of a scene of some of the high's triangles, with the high's own triangle indices."""
+    face = np.where(hits.hit, face_map[np.maximum(hits.face, 0)], -1)
+    return dataclasses.replace(hits, face=face)
 
 
 # -- building the scene without embreex's per-element copy ----------------------------------

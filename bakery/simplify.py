@@ -1,5 +1,5 @@
 """Simplification: mesh repair, quadric decimation (fast-simplification, or pymeshlab's
-UV-preserving edge collapse), and the measured deviation of a low from its high.
+UV-preserving edge collapse).
 """
 
 from __future__ import annotations
@@ -148,42 +148,3 @@ def simplify_with_uv(mesh: Mesh, target: int) -> Mesh:
     vmap = corner[first]
     return Mesh(vertices=v[vmap], faces=inv.reshape(-1, 3).astype(np.int64), normals=normals[vmap],
                 uv=wuv.reshape(-1, 2)[first], name="low")
-
-
-def deviation(high: Mesh, low: Mesh, *, samples: int = 100_000, search: float = 0.1, seed: int = 0,
-              caster=None) -> dict:
-    """Distance from the low surface to the high along the low's normals, at random points.
-
-    search : how far to look, as a fraction of the high's bounding-box diagonal.
-    caster : a RayCaster of the high to reuse (one is built otherwise).
-    Returns mean, p99, max (mesh units) and the fraction of points with no hit within search.
-    """
-    from .rays import RayCaster
-
-    rng = np.random.default_rng(seed)
-    _, area = face_normals(low.vertices, low.faces)
-    if not (area > 0).any():
-        raise BakeryError("the low mesh has no area")
-    p = area / area.sum()
-    f = rng.choice(len(area), size=samples, p=p)
-    r1, r2 = rng.random(samples), rng.random(samples)
-    s = np.sqrt(r1)
-    bary = np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
-    tri = low.vertices[low.faces[f]]
-    pts = np.einsum("nk,nkj->nj", bary, tri)
-    nrm = np.einsum("nk,nkj->nj", bary, low.normals[low.faces[f]])
-    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
-    dist = search * high.diagonal()
-    own = caster is None
-    if own:
-        caster = RayCaster(high.vertices, high.faces)
-    try:
-        hits = caster.closest_hits(pts, nrm, dist, dist)
-    finally:
-        if own:
-            caster.close()
-    d = np.abs(hits.distance[hits.hit])
-    if d.size == 0:
-        return {"mean": 0.0, "p99": 0.0, "max": 0.0, "miss_fraction": 1.0, "samples": samples}
-    return {"mean": float(d.mean()), "p99": float(np.percentile(d, 99)), "max": float(d.max()),
-            "miss_fraction": float(1 - hits.hit.mean()), "samples": samples}

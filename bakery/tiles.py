@@ -14,7 +14,8 @@ import numpy as np
 
 from . import bake as encode_mod
 from .mesh import face_normals
-from .rays import RayCaster
+from .rays import SceneSet
+from .raysource import RaySource
 from .stages import Progress, Timer
 
 
@@ -22,13 +23,14 @@ from .stages import Progress, Timer
 class TileContext:
     """What every tile reads (meshes, caster) and writes (disjoint rows of the channel images)."""
 
-    low_corners: np.ndarray  # (F, 3, 6|10) P, N (, T, sign)
+    low_corners: np.ndarray  # (F, 3, k) P | N (| X: the ray source's corners) (| T | sign)
     high_faces: np.ndarray  # (Fh, 3)
     high_normals: np.ndarray  # (3, Vh) unit vertex normals, components first
     high_vertices: np.ndarray  # (Vh, 3)
-    caster: RayCaster
-    front: float
-    rear: float
+    scenes: SceneSet
+    source: RaySource
+    front: object  # mesh units: one for all, or (G,) one per group (ignored by a cage)
+    rear: object  # mesh units: one for all, or (G,) one per group
     channels: list  # the maps.Channel entries to accumulate
     images: dict  # channel name -> (H * W, width) float32, written band by band
     coverage: np.ndarray  # (H * W,) bool
@@ -36,6 +38,12 @@ class TileContext:
     W: int
     supersample: int
     color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
+    group: Optional[np.ndarray] = None  # (F,) group (scene) of each low triangle; None: one group
+
+    @property
+    def interpolated(self) -> int:
+        """Columns of low_corners interpolated at every sample: P | N (| X)."""
+        return 6 if self.source.corners is None else 9
 
 
 @dataclasses.dataclass
@@ -46,6 +54,7 @@ class HitSamples:
     frame : (4, m) interpolated low tangent and sign, or None without tangents
     normal : (3, m) unit high normal at the hit
     distance : (m,) signed distance along the ray (positive outward)
+    height : (m,) signed distance of the hit from P along the low's unit normal
     face : (m,) high triangle; bary : (m, 3) float64 barycentrics in it
     """
 
@@ -55,6 +64,7 @@ class HitSamples:
     frame: Optional[np.ndarray]
     normal: np.ndarray
     distance: np.ndarray
+    height: np.ndarray
     face: np.ndarray
     bary: np.ndarray
 
@@ -73,7 +83,7 @@ def _sample_color(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
 # each channel's per-sample values (width, m) from the hits
 SAMPLERS = {
     "normal": _sample_normal,
-    "height": lambda s, ctx, counts: s.distance[None, :],
+    "height": lambda s, ctx, counts: s.height[None, :],
     "color": _sample_color,
 }
 
@@ -133,21 +143,25 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     if n == 0:
         times["sample"] = time.perf_counter() - t0
         return counts, times, band[1] - band[0]
-    # the low's P | N (| T | sign) are affine along each run of samples; components first
+    # the low's attributes are affine along each run of samples; components first
     start, step = tile.affine(ctx.low_corners)
-    PN = tile.at_samples(start[:, :6], step[:, :6])
-    P, N = PN[0:3], PN[3:6]
-    nlen = np.sqrt(encode_mod.dot3(N, N))
-    dirs = N / np.where(nlen > 0, nlen, 1.0)
+    k = ctx.interpolated
+    A = tile.at_samples(start[:, :k], step[:, :k])
+    P, N = A[0:3], A[3:6]
+    dirs, usable, front = ctx.source.rays(P, N, A[6:9] if k > 6 else None)
+    group = None if ctx.group is None else ctx.group[tile.face]
+    if front is None:
+        front = ctx.front[group] if np.ndim(ctx.front) else ctx.front
+    rear = ctx.rear[group] if np.ndim(ctx.rear) else ctx.rear
     t1 = time.perf_counter()
     times["sample"] = t1 - t0
 
-    hits = ctx.caster.closest_hits(P, dirs, ctx.front, ctx.rear, parallel=parallel_rays, components_first=True)
+    hits = ctx.scenes.closest_hits(P, dirs, front, rear, group=group, parallel=parallel_rays, components_first=True)
     t2 = time.perf_counter()
     times["raycast"] = t2 - t1
     counts["rays"] = hits.rays
 
-    ok = hits.hit & (nlen > 0)
+    ok = hits.hit & usable
     n_ok = int(np.count_nonzero(ok))
     counts["misses"] = n - n_ok
     if n_ok < n:
@@ -176,8 +190,12 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     hn /= hl
     counts["backface_hits"] = int(np.count_nonzero(encode_mod.dot3(hn, dirs) < 0))
 
-    frame = tile.at_samples(start[:, 6:10], step[:, 6:10], keep) if ctx.low_corners.shape[2] > 6 else None
-    s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, face=hf,
+    frame = tile.at_samples(start[:, k:k + 4], step[:, k:k + 4], keep) if ctx.low_corners.shape[2] > k else None
+    if ctx.source.corners is None:
+        height = hd  # the rays follow the low normal
+    else:  # the hit's offset from P along the low's unit normal
+        height = hd * encode_mod.dot3(dirs, N) / np.sqrt(encode_mod.dot3(N, N))
+    s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, height=height, face=hf,
                    bary=np.stack([w0, w1, w2], axis=1))
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
