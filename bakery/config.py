@@ -31,6 +31,13 @@ class ColorSource(enum.Enum):
     WOOD = "wood"
 
 
+class RayNormals(enum.Enum):
+    """What rays are cast along when there is no cage (see raysource.py)."""
+
+    SMOOTH = "smooth"  # the low's normals averaged over every corner at the same position
+    LOW = "low"  # the low's own normals, split where its edges are hard
+
+
 class MipMode(enum.Enum):
     FILTER = "filter"  # filter each level from the one above (coverage-weighted)
     REBAKE = "rebake"  # ray-cast each level anew, supersampled over its footprint
@@ -97,6 +104,9 @@ class BakeOptions:
     mip_container : one file per level, or one mipmapped EXR per map.
     normal_variance : keep each normal-map level's lost length (|mean n|) in the alpha channel.
     preview : also render preview.png (the compare sheet) and preview.json (its statistics).
+    ray_normals : what rays are cast along: the low's normals averaged over every corner at the
+        same position (smooth: the rays of both sides of a hard edge meet), or its own (low). The
+        maps are encoded in the low's own frames either way.
     """
 
     width: int = 1024
@@ -120,6 +130,7 @@ class BakeOptions:
     mip_container: str = "files"
     normal_variance: bool = False
     preview: bool = False
+    ray_normals: RayNormals = RayNormals.SMOOTH
 
     def __post_init__(self):
         if self.color_source is None:
@@ -154,6 +165,7 @@ class BakeOptions:
             "padding": self.padding,
             "format": self.format.value,
             "convention": self.convention.value,
+            "ray_normals": self.ray_normals.value,
         } | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
               "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
              if MapKind.COLOR in self.maps else {}) | (

@@ -21,7 +21,7 @@ from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
 from .rays import SceneSet
-from .raysource import RayNormals, make_ray_source
+from .raysource import make_ray_source
 from .raysource import deviation as measure_deviation
 from .sampling import sample_bilinear
 from .stages import Progress, Timer, no_progress
@@ -130,7 +130,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         diag = high.diagonal()
 
     with timer.stage("load"):
-        source = make_ray_source(low, RayNormals.LOW)
+        source = make_ray_source(low, options.ray_normals)
     progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
     scenes = SceneSet(high.vertices, high.faces, threads=options.threads)
@@ -201,7 +201,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     cast_s = timer.t["raycast"] - bvh_s
     report = {
         "settings": options.to_dict() | {"front_units": front, "rear_units": rear, "high_diagonal": diag},
-        "rays": {"bvh_build_s": bvh_s, "cast_s": cast_s, "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
+        "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
+                 "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
         "deviation": deviation,
         "timings": dict(timer.t),
         "counts": counts,

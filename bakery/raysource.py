@@ -19,20 +19,13 @@ bake what ``smooth`` does with ``front = D``.
 from __future__ import annotations
 
 import dataclasses
-import enum
 
 import numpy as np
 
 from .bake import dot3
+from .config import RayNormals
 from .errors import InputError
 from .mesh import Mesh, corner_angles, face_normals, weld_positions
-
-
-class RayNormals(enum.Enum):
-    """What rays are cast along when there is no cage."""
-
-    SMOOTH = "smooth"  # the low's normals averaged over every corner at the same position
-    LOW = "low"  # the low's own normals, split where its edges are hard
 
 
 @dataclasses.dataclass(frozen=True)

@@ -208,3 +208,137 @@ def cube_sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
     v = np.concatenate(verts)
     uniq, inv = np.unique(np.round(v, 12), axis=0, return_inverse=True)
     return uniq / np.linalg.norm(uniq, axis=1, keepdims=True), inv.reshape(-1)[np.concatenate(faces)].astype(np.int64)
+
+
+class RoundedBox:
+    """A box whose edges and corners are rounded: the points within `radius` of an inner box of
+    half-extents `half - radius` (centred at the origin). Its normals and ray intersections are
+    exact (the surface is a union of three slabs, twelve cylinders and eight spheres).
+
+    half : (3,) half-extents of the whole box; radius : the rounding radius (< min(half)).
+    """
+
+    def __init__(self, half=(1.0, 1.0, 1.0), radius: float = 0.2):
+        self.half = np.asarray(half, dtype=np.float64)
+        self.radius = float(radius)
+        self.inner = self.half - self.radius
+
+    def normal(self, p: np.ndarray) -> np.ndarray:
+        """(n, 3) unit outward normals at points p (n, 3) on (or near) the surface: the direction
+        from the closest point of the inner box."""
+        d = p - np.clip(p, -self.inner, self.inner)
+        length = np.linalg.norm(d, axis=1, keepdims=True)
+        return d / np.where(length > 0, length, 1.0)
+
+    def intersect(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """(n,) distance t >= 0 along unit dirs (n, 3) to where each ray from outside (or on)
+        the surface enters it; inf where it misses."""
+        o, d = np.asarray(origins, np.float64), np.asarray(dirs, np.float64)
+        r, b = self.radius, self.inner
+        best = np.full(len(o), np.inf)
+        for axis in range(3):  # the inner box grown by r along one axis
+            grow = b.copy()
+            grow[axis] += r
+            best = np.minimum(best, _ray_box_entry(o, d, -grow, grow))
+        for axis in range(3):  # cylinders along each edge of the inner box, clipped to its length
+            a1, a2 = (axis + 1) % 3, (axis + 2) % 3
+            for s1 in (-1.0, 1.0):
+                for s2 in (-1.0, 1.0):
+                    c = np.zeros(3)
+                    c[a1], c[a2] = s1 * b[a1], s2 * b[a2]
+                    t = _ray_circle_entry(o[:, [a1, a2]] - c[[a1, a2]], d[:, [a1, a2]], r)
+                    along = o[:, axis] + t * d[:, axis]
+                    best = np.minimum(best, np.where(np.abs(along) <= b[axis], t, np.inf))
+        for corner in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).T.reshape(-1, 3):
+            best = np.minimum(best, _ray_circle_entry(o - corner * b, d, r))
+        return best
+
+    def mesh(self, n_flat: int = 48, n_bevel: int = 16) -> Mesh:
+        """The surface as triangles with exact vertex normals: each face of the box a grid with
+        `n_flat` cells across its flat part and `n_bevel` across each rounded band (evenly
+        spaced in angle), 12 (n_flat + 2 n_bevel)^2 triangles in all, watertight."""
+        r = self.radius
+        verts, faces, offset = [], [], 0
+        for axis in range(3):
+            a1, a2 = (axis + 1) % 3, (axis + 2) % 3
+            t1, t2 = (_bevel_coords(self.inner[a], r, n_flat, n_bevel) for a in (a1, a2))
+            A, B = np.meshgrid(t1, t2, indexing="ij")
+            n1, n2 = len(t1) - 1, len(t2) - 1
+            i = (np.arange(n1)[:, None] * (n2 + 1) + np.arange(n2)[None, :]).ravel()
+            quad = np.concatenate([np.stack([i, i + n2 + 1, i + n2 + 2], 1), np.stack([i, i + n2 + 2, i + 1], 1)])
+            for side in (-1.0, 1.0):
+                p = np.zeros(A.shape + (3,))
+                p[..., axis] = side * self.half[axis]
+                p[..., a1], p[..., a2] = A, B
+                faces.append((quad if side > 0 else quad[:, ::-1]) + offset)
+                verts.append(p.reshape(-1, 3))
+                offset += A.size
+        cube = np.concatenate(verts)
+        # the box surface onto the rounded one: the inner box's closest point, then out by r
+        q = np.clip(cube, -self.inner, self.inner)
+        n = (cube - q) / np.linalg.norm(cube - q, axis=1, keepdims=True)
+        v = q + r * n
+        uniq, first, inv = np.unique(np.round(v, 12), axis=0, return_index=True, return_inverse=True)
+        f = inv.reshape(-1)[np.concatenate(faces)].astype(np.int64)
+        return Mesh(vertices=v[first], faces=f, normals=n[first], name="rounded-box")
+
+
+def _bevel_coords(inner: float, r: float, n_flat: int, n_bevel: int) -> np.ndarray:
+    """Grid coordinates along one axis of a box face: the flat part [-inner, inner] evenly, then
+    each band out to inner + r at even angles of the rounding (x = inner + r tan(theta))."""
+    flat = np.linspace(-inner, inner, n_flat + 1)
+    band = inner + r * np.tan(np.linspace(0.0, np.pi / 4, n_bevel + 1)[1:])
+    return np.concatenate([-band[::-1], flat, band])
+
+
+def _ray_box_entry(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Entry distance t >= 0 of rays into an axis-aligned box (slab method); inf on a miss."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo - o) / d, (hi - o) / d
+    # a ray parallel to a slab is inside it for every t, or for none
+    inside = (o >= lo) & (o <= hi)
+    near = np.where(d != 0, np.minimum(t1, t2), np.where(inside, -np.inf, np.inf))
+    far = np.where(d != 0, np.maximum(t1, t2), np.where(inside, np.inf, -np.inf))
+    t_near, t_far = near.max(axis=1), far.min(axis=1)
+    ok = (t_near <= t_far) & (t_far >= 0)
+    return np.where(ok, np.maximum(t_near, 0.0), np.inf)
+
+
+def _ray_circle_entry(o: np.ndarray, d: np.ndarray, r: float) -> np.ndarray:
+    """Entry distance t >= 0 of rays (o, d: (n, k)) into the ball |x| <= r in k dimensions (a
+    sphere for k = 3, an infinite cylinder's cross-section for k = 2); inf on a miss."""
+    a = np.einsum("ij,ij->i", d, d)
+    bh = np.einsum("ij,ij->i", o, d)
+    c = np.einsum("ij,ij->i", o, o) - r * r
+    disc = bh * bh - a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.sqrt(disc)
+        t0 = (-bh - s) / a
+        t1 = (-bh + s) / a
+    ok = (disc >= 0) & (a > 0) & (t1 >= 0)
+    return np.where(ok, np.maximum(t0, 0.0), np.inf)
+
+
+def hard_cube(half=(1.0, 1.0, 1.0), margin: float = 4 / 1024) -> Mesh:
+    """The low for a rounded box: a 12-triangle box with hard edges (each face its own normal)
+    and one UV chart per face, the six charts in a 3 x 2 grid of squares (u across, rows from
+    v = 0 up), each orientation-preserving seen from outside."""
+    half = np.asarray(half, dtype=np.float64)
+    cell = 1.0 / 3.0
+    verts, norms, uvs, faces = [], [], [], []
+    for f, (axis, side) in enumerate((a, s) for a in range(3) for s in (1.0, -1.0)):
+        n = np.zeros(3)
+        n[axis] = side
+        u_dir, v_dir = np.zeros(3), np.zeros(3)
+        u_dir[(axis + 1) % 3], v_dir[(axis + 2) % 3] = side, 1.0  # u x v = n
+        corner = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
+        p = n * half + corner[:, :1] * u_dir * half + corner[:, 1:] * v_dir * half
+        col, row = f % 3, f // 3
+        uv = np.stack([col * cell + margin + (corner[:, 0] + 1) / 2 * (cell - 2 * margin),
+                       row * cell + margin + (corner[:, 1] + 1) / 2 * (cell - 2 * margin)], axis=1)
+        verts.append(p)
+        norms.append(np.tile(n, (4, 1)))
+        uvs.append(uv)
+        faces += [[4 * f, 4 * f + 1, 4 * f + 2], [4 * f, 4 * f + 2, 4 * f + 3]]
+    return Mesh(vertices=np.concatenate(verts), faces=np.asarray(faces, dtype=np.int64),
+                normals=np.concatenate(norms), uv=np.concatenate(uvs), name="hard-cube")

@@ -82,8 +82,8 @@ def cli(verbose: bool) -> None:
 
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
-                  mip_container="files", normal_variance=False, preview=False):
-    from bakery.config import BakeOptions, ColorSource, parse_maps, parse_resolution
+                  mip_container="files", normal_variance=False, preview=False, ray_normals="smooth"):
+    from bakery.config import BakeOptions, ColorSource, RayNormals, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
 
@@ -94,7 +94,7 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         supersample=supersample, padding=padding, format=Format(fmt), convention=Convention(convention),
         color_source=ColorSource(color_source), color_frequency=color_frequency, color_amplitude=color_amplitude,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
-        normal_variance=normal_variance, preview=preview,
+        normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals),
     )
 
 
@@ -108,6 +108,10 @@ def bake_options(f):
                      help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
                           "diagonal. Default: measured from the low-to-high deviation."),
         click.option("--rear", default=None, help="Search distance inside the low surface (same units and default)."),
+        click.option("--ray-normals", type=click.Choice(["smooth", "low"]), default="smooth", show_default=True,
+                     help="Cast rays along the low's normals averaged at each position (smooth: the rays of both "
+                          "sides of a hard edge meet) or along its own split normals (low). Maps are encoded in the "
+                          "low's own frames either way."),
         click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
                      help="K: K x K samples per texel, averaged as vectors."),
         click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,

@@ -1,0 +1,105 @@
+"""Hard-surface bakes: rounded boxes over hard-edged box lows, smooth vs low ray normals, cages.
+
+The truth is analytic: each texel's ray (from the low point along the interpolated smooth
+normal) is intersected with the exact rounded box, whose normal there is known in closed form.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from bakery.config import BakeOptions, RayNormals
+from bakery.pipeline import bake_meshes
+from bakery.raysource import smooth_corner_normals
+from bakery.scenes import RoundedBox, hard_cube, unit_quad, heightfield_high
+from bakery.texels import interpolate, iter_tiles
+from bakery.verify import decode_map, texel_frames
+from conftest import angle_deg
+
+RES = 192
+BOXES = {"cube": ((1.0, 1.0, 1.0), 0.2), "brick": ((1.2, 0.6, 0.8), 0.15)}
+
+
+@pytest.fixture(scope="module", params=list(BOXES))
+def box_scene(request):
+    half, radius = BOXES[request.param]
+    box = RoundedBox(half, radius)
+    high, low = box.mesh(24, 12), hard_cube(half)
+    frames = texel_frames(low, RES, RES)
+    tiles = list(iter_tiles(low.uv[low.faces], RES, RES))
+    face = np.concatenate([t.face for t in tiles])
+    bary = np.concatenate([t.bary for t in tiles])
+    s = interpolate(smooth_corner_normals(low), face, bary)
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    t = box.intersect(frames.position, -s)
+    assert np.isfinite(t).all()
+    truth = box.normal(frames.position - t[:, None] * s)
+    bakes = {rn: bake_meshes(high, low, BakeOptions(width=RES, height=RES, front=(0.1, False), rear=(0.3, False),
+                                                      ray_normals=rn))
+             for rn in RayNormals}
+    return dict(box=box, high=high, low=low, frames=frames, face=face, truth=truth, bakes=bakes,
+                depth=-t * np.einsum("ij,ij->i", s, frames.normal))
+
+
+def test_smooth_rays_bake_the_analytic_smooth_projection(box_scene):
+    r = box_scene["bakes"][RayNormals.SMOOTH]
+    err = angle_deg(decode_map(box_scene["frames"], r.normal), box_scene["truth"])
+    assert err.mean() < 0.02 and err.max() < 0.5, (err.mean(), err.max())
+    assert r.report["counts"]["misses"] == 0
+    assert r.report["rays"]["source"] == "smooth normals" and r.report["rays"]["split_corners"] == 36
+    # the height is the hit's offset along the low's own (face) normal, not the ray's length
+    h = r.height.reshape(-1)[box_scene["frames"].texel]
+    assert np.abs(h - box_scene["depth"]).max() < 2e-3
+
+
+def test_low_rays_wrap_each_face_around_the_bevel(box_scene):
+    r = box_scene["bakes"][RayNormals.LOW]
+    err = angle_deg(decode_map(box_scene["frames"], r.normal), box_scene["truth"])
+    assert err.max() > 30 and err.mean() > 10 * angle_deg(
+        decode_map(box_scene["frames"], box_scene["bakes"][RayNormals.SMOOTH].normal), box_scene["truth"]).mean()
+    assert r.report["counts"]["misses"] > 0  # straight rays pass outside the rounded corners
+
+
+def _seam_jumps(scene, world):
+    """Angle between the world normals (n, 3) at each texel next to an edge of the low and at
+    the nearest texel of the other face across that edge."""
+    fr, low = scene["frames"], scene["low"]
+    side = scene["face"] // 2  # two triangles per box face
+    texel_size = 2 * np.max(np.abs(low.vertices)) / (RES / 3)
+    jumps = []
+    for f in range(6):
+        mine, other = side == f, side != f
+        d, j = cKDTree(fr.position[other]).query(fr.position[mine])
+        near = d < 1.5 * texel_size  # texels of another face within a texel and a half: across an edge
+        jumps.append(angle_deg(world[mine][near], world[other][j[near]]))
+    return np.concatenate(jumps)
+
+
+def test_no_seam_with_smooth_rays_and_a_seam_with_low_rays(box_scene):
+    """Across every edge, the smooth bake changes as the true surface does; the low bake jumps."""
+    truth = _seam_jumps(box_scene, box_scene["truth"])
+    smooth = _seam_jumps(box_scene, decode_map(box_scene["frames"], box_scene["bakes"][RayNormals.SMOOTH].normal))
+    low = _seam_jumps(box_scene, decode_map(box_scene["frames"], box_scene["bakes"][RayNormals.LOW].normal))
+    assert truth.size > 100
+    assert np.abs(smooth - truth).max() < 0.5, np.abs(smooth - truth).max()
+    assert np.percentile(low - truth, 99) > 30.0, np.percentile(low - truth, 99)
+
+
+def test_smooth_equals_low_on_a_low_with_smooth_normals():
+    high, low = heightfield_high(64), unit_quad()
+    a, b = (bake_meshes(high, low, BakeOptions(width=32, height=32, front=(0.1, False), rear=(0.1, False),
+                                               ray_normals=rn)) for rn in RayNormals)
+    assert np.array_equal(a.normal, b.normal) and np.array_equal(a.height, b.height)
+    assert a.report["rays"]["split_corners"] == 0
+
+
+def test_smooth_corner_normals_average_by_angle_and_keep_parts_apart():
+    low = hard_cube()
+    s = smooth_corner_normals(low)
+    # every corner of a box is shared by three faces meeting at right angles
+    assert np.allclose(np.abs(s), 1 / np.sqrt(3))
+    assert np.allclose(np.sign(s), np.sign(low.vertices[low.faces]))
+    # two parts touching at the same positions: no averaging across them
+    part = np.repeat(np.arange(6), 2)
+    own = smooth_corner_normals(low, part)
+    assert np.allclose(own, low.normals[low.faces])
