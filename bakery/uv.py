@@ -153,7 +153,8 @@ def overlapping_faces(mesh: Mesh, resolution: int = 1024) -> np.ndarray:
 
 def detach_and_repack(mesh: Mesh, options: "UVOptions") -> tuple[Mesh, dict]:
     """Make UVs overlap-free: triangles that overlap others become charts of their own (their
-    true shape, laid flat), then all charts are packed anew by xatlas."""
+    true shape, laid flat), then all charts are packed anew by xatlas. Triangles keep their
+    order and corners."""
     bad = overlapping_faces(mesh, options.resolution)
     info = {"detached_triangles": int(bad.size)}
     if bad.size:
@@ -173,10 +174,12 @@ def detach_and_repack(mesh: Mesh, options: "UVOptions") -> tuple[Mesh, dict]:
         g1, g2 = fu[:, 1] - fu[:, 0], fu[:, 2] - fu[:, 0]
         fa = np.abs(g1[:, 0] * g2[:, 1] - g1[:, 1] * g2[:, 0]).sum()
         flat_scale = density * np.sqrt(f3 / fa) if fa > 0 else 1.0
+        faces = mesh.faces.copy()
+        faces[bad] = flat.faces + n  # every triangle keeps its place: per-face data stays valid
         mesh = dataclasses.replace(
             mesh,
             vertices=np.concatenate([mesh.vertices, flat.vertices]),
-            faces=np.concatenate([mesh.faces[keep], flat.faces + n]),
+            faces=faces,
             normals=None if mesh.normals is None else np.concatenate([mesh.normals, flat.normals]),
             uv=np.concatenate([mesh.uv, flat.uv * flat_scale]),
         )

@@ -47,6 +47,8 @@ def test_projection_on_a_shape_it_suits(method, shape, charts):
     assert st["flipped_triangles"] == 0 and st["overlapping_texels"] == 0 and st["zero_area_uv_triangles"] == 0
     assert out.uv.min() >= 0 and out.uv.max() <= 1
     assert out.n_faces == mesh.n_faces
+    # every triangle keeps its place and its corners (per-face data such as a cage stays valid)
+    assert np.array_equal(out.vertices[out.faces], mesh.vertices[mesh.faces])
     if charts is not None:
         assert st["chart_count"] == charts
     if method in (UVMethod.CYLINDRICAL, UVMethod.SPHERICAL):
@@ -64,6 +66,19 @@ def test_xatlas_crash_falls_back_to_valid_charts():
     assert info["fallback_from"] == "xatlas" and "crashed" in info["fallback_reason"]
     st = uv_stats(out, resolution=512)
     assert st["flipped_triangles"] == 0 and st["overlapping_texels"] == 0
+
+
+def test_overlap_repair_keeps_every_triangle_in_place():
+    from bakery.uv import make_overlap_free
+
+    mesh = uv_sphere(24, 12)
+    uv = mesh.uv.copy()
+    folded = mesh.faces[5]  # squash one triangle onto its neighbours' charts
+    uv[folded] = uv[mesh.faces[40]]
+    bad = Mesh(vertices=mesh.vertices, faces=mesh.faces, normals=mesh.normals, uv=uv)
+    out, info = make_overlap_free(bad, UVOptions(resolution=256))
+    assert info.get("repack") and uv_stats(out, resolution=256)["overlapping_texels"] == 0
+    assert np.array_equal(out.vertices[out.faces], mesh.vertices[mesh.faces])
 
 
 def test_xatlas_timeout_falls_back():
