@@ -106,7 +106,9 @@ class BakeOptions:
     preview : also render preview.png (the compare sheet) and preview.json (its statistics).
     ray_normals : what rays are cast along: the low's normals averaged over every corner at the
         same position (smooth: the rays of both sides of a hard edge meet), or its own (low). The
-        maps are encoded in the low's own frames either way.
+        maps are encoded in the low's own frames either way. A cage, when given, decides instead.
+    write_cage : also write cage.obj, the cage the bake used (the given one, or the low pushed out
+        by `front` along the ray directions), to edit and bake with again.
     """
 
     width: int = 1024
@@ -131,6 +133,7 @@ class BakeOptions:
     normal_variance: bool = False
     preview: bool = False
     ray_normals: RayNormals = RayNormals.SMOOTH
+    write_cage: bool = False
 
     def __post_init__(self):
         if self.color_source is None:

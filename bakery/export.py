@@ -12,7 +12,7 @@ import struct
 
 import numpy as np
 
-from .mesh import Mesh, _atomic_write, save_obj
+from .mesh import Mesh, _atomic_write, save_obj, weld_positions
 
 
 def split_for_tangents(mesh: Mesh, tangent: np.ndarray, sign: np.ndarray) -> tuple[Mesh, np.ndarray]:
@@ -124,3 +124,16 @@ def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str 
         lines += [f"map_Kd {color_map}"]
     _atomic_write(mtl, [("\n".join(lines) + "\n").encode()])
     save_obj(path, mesh, mtllib=os.path.basename(mtl), material="baked")
+
+
+def save_cage(path: str | os.PathLike, low: Mesh, corners: np.ndarray) -> None:
+    """Write a cage as OBJ (positions and faces): the low's triangles, in the low's order, with
+    its corners at `corners` (F, 3, 3). Corners that share a position on the low and land on the
+    same cage point share a vertex, so the cage is as connected as the rays are (split where
+    they part) and can be edited as one surface; read back, it is a cage of the same low."""
+    _, weld = weld_positions(low.vertices)
+    flat = np.ascontiguousarray(corners.reshape(-1, 3), dtype=np.float64)
+    # one vertex per (low position, cage position): distinct low vertices never merge
+    key = np.concatenate([weld[low.faces].reshape(-1, 1).astype(np.float64), flat + 0.0], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    save_obj(path, Mesh(vertices=flat[first], faces=inverse.reshape(-1, 3).astype(np.int64), name="cage"))

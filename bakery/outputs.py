@@ -45,6 +45,8 @@ def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -
     if options.preview:
         out["preview"] = os.path.join(outdir, "preview.png")
         out["preview_json"] = os.path.join(outdir, "preview.json")
+    if options.write_cage:
+        out["cage"] = os.path.join(outdir, "cage.obj")
     if with_low:
         out["low_glb"] = os.path.join(outdir, "low.glb")
         out["low_obj"] = os.path.join(outdir, "low.obj")
@@ -87,6 +89,11 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
     if "low_glb" in paths:
         with timer.stage("write"):
             _write_low(result, paths, options)
+    if "cage" in paths:
+        from .export import save_cage
+
+        with timer.stage("write"):
+            save_cage(paths["cage"], result.low, result.cage)
     if "preview" in paths:
         with timer.stage("preview"):
             _write_preview(result, paths, high)

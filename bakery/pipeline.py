@@ -21,7 +21,7 @@ from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
 from .rays import SceneSet
-from .raysource import make_ray_source
+from .raysource import make_ray_source, pushed_cage
 from .raysource import deviation as measure_deviation
 from .sampling import sample_bilinear
 from .stages import Progress, Timer, no_progress
@@ -56,6 +56,7 @@ class BakeResult:
     tangent: Optional[np.ndarray] = None  # (F, 3, 3) MikkTSpace tangents the map encodes
     sign: Optional[np.ndarray] = None  # (F, 3)
     rebaked: Optional[list] = None  # per level >= 1: (images dict, coverage) baked at that size
+    cage: Optional[np.ndarray] = None  # (F, 3, 3) the cage's corner positions, when asked to write it
 
     @property
     def normal(self) -> Optional[np.ndarray]:
@@ -73,12 +74,21 @@ class BakeResult:
         return self.images.get("color")
 
 
-def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progress = no_progress, timer: Timer | None = None) -> BakeResult:
-    """Bake maps of `high` onto `low` (which must have UVs). Pure: no files touched."""
+def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | None = None,
+                progress: Progress = no_progress, timer: Timer | None = None) -> BakeResult:
+    """Bake maps of `high` onto `low` (which must have UVs). Pure: no files touched.
+
+    cage : the low with its vertices moved (the same faces, corners and order): rays start at the
+    cage point of each sample and run towards and past the low point (see raysource.py).
+    """
     timer = timer or Timer()
     warnings: list[str] = []
     validate(high, what="high mesh")
     validate(low, need_uv=True, what="low mesh")
+    if cage is not None:
+        validate(cage, what="cage mesh")
+        if options.front is not None:
+            warnings.append("--front ignored: with a cage, rays start at the cage")
     channels = channels_for(options)
     want_normal = any(c.needs_tangents for c in channels)
     H, W, K = options.height, options.width, options.supersample
@@ -116,6 +126,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
             "low_triangles": low.n_faces,
             "high_triangles": high.n_faces,
         }
+        if cage is not None:
+            counts["cage_inward_samples"] = 0
 
     tangent = sign = None
     if want_normal:
@@ -130,7 +142,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         diag = high.diagonal()
 
     with timer.stage("load"):
-        source = make_ray_source(low, options.ray_normals)
+        source = make_ray_source(low, options.ray_normals, cage)
+        if source.open_vertices:
+            warnings.append(f"the cage is open at {source.open_vertices} vertices of the low (its corners there are "
+                            "apart): the rays of the faces meeting there part too")
     progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
     scenes = SceneSet(high.vertices, high.faces, threads=options.threads)
@@ -138,13 +153,14 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     timer.add("raycast", bvh_s)  # the BVH build is part of the ray stage
     progress("bvh", 1, 1)
     deviation = None
-    if options.front is None or options.rear is None:
+    if (options.front is None and cage is None) or options.rear is None:
         with timer.stage("raycast"):
             deviation = measure_deviation(low, source, scenes.closest_hits, search=0.1 * diag)
         auto = max(1.5 * deviation["max"], 1e-3 * diag)
         if deviation["miss_fraction"] > 0:
             auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
-    front = resolve_distance(options.front, diag) if options.front is not None else auto
+    # with a cage, each ray's front is its own distance to the cage (`front` only sizes a written cage)
+    front = resolve_distance(options.front, diag) if options.front is not None else auto if cage is None else 0.0
     rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
@@ -181,14 +197,20 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
     if counts["texels"] == 0:
         raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
     if not hit_mask.any():
+        reach = "from the cage" if cage is not None else f"front {front:g}"
         raise BakeryError(
-            f"no ray hit the high mesh ({counts['samples']} samples, front {front:g}, rear {rear:g} mesh units): "
+            f"no ray hit the high mesh ({counts['samples']} samples, {reach}, rear {rear:g} mesh units): "
             "are HIGH and LOW aligned? try larger --front/--rear"
         )
     if counts["miss_texels"]:
         warnings.append(f"{counts['miss_texels']} texels inside charts had no hit and were filled from neighbours")
     if counts["uv_overlap_samples"]:
         warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
+    if cage is not None:
+        counts["cage_open_vertices"] = source.open_vertices
+        if counts["cage_inward_samples"]:
+            warnings.append(f"{counts['cage_inward_samples']} samples have their cage point inside the low: their rays "
+                            "start inside and run outward")
 
     hvals = images["height"][hit_mask]
     height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
@@ -200,7 +222,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
 
     cast_s = timer.t["raycast"] - bvh_s
     report = {
-        "settings": options.to_dict() | {"front_units": front, "rear_units": rear, "high_diagonal": diag},
+        "settings": options.to_dict() | {"front_units": "cage" if cage is not None else front, "rear_units": rear,
+                                         "high_diagonal": diag, "cage": None if cage is None else cage.name},
         "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
                  "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
         "deviation": deviation,
@@ -213,8 +236,11 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, progress: Progre
         lo, hi = height_stats["min"], height_stats["max"]
         scale = hi - lo if hi > lo else 1.0
         report["bump"] = {"offset": lo, "scale": scale, "meaning": "height = offset + scale * bump"}
+    cage_used = None
+    if options.write_cage:
+        cage_used = source.corners if cage is not None else pushed_cage(low, source, front)
     return BakeResult(images=images, coverage=coverage, hit=hit_mask, report=report, low=low, tangent=tangent,
-                      sign=sign, rebaked=rebaked)
+                      sign=sign, rebaked=rebaked, cage=cage_used)
 
 
 def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, front, rear, channels, color_fn, options,
@@ -279,13 +305,17 @@ def _color_source(high: Mesh, options: BakeOptions):
 
 
 def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
-               low_options: LowOptions | None = None, overwrite: bool = False,
+               low_options: LowOptions | None = None, cage_path: str | None = None, overwrite: bool = False,
                progress: Progress = no_progress) -> dict:
     """The `bakery bake` job: load the meshes (making the low when none is given, UVs when the
     low has none), bake, write the maps, the low (when bakery made or changed it) and
     report.json. Returns the report. Nothing is written unless the whole job succeeded.
+
+    cage_path : a cage of the low (needs low_path: a cage is the low with its vertices moved).
     """
     low_options = low_options or LowOptions()
+    if cage_path is not None and low_path is None:
+        raise InputError("a cage needs its low (--low): a cage is the low with its vertices moved")
     check_outputs(outdir, options, overwrite, with_low=low_path is None)  # fail before the slow part
     timer = Timer()
     progress("load", 0, 2)
@@ -293,6 +323,7 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         if low_path is not None:
             # a missing low is reported before the (slow) high is read
             low = load_mesh(low_path, what="low mesh", texture=False)
+        cage = load_mesh(cage_path, what="cage mesh", texture=False) if cage_path is not None else None
         high = load_mesh(high_path, what="high mesh", texture=MapKind.COLOR in options.maps)
     progress("load", 2, 2)
     uv_report = None
@@ -302,7 +333,8 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     elif low.uv is None:
         low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
-    result = bake_meshes(high, low, options, progress=progress, timer=timer)
+    result = bake_meshes(high, low, options, cage=cage if low_path is not None else None, progress=progress,
+                         timer=timer)
     if uv_report is None and low_options.uv != "xatlas":
         result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
     if uv_report is not None:

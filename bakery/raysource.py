@@ -138,6 +138,16 @@ def make_ray_source(low: Mesh, ray_normals: RayNormals, cage: Mesh | None = None
     return RaySource("smooth normals", smooth, split_corners=int(differ.sum()))
 
 
+def pushed_cage(low: Mesh, source: RaySource, front) -> np.ndarray:
+    """(F, 3, 3) the cage that bakes what `source` does with search distance `front` outward (a
+    scalar, or (F,) per triangle): each corner moved out by front along its ray direction (its
+    smooth normal, or its own normal)."""
+    dirs = low.normals[low.faces] if source.corners is None else source.corners
+    dirs = dirs / np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
+    reach = np.asarray(front, dtype=np.float64)
+    return low.vertices[low.faces] + (reach[:, None, None] if reach.ndim else reach) * dirs
+
+
 def random_points(low: Mesh, samples: int, seed: int = 0, faces: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Area-uniform random points on the low (or on its triangles `faces`): (face (n,), bary (n, 3))."""

@@ -88,7 +88,8 @@ SAMPLERS = {
 }
 
 
-_TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples")
+_TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples",
+                "cage_inward_samples")
 _TILE_STAGES = ("sample", "raycast", "encode")
 
 
@@ -110,7 +111,8 @@ def run_tiles(raster, ctx: TileContext, threads, counts: dict, timer: Timer, pro
         nonlocal done
         c, t, rows = result
         for key in _TILE_COUNTS:
-            counts[key] += c[key]
+            if key in counts:  # the counts a bake reports (a cage's only with a cage)
+                counts[key] += c[key]
         for key in _TILE_STAGES:
             stage_cpu[key] += t[key]
         done += rows
@@ -149,6 +151,8 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     A = tile.at_samples(start[:, :k], step[:, :k])
     P, N = A[0:3], A[3:6]
     dirs, usable, front = ctx.source.rays(P, N, A[6:9] if k > 6 else None)
+    if ctx.source.is_cage:  # cage points inside the low: their rays run outward
+        counts["cage_inward_samples"] = int(np.count_nonzero(encode_mod.dot3(dirs, N) < 0))
     group = None if ctx.group is None else ctx.group[tile.face]
     if front is None:
         front = ctx.front[group] if np.ndim(ctx.front) else ctx.front

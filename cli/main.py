@@ -82,7 +82,7 @@ def cli(verbose: bool) -> None:
 
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
-                  mip_container="files", normal_variance=False, preview=False, ray_normals="smooth"):
+                  mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False):
     from bakery.config import BakeOptions, ColorSource, RayNormals, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -94,7 +94,7 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         supersample=supersample, padding=padding, format=Format(fmt), convention=Convention(convention),
         color_source=ColorSource(color_source), color_frequency=color_frequency, color_amplitude=color_amplitude,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
-        normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals),
+        normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
     )
 
 
@@ -112,6 +112,9 @@ def bake_options(f):
                      help="Cast rays along the low's normals averaged at each position (smooth: the rays of both "
                           "sides of a hard edge meet) or along its own split normals (low). Maps are encoded in the "
                           "low's own frames either way."),
+        click.option("--write-cage", is_flag=True,
+                     help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
+                          "along the ray directions), to edit and bake with again."),
         click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
                      help="K: K x K samples per texel, averaged as vectors."),
         click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,
@@ -146,7 +149,7 @@ def bake_options(f):
     return f
 
 
-def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, **option_kw):
+def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, **option_kw):
     from bakery.errors import BakeryError, OptionError
     from bakery.pipeline import bake_files
 
@@ -156,7 +159,8 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, **
         raise click.UsageError(str(exc)) from None
     bars = StageBars(enabled=not quiet)
     try:
-        report = bake_files(high, low, outdir, options, low_options=low_options, overwrite=overwrite, progress=bars)
+        report = bake_files(high, low, outdir, options, low_options=low_options, cage_path=cage, overwrite=overwrite,
+                            progress=bars)
     except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
         bars.close()
         _fail(exc, _Ctx.verbose)
@@ -172,6 +176,9 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, **
 @click.option("--low", type=click.Path(dir_okay=False),
               help="The low-poly to bake onto (its UVs are used; one without UVs is unwrapped). "
                    "Without --low, bakery makes the low from HIGH.")
+@click.option("--cage", type=click.Path(dir_okay=False),
+              help="A cage: the low with its vertices moved (the same faces, corners and order). Rays start at the "
+                   "cage and run towards and past the low, up to --rear; --front is ignored.")
 @click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False), help="Output folder.")
 @click.option("--faces", type=click.IntRange(4, None), help="Triangles of the generated low (without --low).")
 @click.option("--ratio", type=click.FloatRange(0, 1, min_open=True),
@@ -188,19 +195,21 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, **
 @click.option("--uv-timeout", type=click.FloatRange(1, None), default=600.0, show_default=True,
               help="Seconds xatlas may run before the box-projection fallback is used.")
 @bake_options
-def bake(high, low, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
+def bake(high, low, cage, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
     """Bake normal and height maps of HIGH onto the UVs of --low, or onto a low bakery makes."""
     from bakery.config import LowOptions, Order
     from bakery.errors import OptionError
 
     if low is not None and (faces is not None or ratio is not None or order is not None):
         raise click.UsageError("--faces, --ratio and --order apply only when bakery makes the low (no --low)")
+    if cage is not None and low is None:
+        raise click.UsageError("--cage needs --low: a cage is the low with its vertices moved")
     try:
         low_options = LowOptions(faces=faces, ratio=ratio, order=Order(order or "simplify-first"), uv=uv_method,
                                  texels_per_unit=texels_per_unit, chart_padding=chart_padding, uv_timeout=uv_timeout)
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
-    _run_bake(high, low, outdir, low_options=low_options, **kw)
+    _run_bake(high, low, outdir, low_options=low_options, cage=cage, **kw)
 
 
 @cli.command()

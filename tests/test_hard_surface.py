@@ -4,6 +4,8 @@ The truth is analytic: each texel's ray (from the low point along the interpolat
 normal) is intersected with the exact rounded box, whose normal there is known in closed form.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -103,3 +105,109 @@ def test_smooth_corner_normals_average_by_angle_and_keep_parts_apart():
     part = np.repeat(np.arange(6), 2)
     own = smooth_corner_normals(low, part)
     assert np.allclose(own, low.normals[low.faces])
+
+
+# -- cages ------------------------------------------------------------------------------------
+
+def _pushed(low, d, normals=None):
+    """The low with each vertex moved by d along `normals` (default: the box corners' averaged
+    normal, (+-1, +-1, +-1) / sqrt(3) whatever the box's extents)."""
+    n = np.sign(low.vertices) / np.sqrt(3) if normals is None else normals
+    return dataclasses.replace(low, vertices=low.vertices + d * n, uv=None, normals=None, name="cage")
+
+
+def test_a_pushed_out_cage_bakes_what_smooth_rays_bake(box_scene):
+    high, low = box_scene["high"], box_scene["low"]
+    d = 0.1
+    smooth = box_scene["bakes"][RayNormals.SMOOTH]  # front 0.1, rear 0.3
+    caged = bake_meshes(high, low, BakeOptions(width=RES, height=RES, rear=(0.3, False)), cage=_pushed(low, d))
+    texels = box_scene["frames"].texel
+    a = angle_deg(caged.normal.reshape(-1, 3)[texels], smooth.normal.reshape(-1, 3)[texels])
+    assert a.mean() < 0.01 and a.max() < 0.01, (a.mean(), a.max())
+    assert np.abs(caged.height - smooth.height).max() < 1e-6
+    rep = caged.report
+    assert rep["rays"]["source"] == "cage" and rep["settings"]["front_units"] == "cage"
+    assert rep["counts"]["cage_open_vertices"] == 0 and rep["counts"]["cage_inward_samples"] == 0
+
+
+def test_a_cage_split_at_hard_edges_is_reported_open():
+    high, low = RoundedBox().mesh(16, 6), hard_cube()
+    r = bake_meshes(high, low, BakeOptions(width=64, height=64, rear=(0.3, False)), cage=_pushed(low, 0.1, low.normals))
+    assert r.report["counts"]["cage_open_vertices"] == 8  # every corner of the box
+    assert any("cage is open" in w for w in r.report["warnings"])
+
+
+def test_a_cage_inside_the_low_is_counted():
+    high, low = RoundedBox().mesh(16, 6), hard_cube()
+    r = bake_meshes(high, low, BakeOptions(width=64, height=64, rear=(0.3, False)), cage=_pushed(low, -0.05))
+    assert r.report["counts"]["cage_inward_samples"] == r.report["counts"]["samples"]
+    assert np.isfinite(r.normal).all()
+
+
+def test_a_cage_must_follow_the_low():
+    from bakery.errors import InputError
+
+    high, low = RoundedBox().mesh(8, 4), hard_cube()
+    cage = _pushed(low, 0.1)
+    fewer = dataclasses.replace(cage, faces=cage.faces[:-1])
+    with pytest.raises(InputError, match="cage cage has 11 triangles and the low hard-cube has 12"):
+        bake_meshes(high, low, BakeOptions(width=32, height=32), cage=fewer)
+    shuffled = dataclasses.replace(cage, faces=np.roll(cage.faces, 2, axis=0))
+    with pytest.raises(InputError, match="does not follow the low's faces"):
+        bake_meshes(high, low, BakeOptions(width=32, height=32), cage=shuffled)
+    turned = dataclasses.replace(cage, faces=np.roll(cage.faces, 1, axis=1))  # corners in another order
+    with pytest.raises(InputError, match="does not follow the low's faces"):
+        bake_meshes(high, low, BakeOptions(width=32, height=32), cage=turned)
+
+
+@pytest.fixture(scope="module")
+def box_files(tmp_path_factory):
+    from bakery.mesh import save_obj, save_ply
+
+    d = tmp_path_factory.mktemp("box")
+    save_ply(d / "high.ply", RoundedBox().mesh(16, 6))
+    save_obj(d / "low.obj", hard_cube())
+    return d
+
+
+def _cli(*args):
+    from click.testing import CliRunner
+
+    from cli.main import cli
+
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_cli_writes_the_cage_it_used_and_bakes_the_same_with_it(box_files, tmp_path):
+    import json
+
+    from bakery.imageio import read_image
+
+    base = ["bake", box_files / "high.ply", "--low", box_files / "low.obj", "--res", 64, "--rear", 0.3, "-q"]
+    r = _cli(*base, "--front", 0.1, "--write-cage", "-o", tmp_path / "a")
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["cage.obj", "height.exr", "normal.png", "report.json"]
+    r = _cli(*base, "--cage", tmp_path / "a" / "cage.obj", "--write-cage", "-o", tmp_path / "b")
+    assert r.exit_code == 0, r.output
+    a, _ = read_image(tmp_path / "a" / "normal.png")
+    b, _ = read_image(tmp_path / "b" / "normal.png")
+    assert np.abs(a - b).max() <= 1 / 65535  # the same map, to the last 16-bit step
+    rep = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert rep["rays"]["source"] == "cage" and rep["settings"]["cage"].endswith("cage.obj")
+    # the cage written by a cage bake is that cage
+    assert (tmp_path / "b" / "cage.obj").read_text() == (tmp_path / "a" / "cage.obj").read_text()
+
+
+def test_cli_cage_errors(box_files, tmp_path):
+    from bakery.mesh import save_obj
+
+    small = dataclasses.replace(hard_cube(), faces=hard_cube().faces[:10])
+    save_obj(tmp_path / "bad_cage.obj", small)
+    r = _cli("bake", box_files / "high.ply", "--low", box_files / "low.obj", "--cage", tmp_path / "bad_cage.obj",
+             "-o", tmp_path / "out", "--res", 32)
+    assert r.exit_code == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "has 10 triangles" in lines[0] and "has 12" in lines[0], r.stderr
+    assert not (tmp_path / "out").exists()
+    r = _cli("bake", box_files / "high.ply", "--cage", tmp_path / "bad_cage.obj", "-o", tmp_path / "out2")
+    assert r.exit_code == 2 and "--cage needs --low" in r.output
