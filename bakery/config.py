@@ -38,6 +38,14 @@ class RayNormals(enum.Enum):
     LOW = "low"  # the low's own normals, split where its edges are hard
 
 
+class Match(enum.Enum):
+    """How low parts find their high parts (see parts.py)."""
+
+    AUTO = "auto"  # by name when both meshes have more than one named part, else off
+    NAME = "name"  # X, X_low, X_lo against X, X_high, X_hi, X_high*
+    OFF = "off"  # every low part against the whole high
+
+
 class MipMode(enum.Enum):
     FILTER = "filter"  # filter each level from the one above (coverage-weighted)
     REBAKE = "rebake"  # ray-cast each level anew, supersampled over its footprint
@@ -109,6 +117,7 @@ class BakeOptions:
         maps are encoded in the low's own frames either way. A cage, when given, decides instead.
     write_cage : also write cage.obj, the cage the bake used (the given one, or the low pushed out
         by `front` along the ray directions), to edit and bake with again.
+    match : whether each low part is baked only against its own high parts, matched by name.
     """
 
     width: int = 1024
@@ -134,6 +143,7 @@ class BakeOptions:
     preview: bool = False
     ray_normals: RayNormals = RayNormals.SMOOTH
     write_cage: bool = False
+    match: Match = Match.AUTO
 
     def __post_init__(self):
         if self.color_source is None:
@@ -169,6 +179,7 @@ class BakeOptions:
             "format": self.format.value,
             "convention": self.convention.value,
             "ray_normals": self.ray_normals.value,
+            "match": self.match.value,
         } | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
               "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
              if MapKind.COLOR in self.maps else {}) | (

@@ -28,7 +28,7 @@ def split_for_tangents(mesh: Mesh, tangent: np.ndarray, sign: np.ndarray) -> tup
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     vmap = corner_v[first]
     out = Mesh(vertices=mesh.vertices[vmap], faces=inverse.reshape(F, 3).astype(np.int64),
-               normals=mesh.normals[vmap], uv=mesh.uv[vmap], name=mesh.name)
+               normals=mesh.normals[vmap], uv=mesh.uv[vmap], name=mesh.name, part=mesh.part, part_names=mesh.part_names)
     return out, t4[first].astype(np.float64)
 
 
@@ -136,4 +136,5 @@ def save_cage(path: str | os.PathLike, low: Mesh, corners: np.ndarray) -> None:
     # one vertex per (low position, cage position): distinct low vertices never merge
     key = np.concatenate([weld[low.faces].reshape(-1, 1).astype(np.float64), flat + 0.0], axis=1)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    save_obj(path, Mesh(vertices=flat[first], faces=inverse.reshape(-1, 3).astype(np.int64), name="cage"))
+    save_obj(path, Mesh(vertices=flat[first], faces=inverse.reshape(-1, 3).astype(np.int64), name="cage",
+                        part=low.part, part_names=low.part_names))

@@ -40,6 +40,10 @@ class Mesh:
     texture : (H, W, 3) float32 sRGB base-colour texture (glTF baseColorTexture, OBJ map_Kd),
         row 0 at the top, when the file names one
     name : where it came from, for messages
+    part : (F,) int64 the named part of each face (an index into part_names), or None: OBJ
+        objects (`o`, or `g` groups in a file without objects), glTF nodes (mesh names where
+        nodes are unnamed)
+    part_names : tuple of str, the parts' names ("" for an unnamed part)
     """
 
     vertices: np.ndarray
@@ -50,6 +54,8 @@ class Mesh:
     name: str = "mesh"
     colors: Optional[np.ndarray] = None
     texture: Optional[np.ndarray] = None
+    part: Optional[np.ndarray] = None
+    part_names: tuple = ()
 
     @property
     def n_faces(self) -> int:
@@ -59,18 +65,21 @@ class Mesh:
         """Per-corner view of a per-vertex attribute: (F, 3, k)."""
         return attr[self.faces]
 
-    def bounds(self) -> np.ndarray:
-        """(2, 3) float64 min and max corner of the bounding box of referenced vertices."""
-        if self.faces.size:
+    def bounds(self, faces: np.ndarray | None = None) -> np.ndarray:
+        """(2, 3) float64 min and max corner of the bounding box of referenced vertices (of the
+        triangles `faces` (k,) only, when given)."""
+        f = self.faces if faces is None else self.faces[np.asarray(faces, dtype=np.int64)]
+        if f.size:
             mask = np.zeros(len(self.vertices), dtype=bool)
-            mask[self.faces.reshape(-1)] = True
+            mask[f.reshape(-1)] = True
             used = self.vertices if mask.all() else self.vertices[mask]
         else:
             used = self.vertices
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
-    def diagonal(self) -> float:
-        b = self.bounds()
+    def diagonal(self, faces: np.ndarray | None = None) -> float:
+        """Length of the bounding box's diagonal (of the triangles `faces` only, when given)."""
+        b = self.bounds(faces)
         return float(np.linalg.norm(b[1] - b[0]))
 
 
@@ -123,13 +132,20 @@ def corner_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.where(denom > 0, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
 
 
-def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray, part: np.ndarray | None = None) -> np.ndarray:
     """Angle-weighted vertex normals over welded positions (as Blender computes them).
 
-    vertices : (V, 3) float64, faces : (F, 3) int; returns (V, 3) float64 unit normals
+    vertices : (V, 3) float64, faces : (F, 3) int; part : (F,) int, optional: positions weld only
+    within a part (separate objects never share a normal). Returns (V, 3) float64 unit normals
     (a vertex whose faces are all degenerate gets +Z).
     """
     _, weld = weld_positions(vertices)
+    if part is not None and len(faces):
+        # one label per (position, part of the vertex's faces)
+        vpart = np.zeros(len(vertices), np.int64)
+        vpart[faces.reshape(-1)] = np.repeat(np.asarray(part, np.int64), 3)
+        _, weld = np.unique(weld * (int(vpart.max()) + 1) + vpart, return_inverse=True)
+        weld = weld.reshape(-1)
     fn, _ = face_normals(vertices, faces)
     angle = corner_angles(vertices, faces)
     acc = np.zeros((int(weld.max()) + 1 if weld.size else 0, 3))
@@ -180,11 +196,17 @@ def validate(mesh: Mesh, *, need_uv: bool = False, what: str = "mesh") -> Mesh:
 
 def _trimesh_parts(path: str, gltf_tangents: list):
     """Load a file with trimesh and yield (part, 4x4 transform) for every mesh instance; a part
-    is a dict of vertices, faces, normals, uv, tangents, colors (sRGB 0..1), each None if absent."""
+    is a dict of vertices, faces, normals, uv, tangents, colors (sRGB 0..1), each None if absent,
+    and name (the scene node's: an OBJ object or group, a glTF node)."""
     import trimesh  # heavy import, only when loading
 
+    split = {}
+    if path.lower().endswith(".obj"):  # one geometry per object (or group), named after it
+        with open(path, "rb") as fh:
+            has_objects = any(ln.startswith(b"o ") for ln in fh)
+        split = {"split_objects": True, "split_groups": not has_objects}
     try:
-        loaded = trimesh.load(path, force="scene", process=False)
+        loaded = trimesh.load(path, force="scene", process=False, **split)
     except Exception as exc:  # trimesh raises many kinds; all mean "could not read it"
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"cannot read {path}: {msg}") from exc
@@ -212,7 +234,7 @@ def _trimesh_parts(path: str, gltf_tangents: list):
         part = {"vertices": v, "faces": np.asarray(geom.faces, dtype=np.int64),
                 "normals": None if n is None else np.asarray(n, dtype=np.float64),
                 "uv": None if uv is None else np.asarray(uv, dtype=np.float64)[:, :2],
-                "tangents": t, "colors": vc}
+                "tangents": t, "colors": vc, "name": str(node)}
         yield part, np.asarray(transform, dtype=np.float64)
 
 
@@ -244,7 +266,8 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         except (KeyError, IndexError, TypeError, ValueError):
             tangents = []  # a malformed document: trimesh says what is wrong with it
         parts = _trimesh_parts(path, tangents)
-    verts, faces, norms, uvs, tans, cols = [], [], [], [], [], []
+    verts, faces, norms, uvs, tans, cols, labels = [], [], [], [], [], [], []
+    names: dict[str, int] = {}  # part name -> index, in the order first seen
     offset = 0
     have = dict.fromkeys(("normals", "uv", "tangents", "colors"), True)
     for part, transform in parts:
@@ -274,12 +297,20 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
             cols.append(srgb_to_linear(part["colors"]))
         if flip:
             f = f[:, ::-1]
+        # each face's part: its own (OBJ objects), else the node's name (glTF, trimesh's scenes)
+        local = part.get("part_names") or [part.get("name") or ""]
+        of_face = part["part"] if "part" in part else np.zeros(len(f), np.int64)
+        index = np.full(len(local), -1, np.int64)
+        for i in np.unique(of_face).tolist():  # only the parts that have faces
+            index[i] = names.setdefault(local[i], len(names))
+        labels.append(index[of_face])
         verts.append(v)
         faces.append(f + offset if offset else f)
         offset += len(v)
     if not faces:
         raise InputError(f"{what} {path}: contains no triangles")
     join = lambda arrays: arrays[0] if len(arrays) == 1 else np.concatenate(arrays)  # noqa: E731
+    named = any(names)  # a file of one unnamed part has no parts to speak of
     mesh = Mesh(
         vertices=join(verts),
         faces=join(faces),
@@ -289,6 +320,8 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         colors=join(cols) if have["colors"] else None,
         texture=file_texture(path, "baseColorTexture", gltf=gltf) if texture else None,
         name=path,
+        part=join(labels) if named else None,
+        part_names=tuple(names) if named else (),
     )
     return validate(mesh, what=what)
 
@@ -435,7 +468,7 @@ def with_normals(mesh: Mesh) -> tuple[Mesh, int]:
     if mesh.normals is not None:
         n, bad = _normalize_rows(mesh.normals)
         return dataclasses.replace(mesh, normals=n), bad
-    return dataclasses.replace(mesh, normals=smooth_vertex_normals(mesh.vertices, mesh.faces)), 0
+    return dataclasses.replace(mesh, normals=smooth_vertex_normals(mesh.vertices, mesh.faces, mesh.part)), 0
 
 
 def save_ply(path: str | os.PathLike, mesh: Mesh) -> None:
@@ -462,12 +495,14 @@ def save_ply(path: str | os.PathLike, mesh: Mesh) -> None:
 
 
 def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, material: str | None = None) -> None:
-    """Write an OBJ with v / vt / vn (as present), one index per vertex for all three, atomically."""
+    """Write an OBJ with v / vt / vn (as present), one index per vertex for all three, atomically.
+    A mesh with named parts gets an `o` statement before each run of its faces in one part."""
     path = os.fspath(path)
     head = "# written by bakery\n"
     if mtllib:
         head += f"mtllib {mtllib}\n"
-    head += f"o {os.path.splitext(os.path.basename(path))[0]}\n"
+    if mesh.part is None:
+        head += f"o {os.path.splitext(os.path.basename(path))[0]}\n"
     if material:
         head += f"usemtl {material}\n"
     parts = [head.encode()]
@@ -491,9 +526,18 @@ def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, 
         fmt, cols = "f %d//%d %d//%d %d//%d", np.repeat(f, 2, axis=1)
     else:
         fmt, cols = "f %d %d %d", f
-    buf = io.BytesIO()
-    np.savetxt(buf, cols, fmt=fmt)
-    parts.append(buf.getvalue())
+    runs = [(0, len(cols), None)]
+    if mesh.part is not None:
+        cut = np.flatnonzero(np.diff(mesh.part)) + 1
+        lo = np.concatenate([[0], cut])
+        hi = np.concatenate([cut, [len(cols)]])
+        runs = [(a, b, mesh.part_names[mesh.part[a]] or "unnamed") for a, b in zip(lo.tolist(), hi.tolist())]
+    for a, b, name in runs:
+        buf = io.BytesIO()
+        if name is not None:
+            buf.write(f"o {name}\n".encode())
+        np.savetxt(buf, cols[a:b], fmt=fmt)
+        parts.append(buf.getvalue())
     _atomic_write(path, parts)
 
 

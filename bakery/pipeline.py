@@ -15,12 +15,13 @@ from typing import Optional
 
 import numpy as np
 
-from .config import BakeOptions, LowOptions, MapKind
+from .config import BakeOptions, LowOptions, MapKind, Match
 from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
 from .rays import SceneSet
+from .parts import match_parts
 from .raysource import make_ray_source, pushed_cage
 from .raysource import deviation as measure_deviation
 from .sampling import sample_bilinear
@@ -140,28 +141,28 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
 
     with timer.stage("load"):
         diag = high.diagonal()
-
-    with timer.stage("load"):
-        source = make_ray_source(low, options.ray_normals, cage)
+        matching = match_parts(low, high, options.match)
+        source = make_ray_source(low, options.ray_normals, cage, part=low.part)
         if source.open_vertices:
             warnings.append(f"the cage is open at {source.open_vertices} vertices of the low (its corners there are "
                             "apart): the rays of the faces meeting there part too")
+        if matching.mode is Match.NAME:
+            if matching.unmatched:
+                warnings.append("low parts matching no high part, baked against the whole high: "
+                                + ", ".join(repr(n) for n in matching.unmatched))
+            if matching.unclaimed:
+                warnings.append("high parts no low part matches, baked onto nothing: "
+                                + ", ".join(repr(n) for n in matching.unclaimed))
     progress("bvh", 0, 1)
     t_bvh = time.perf_counter()
-    scenes = SceneSet(high.vertices, high.faces, threads=options.threads)
+    groups = list(matching.high_faces) if matching.mode is Match.NAME else None
+    scenes = SceneSet(high.vertices, high.faces, groups, threads=options.threads)
     bvh_s = time.perf_counter() - t_bvh
     timer.add("raycast", bvh_s)  # the BVH build is part of the ray stage
     progress("bvh", 1, 1)
-    deviation = None
-    if (options.front is None and cage is None) or options.rear is None:
-        with timer.stage("raycast"):
-            deviation = measure_deviation(low, source, scenes.closest_hits, search=0.1 * diag)
-        auto = max(1.5 * deviation["max"], 1e-3 * diag)
-        if deviation["miss_fraction"] > 0:
-            auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
-    # with a cage, each ray's front is its own distance to the cage (`front` only sizes a written cage)
-    front = resolve_distance(options.front, diag) if options.front is not None else auto if cage is None else 0.0
-    rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
+    with timer.stage("raycast"):
+        front, rear, deviation = _search_distances(high, low, options, source, scenes, matching, diag,
+                                                   cage is not None)
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
     with timer.stage("sample"):
@@ -172,7 +173,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         if want_normal:
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
-    level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source,
+    level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
                       front=front, rear=rear, channels=channels, color_fn=color_fn, options=options, timer=timer)
     try:
         images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
@@ -197,9 +198,9 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     if counts["texels"] == 0:
         raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
     if not hit_mask.any():
-        reach = "from the cage" if cage is not None else f"front {front:g}"
+        reach = "from the cage" if cage is not None else f"front {np.max(front):g}"
         raise BakeryError(
-            f"no ray hit the high mesh ({counts['samples']} samples, {reach}, rear {rear:g} mesh units): "
+            f"no ray hit the high mesh ({counts['samples']} samples, {reach}, rear {np.max(rear):g} mesh units): "
             "are HIGH and LOW aligned? try larger --front/--rear"
         )
     if counts["miss_texels"]:
@@ -222,8 +223,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
 
     cast_s = timer.t["raycast"] - bvh_s
     report = {
-        "settings": options.to_dict() | {"front_units": "cage" if cage is not None else front, "rear_units": rear,
-                                         "high_diagonal": diag, "cage": None if cage is None else cage.name},
+        "settings": options.to_dict() | {"front_units": "cage" if cage is not None else _per_part(front, matching),
+                                         "rear_units": _per_part(rear, matching), "high_diagonal": diag,
+                                         "cage": None if cage is None else cage.name},
+        "parts": matching.report(),
         "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
                  "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
         "deviation": deviation,
@@ -238,13 +241,64 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         report["bump"] = {"offset": lo, "scale": scale, "meaning": "height = offset + scale * bump"}
     cage_used = None
     if options.write_cage:
-        cage_used = source.corners if cage is not None else pushed_cage(low, source, front)
+        cage_used = source.corners if cage is not None else pushed_cage(
+            low, source, front[matching.group] if np.ndim(front) else front)
     return BakeResult(images=images, coverage=coverage, hit=hit_mask, report=report, low=low, tangent=tangent,
                       sign=sign, rebaked=rebaked, cage=cage_used)
 
 
-def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, front, rear, channels, color_fn, options,
-                timer, progress):
+def _search_distances(high, low, options, source, scenes, matching, diag, caged):
+    """How far rays search outward (front) and inward (rear), mesh units: as given (relative ones
+    to the high's diagonal), else measured: 1.5 times the largest low-to-high distance along the
+    bake's rays at random points of the low (searching up to 10% of the diagonal), at least 0.1%
+    of it, 10% where some points found nothing. With matched parts, each low part measures its
+    own against its own high parts (relative to their diagonal, as if baked alone): front and
+    rear are then (G,) arrays. Returns (front, rear, deviation report or None)."""
+    # a cage's rays start at the cage: only rear may need measuring
+    measured = (options.front is None and not caged) or options.rear is None
+    auto, deviation = None, None
+    if measured:
+        if matching.group is None:
+            deviation = measure_deviation(low, source, scenes.closest_hits, search=0.1 * diag)
+            auto = _auto_distance(deviation, diag)
+        else:
+            per, auto = [], []
+            for g in range(matching.groups):
+                faces = np.flatnonzero(matching.group == g)
+                d_g = high.diagonal(matching.high_faces[g])
+                cast = lambda o, d, f, r, g=g: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g))  # noqa: E731
+                dev = measure_deviation(low, source, cast, search=0.1 * d_g, faces=faces)
+                per.append(dev | {"low": matching.names[g]})
+                auto.append(_auto_distance(dev, d_g))
+            auto = np.asarray(auto)
+            n = np.array([d["samples"] for d in per], dtype=np.float64)
+            w = n / n.sum() if n.sum() > 0 else np.full(len(n), 1.0 / len(n))
+            deviation = {"mean": float(np.dot(w, [d["mean"] for d in per])), "max": float(max(d["max"] for d in per)),
+                         "miss_fraction": float(np.dot(w, [d["miss_fraction"] for d in per])),
+                         "samples": int(n.sum()), "parts": per}
+    # with a cage, each ray's front is its own distance to the cage (`front` only sizes a written cage)
+    front = resolve_distance(options.front, diag) if options.front is not None else auto if not caged else 0.0
+    rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
+    return front, rear, deviation
+
+
+def _per_part(distance, matching):
+    """A search distance for the report: one number, or {low part: number} when measured per part."""
+    if not np.ndim(distance):
+        return float(distance)
+    return {name: float(d) for name, d in zip(matching.names, distance)}
+
+
+def _auto_distance(deviation: dict, diag: float) -> float:
+    """1.5 times the measured deviation, at least 0.1% of the diagonal; 10% where points missed."""
+    auto = max(1.5 * deviation["max"], 1e-3 * diag)
+    if deviation["miss_fraction"] > 0:
+        auto = max(auto, 0.1 * diag)  # parts of the low are farther: search as far as measured
+    return auto
+
+
+def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, group, front, rear, channels, color_fn,
+                options, timer, progress):
     """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
     flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
@@ -252,7 +306,7 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, fron
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
     ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, scenes, source,
-                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn)
+                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
     return images, coverage.reshape(H, W), hit_mask.reshape(H, W)

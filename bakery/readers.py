@@ -36,7 +36,9 @@ _PLY_UV = (("texture_u", "texture_v"), ("u", "v"), ("s", "t"))
 
 def read_plain(path: str) -> dict | None:
     """{'vertices', 'faces', 'normals', 'uv', 'colors' (sRGB 0..1)} of a plain PLY or OBJ, or
-    None when the file is not one of the plain cases."""
+    None when the file is not one of the plain cases. An OBJ with `o` or `g` statements also
+    gives 'part' (F,) int, an index into 'part_names' (list of str, "" for faces above the first).
+    """
     suffix = os.path.splitext(path)[1].lower()
     with open(path, "rb") as fh:
         data = fh.read()
@@ -146,11 +148,14 @@ def _read_obj(data: bytes) -> dict | None:
         b"vn": (c0 == ord("v")) & (c1 == ord("n")) & blank2, b"f": (c0 == ord("f")) & blank1,
     }
     known = kinds[b"v"] | kinds[b"vt"] | kinds[b"vn"] | kinds[b"f"]
+    groups: dict[bytes, list] = {b"o": [], b"g": []}  # (line, name) of the object and group statements
     for i in np.flatnonzero(~known & (ends > starts)):
-        # comments, groups and materials are skipped; any other statement goes to trimesh
+        # comments, smoothing groups and materials are skipped; any other statement goes to trimesh
         words = data[starts[i]:ends[i]].split(None, 1)
         if words and not (words[0].startswith(b"#") or words[0] in _OBJ_SKIP):
             return None
+        if words and words[0] in groups:
+            groups[words[0]].append((int(i), words[1].strip().decode("utf-8", "replace") if len(words) > 1 else ""))
     if not kinds[b"f"].any():
         return None
     text = {}
@@ -194,6 +199,14 @@ def _read_obj(data: bytes) -> dict | None:
     if ni is not None:
         out["normals"] = vn[digits[-1]]
     out["faces"] = _fan_ragged(inverse.reshape(-1), corners)
+    # parts: the `o` objects, or the `g` groups of a file without objects; each face belongs to
+    # the statement above it (faces above the first belong to an unnamed part "")
+    named = groups[b"o"] or groups[b"g"]
+    if named:
+        names = [""] + [name for _, name in named]
+        face_line = np.flatnonzero(kinds[b"f"])
+        of_line = np.searchsorted(np.array([ln for ln, _ in named]), face_line)  # 0: above the first
+        out["part"], out["part_names"] = np.repeat(of_line, corners - 2), names
     return out
 
 
@@ -297,7 +310,8 @@ def read_gltf(doc: dict, binary: bytes) -> list | None:
     compression, sparse accessors, morph targets, skins or required extensions.
 
     Parts hold vertices, faces, normals, uv (V flipped to the OBJ convention: origin at the
-    bottom left), tangents (xyz, w) and colors (None), as trimesh's glTF loader gives them.
+    bottom left), tangents (xyz, w) and colors (None), as trimesh's glTF loader gives them, and
+    name: the node's name, or its mesh's where the node has none.
     """
     if doc.get("extensionsRequired") or len(doc.get("buffers", [])) != 1:
         return None
@@ -320,11 +334,13 @@ def read_gltf(doc: dict, binary: bytes) -> list | None:
         node = nodes[i]
         world = parent @ _node_matrix(node)
         if "mesh" in node:
-            for prim in meshes[node["mesh"]].get("primitives", []):
+            mesh = meshes[node["mesh"]]
+            name = node.get("name") or mesh.get("name") or ""  # a part: the node, or its mesh when unnamed
+            for prim in mesh.get("primitives", []):
                 part = _primitive(doc, binary, prim)
                 if part is None:
                     return None
-                out.append((part, world))
+                out.append((part | {"name": name}, world))
         stack.extend((c, world) for c in node.get("children", []))
     return out
 

@@ -342,3 +342,49 @@ def hard_cube(half=(1.0, 1.0, 1.0), margin: float = 4 / 1024) -> Mesh:
         faces += [[4 * f, 4 * f + 1, 4 * f + 2], [4 * f, 4 * f + 2, 4 * f + 3]]
     return Mesh(vertices=np.concatenate(verts), faces=np.asarray(faces, dtype=np.int64),
                 normals=np.concatenate(norms), uv=np.concatenate(uvs), name="hard-cube")
+
+
+def _moved(mesh: Mesh, offset=(0.0, 0.0, 0.0), uv_scale=(1.0, 1.0), uv_offset=(0.0, 0.0)) -> Mesh:
+    """A copy translated in space (and with its UVs scaled and moved)."""
+    import dataclasses
+
+    uv = None if mesh.uv is None else mesh.uv * np.asarray(uv_scale) + np.asarray(uv_offset)
+    return dataclasses.replace(mesh, vertices=mesh.vertices + np.asarray(offset, dtype=np.float64), uv=uv)
+
+
+def join_parts(parts: dict) -> Mesh:
+    """One mesh of named parts {name: Mesh}, in order (attributes kept where every part has them)."""
+    names = list(parts)
+    meshes = list(parts.values())
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+    cat = lambda key: (None if any(getattr(m, key) is None for m in meshes)  # noqa: E731
+                       else np.concatenate([getattr(m, key) for m in meshes]))
+    return Mesh(vertices=np.concatenate([m.vertices for m in meshes]),
+                faces=np.concatenate([m.faces + o for m, o in zip(meshes, offsets)]),
+                normals=cat("normals"), uv=cat("uv"),
+                part=np.concatenate([np.full(m.n_faces, i, np.int64) for i, m in enumerate(meshes)]),
+                part_names=tuple(names), name="+".join(names))
+
+
+def two_parts(lift: float = 0.02, inset: float = 0.15) -> tuple[dict, dict]:
+    """A part-matching scene: ({name: high part}, {name: low part}).
+
+    A: a hard box low (2 x 2 x 1) over a rounded box high `inset` inside it, its top rippled.
+    B: a thin plate hovering `lift` above A's top (low and high nearly coincide), so that rays
+    from A's top searching outward meet B's high before A's own. Each low's charts have their
+    own region of the map.
+    """
+    top = 0.5
+    box = RoundedBox((1.0 - inset, 1.0 - inset, top - inset), 0.1).mesh(40, 8)
+    v = box.vertices.copy()
+    # ripples on A's top: z += a sin(4x) cos(3y), faded in over the upper bevel
+    fade = np.clip((v[:, 2] - (top - inset - 0.15)) / 0.15, 0.0, 1.0)
+    v[:, 2] += 0.03 * np.sin(4 * v[:, 0]) * np.cos(3 * v[:, 1]) * fade
+    from .mesh import smooth_vertex_normals
+
+    a_high = Mesh(vertices=v, faces=box.faces, normals=smooth_vertex_normals(v, box.faces), name="A_high")
+    z_b = top + lift + 0.04
+    b_high = _moved(RoundedBox((0.38, 0.38, 0.03), 0.02).mesh(24, 4), (0, 0, z_b))
+    a_low = _moved(hard_cube((1.0, 1.0, top)), uv_scale=(1.0, 0.75))
+    b_low = _moved(hard_cube((0.4, 0.4, 0.04)), (0, 0, z_b), uv_scale=(0.45, 0.45), uv_offset=(0.0, 0.55))
+    return {"A_high": a_high, "B_high": b_high}, {"A_low": a_low, "B_low": b_low}

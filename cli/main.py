@@ -82,8 +82,9 @@ def cli(verbose: bool) -> None:
 
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
-                  mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False):
-    from bakery.config import BakeOptions, ColorSource, RayNormals, parse_maps, parse_resolution
+                  mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
+                  match="auto"):
+    from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
 
@@ -95,6 +96,7 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         color_source=ColorSource(color_source), color_frequency=color_frequency, color_amplitude=color_amplitude,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
+        match=Match(match),
     )
 
 
@@ -112,6 +114,10 @@ def bake_options(f):
                      help="Cast rays along the low's normals averaged at each position (smooth: the rays of both "
                           "sides of a hard edge meet) or along its own split normals (low). Maps are encoded in the "
                           "low's own frames either way."),
+        click.option("--match", type=click.Choice(["auto", "name", "off"]), default="auto", show_default=True,
+                     help="Bake each low part (OBJ object or group, glTF node) only against its high parts: X, X_low "
+                          "or X_lo against X, X_high, X_hi, X_high*. auto: by name when both meshes have more than "
+                          "one named part."),
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),
