@@ -51,40 +51,52 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     """Mip level per pixel: d = log2(texels per pixel), from screen-space UV differences.
 
     uv_img : (H, W, 2) UVs (any value where empty); face_img : (H, W) triangle or -1.
-    A neighbour on the same triangle is preferred (forward, else backward difference); where a
-    pixel has none, any drawn neighbour; where none at all, level 0.
+    Differences are taken to a neighbour on the same triangle (forward, else backward), in each
+    direction that has one. A pixel with no such neighbour (a triangle a pixel wide) takes the
+    smallest footprint of its neighbours that have one: a difference to another triangle may
+    cross a UV seam, where the UVs jump across the atlas. Where none is known at all, level 0.
     """
     scale = np.array([tex_w, tex_h], dtype=np.float64)
     drawn = face_img >= 0
 
     def along(uv, f, d):
-        """Texel-space length of the UV step to the next pixel along axis 1 (rows as given)."""
+        """Texel-space length of the UV step to the next pixel along axis 1 (rows as given),
+        and where it is known (a neighbour on the same triangle)."""
         n = f.shape[1]
-        step = np.zeros(uv.shape[:2])
-        if n < 2:
-            return step
-        fwd = np.linalg.norm((uv[:, 1:] - uv[:, :-1]) * scale, axis=-1)  # pixel j -> j+1, (H, n-1)
-        same = (f[:, 1:] == f[:, :-1]) & d[:, 1:] & d[:, :-1]
-        anyd = d[:, 1:] & d[:, :-1]
-        # forward for j < n-1, backward for j > 0: same triangle first, then any drawn neighbour
         out = np.zeros(uv.shape[:2])
         have = np.zeros(uv.shape[:2], bool)
-        for ok in (same, anyd):
-            fw = np.zeros_like(have)
-            fw[:, :-1] = ok
-            take = fw & ~have
-            out[:, :-1] = np.where(take[:, :-1], fwd, out[:, :-1])
-            have |= take
-            bw = np.zeros_like(have)
-            bw[:, 1:] = ok
-            take = bw & ~have
-            out[:, 1:] = np.where(take[:, 1:], fwd, out[:, 1:])
-            have |= take
-        return out
+        if n < 2:
+            return out, have
+        fwd = np.linalg.norm((uv[:, 1:] - uv[:, :-1]) * scale, axis=-1)  # pixel j -> j+1, (H, n-1)
+        same = (f[:, 1:] == f[:, :-1]) & d[:, 1:] & d[:, :-1]
+        # forward for j < n-1, else backward for j > 0
+        out[:, :-1] = np.where(same, fwd, 0.0)
+        have[:, :-1] = same
+        back = np.zeros_like(have)
+        back[:, 1:] = same & ~have[:, 1:]
+        out[:, 1:] = np.where(back[:, 1:], fwd, out[:, 1:])
+        return out, have | back
 
-    rho = np.maximum(along(uv_img, face_img, drawn),
-                     along(uv_img.transpose(1, 0, 2), face_img.T, drawn.T).T)
-    lod = np.log2(np.maximum(rho, 1.0))
+    sx, kx = along(uv_img, face_img, drawn)
+    sy, ky = along(uv_img.transpose(1, 0, 2), face_img.T, drawn.T)
+    sy, ky = sy.T, ky.T
+    rho = np.where(kx & ky, np.maximum(sx, sy), np.where(kx, sx, sy))
+    known = kx | ky
+    for _ in range(2):  # spread from the neighbours, twice
+        missing = drawn & ~known
+        if not missing.any():
+            break
+        cand = np.full(rho.shape, np.inf)
+        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            val = np.roll(np.where(known, rho, np.inf), shift, axis=axis)
+            edge = [slice(None)] * 2
+            edge[axis] = 0 if shift == 1 else -1
+            val[tuple(edge)] = np.inf  # no wrap-around
+            cand = np.minimum(cand, val)
+        fill = missing & np.isfinite(cand)
+        rho = np.where(fill, cand, rho)
+        known |= fill
+    lod = np.log2(np.maximum(np.where(known, rho, 1.0), 1.0))
     return np.where(drawn, lod, 0.0)
 
 
