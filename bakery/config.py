@@ -17,6 +17,9 @@ class MapKind(enum.Enum):
     HEIGHT = "height"  # signed distance along the low normal, mesh units, float EXR
     BUMP = "bump"  # the height normalized to 0..1, 16-bit single-channel PNG, scale/offset recorded
     COLOR = "color"  # the high's appearance (texture, vertex colours or a solid texture), sRGB PNG
+    OBJECT_NORMAL = "object_normal"  # the high's normal in the mesh's own coordinates, 0.5 n + 0.5
+    MISSES = "misses"  # diagnostics: texels without a hit red, back-face hits blue, charts grey
+    DISTANCE = "distance"  # diagnostics: signed distance of each sample's hit along its ray, float EXR
 
 
 class ColorSource(enum.Enum):

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from .config import BakeOptions, MapKind
-from .conventions import FLAT_NORMAL, encode_normal
+from .conventions import FLAT_NORMAL, Convention, encode_normal
 from .imageio import Format
 from .mips import MipKind, linear_to_srgb
 
@@ -32,10 +32,12 @@ class Channel:
     """A per-texel quantity of the bake loop.
 
     width : components per texel.
-    average : how the samples of a texel are combined (over the samples that hit).
+    average : how the samples of a texel are combined (over the samples that hit, or over all
+        of them with every_sample).
     empty : the value of a texel none of whose samples hit (before padding).
     padded : filled outward from the charts (and into chart texels without a hit).
     needs_tangents : needs the low's MikkTSpace frames.
+    every_sample : averaged over every sample of the texel, hit or not (diagnostics of the rays).
     """
 
     name: str
@@ -44,12 +46,17 @@ class Channel:
     empty: tuple
     padded: bool = True
     needs_tangents: bool = False
+    every_sample: bool = False
 
 
 CHANNELS = {c.name: c for c in (
     Channel("normal", 3, Average.VECTOR, tuple(FLAT_NORMAL), needs_tangents=True),  # tangent space
     Channel("height", 1, Average.MEAN, (0.0,)),  # signed distance along the low normal, mesh units
     Channel("color", 3, Average.MEAN, (0.0, 0.0, 0.0)),  # linear light
+    Channel("object_normal", 3, Average.VECTOR, (0.0, 0.0, 0.0)),  # the high's normal, mesh coordinates
+    Channel("distance", 1, Average.MEAN, (0.0,), padded=False),  # along the ray, mesh units
+    # (1, missed, back-face hit) per sample: coverage, the fraction missed, the fraction on a back face
+    Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), padded=False, every_sample=True),
 )}
 
 
@@ -109,6 +116,22 @@ def _normal_pixels(data, length, options):
     return rgb
 
 
+def _object_normal_pixels(data, length, options):
+    """Unit vectors in mesh coordinates -> 0.5 n + 0.5 (no green convention: there is no frame)."""
+    return _normal_pixels(data, length, dataclasses.replace(options, convention=Convention.GL))
+
+
+# misses.png: charts grey, the fraction of a texel's samples that missed red, on back faces blue
+_CHART_GREY, _MISS_RED, _BACK_BLUE = np.array([0.5, 0.5, 0.5]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+
+
+def miss_colors(misses: np.ndarray) -> np.ndarray:
+    """(H, W, 3) sRGB diagnostics of a misses channel (H, W, 3): (coverage, missed, back-face)."""
+    cov, miss, back = misses[..., 0:1], misses[..., 1:2], misses[..., 2:3]
+    rest = np.clip(cov - miss - back, 0.0, 1.0)
+    return (rest * _CHART_GREY + miss * _MISS_RED + back * _BACK_BLUE).astype(np.float32)
+
+
 def bump_values(height: np.ndarray, report: dict) -> np.ndarray:
     """Heights normalized to 0..1 with the report's bump offset and scale."""
     b = report["bump"]
@@ -136,10 +159,22 @@ MAPS = {s.kind: s for s in (
             lambda img, r, o: bump_values(img, r), _plain, _bump_meta),
     MapSpec(MapKind.COLOR, "color", "color", lambda o: ".png", lambda o: 8, False, lambda o: True, MipKind.COLOR,
             lambda img, r, o: linear_to_srgb(img), _plain, lambda r, o: {"bakery:kind": "color"}),
+    MapSpec(MapKind.OBJECT_NORMAL, "object_normal", "object_normal", lambda o: o.format.suffix, _normal_bits, True,
+            lambda o: o.format is Format.PNG8, MipKind.NORMAL, _same, _object_normal_pixels,
+            lambda r, o: {"bakery:kind": "object-space normal", "bakery:space": "mesh coordinates"}),
+    MapSpec(MapKind.DISTANCE, "distance", "distance", lambda o: ".exr", lambda o: "float", True, lambda o: False,
+            None, _same, _plain,
+            lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
+                          "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
+    MapSpec(MapKind.MISSES, "misses", "misses", lambda o: ".png", lambda o: 8, False, lambda o: False, None,
+            lambda img, r, o: miss_colors(img), _plain,
+            lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, blue: back-face hit, "
+                                                                   "black: outside the charts"}),
 )}
 
 # the order maps are listed and written in
-ORDER = (MapKind.NORMAL, MapKind.HEIGHT, MapKind.BUMP, MapKind.COLOR)
+ORDER = (MapKind.NORMAL, MapKind.HEIGHT, MapKind.BUMP, MapKind.COLOR, MapKind.OBJECT_NORMAL, MapKind.DISTANCE,
+         MapKind.MISSES)
 
 
 def requested(options: BakeOptions) -> list[MapSpec]:

@@ -162,7 +162,8 @@ def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> Non
     low = result.low
     cam = orbit(low.vertices[np.unique(low.faces)], 30.0, 20.0)
     maps = Maps(normal=result.normal, color=None if result.color is None else linear_to_srgb(result.color))
-    sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2))
+    sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2),
+                                 misses=result.coverage & ~result.hit)
     write_image(paths["preview"], sheet, bits=8, linear=False, dither=True)
     write_json(paths["preview_json"], stats)
     result.report["preview"] = stats

@@ -56,6 +56,7 @@ class HitSamples:
     distance : (m,) signed distance along the ray (positive outward)
     height : (m,) signed distance of the hit from P along the low's unit normal
     face : (m,) high triangle; bary : (m, 3) float64 barycentrics in it
+    backface : (m,) bool the high normal faces away from the ray direction
     """
 
     P: np.ndarray
@@ -67,6 +68,16 @@ class HitSamples:
     height: np.ndarray
     face: np.ndarray
     bary: np.ndarray
+    backface: np.ndarray
+
+
+@dataclasses.dataclass
+class EverySample:
+    """Every sample of a band, hit or not (n of them): missed (n,) bool no usable hit;
+    backface (n,) bool a hit on a surface facing away from the ray."""
+
+    missed: np.ndarray
+    backface: np.ndarray
 
 
 def _sample_normal(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
@@ -80,11 +91,15 @@ def _sample_color(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
     return ctx.color_fn(s.face, s.bary, hit_points).T
 
 
-# each channel's per-sample values (width, m) from the hits
+# each channel's per-sample values (width, m) from the hits (HitSamples), or (width, n) from
+# every sample (EverySample) for the channels marked every_sample
 SAMPLERS = {
     "normal": _sample_normal,
     "height": lambda s, ctx, counts: s.height[None, :],
     "color": _sample_color,
+    "object_normal": lambda s, ctx, counts: s.normal,
+    "distance": lambda s, ctx, counts: s.distance[None, :],
+    "misses": lambda e, ctx, counts: np.stack([np.ones(len(e.missed)), e.missed, e.backface]),
 }
 
 
@@ -192,7 +207,8 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
         hn[:, zero] = face_normals(ctx.high_vertices, tri[zero])[0].T
         hl[zero] = 1.0
     hn /= hl
-    counts["backface_hits"] = int(np.count_nonzero(encode_mod.dot3(hn, dirs) < 0))
+    back = encode_mod.dot3(hn, dirs) < 0
+    counts["backface_hits"] = int(np.count_nonzero(back))
 
     frame = tile.at_samples(start[:, k:k + 4], step[:, k:k + 4], keep) if ctx.low_corners.shape[2] > k else None
     if ctx.source.corners is None:
@@ -200,7 +216,7 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     else:  # the hit's offset from P along the low's unit normal
         height = hd * encode_mod.dot3(dirs, N) / np.sqrt(encode_mod.dot3(N, N))
     s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, height=height, face=hf,
-                   bary=np.stack([w0, w1, w2], axis=1))
+                   bary=np.stack([w0, w1, w2], axis=1), backface=back)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
@@ -217,9 +233,19 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
         nhit = np.bincount(tex, minlength=size)
         got = nhit > 0
     ctx.hit_mask[base:base + size] = got
+    every = None
     for ch in ctx.channels:
-        values = SAMPLERS[ch.name](s, ctx, counts)
-        _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
+        if not ch.every_sample:
+            values = SAMPLERS[ch.name](s, ctx, counts)
+            _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
+            continue
+        if every is None:
+            backface = np.zeros(n, bool)
+            backface[keep if keep is not None else slice(None)] = back
+            every = EverySample(missed=~ok, backface=backface)
+            tex_all = tile.texel - base
+            n_all = None if one_per_texel else np.bincount(tex_all, minlength=size)
+        _accumulate(ch, SAMPLERS[ch.name](every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 

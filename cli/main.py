@@ -105,7 +105,8 @@ def bake_options(f):
     decorators = [
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
         click.option("--maps", default="normal,height", show_default=True,
-                     help="Comma-separated maps: normal, height, bump, color."),
+                     help="Comma-separated maps: normal, height, bump, color, object_normal, and the diagnostics "
+                          "misses (misses.png: no hit red, back-face hits blue) and distance (distance.exr)."),
         click.option("--front", default=None,
                      help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
                           "diagonal. Default: measured from the low-to-high deviation."),

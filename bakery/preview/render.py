@@ -274,10 +274,18 @@ def heat(angle: np.ndarray, scale: float) -> np.ndarray:
     return np.where(t < 0.5, c0 + (c1 - c0) * (t / 0.5), c1 + (c2 - c1) * ((t - 0.5) / 0.5)).astype(np.float32)
 
 
-def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: RenderOptions) -> tuple[np.ndarray, dict]:
+MISS_MARK = np.array([1.0, 0.0, 1.0], np.float32)  # magenta: no ramp colour of the heat map
+
+
+def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: RenderOptions,
+                  misses: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """Four panels from one camera: high, low without maps, low with its maps, and a heat map of
     the angle between the high's and the mapped low's shading normals. Returns (image
-    (2H, 2W, 3) sRGB, stats for the baked maps and, under "flat", for a flat map)."""
+    (2H, 2W, 3) sRGB, stats for the baked maps and, under "flat", for a flat map).
+
+    misses : (h, w) bool texels of the maps that were filled because no ray hit there; pixels of
+    the mapped low that show them are marked magenta in both lower panels (stats: miss_pixels).
+    """
     fh = render(prepare(high, Maps(), options.filter), camera, options=options)
     ff = render(prepare(low, Maps(color=maps.color), options.filter), camera, options=options)
     fm = render(prepare(low, maps, options.filter), camera, options=options)
@@ -290,7 +298,20 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     scale = max(5.0, float(np.ceil(stats["flat"]["angle_deg"]["p99"])))
     stats["heat_scale_deg"] = scale
     hm = np.where(both[..., None], heat(ang, scale), np.asarray(options.background, np.float32))
-    hm_up = np.repeat(np.repeat(hm, 1, axis=0), 1, axis=1)
+    mapped = fm.image
+    if misses is not None:
+        marked = fm.mask & _shows_texels(fm.uv, misses)
+        stats["miss_pixels"] = int(marked.sum())
+        mapped = np.where(marked[..., None], MISS_MARK, mapped)
+        hm = np.where(marked[..., None], MISS_MARK, hm)
     top = np.concatenate([fh.image, ff.image], axis=1)
-    bottom = np.concatenate([fm.image, hm_up], axis=1)
+    bottom = np.concatenate([mapped, hm], axis=1)
     return np.concatenate([top, bottom], axis=0), stats
+
+
+def _shows_texels(uv: np.ndarray, texels: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels whose UV (H, W, 2) falls in a texel set (h, w) bool of a map."""
+    h, w = texels.shape
+    col = np.clip(np.floor(uv[..., 0] * w), 0, w - 1).astype(np.int64)
+    row = np.clip(np.floor((1.0 - uv[..., 1]) * h), 0, h - 1).astype(np.int64)
+    return texels[row, col]
