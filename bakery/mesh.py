@@ -298,12 +298,14 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         if flip:
             f = f[:, ::-1]
         # each face's part: its own (OBJ objects), else the node's name (glTF, trimesh's scenes)
-        local = part.get("part_names") or [part.get("name") or ""]
-        of_face = part["part"] if "part" in part else np.zeros(len(f), np.int64)
-        index = np.full(len(local), -1, np.int64)
-        for i in np.unique(of_face).tolist():  # only the parts that have faces
-            index[i] = names.setdefault(local[i], len(names))
-        labels.append(index[of_face])
+        if "part" in part:
+            local = part["part_names"]
+            index = np.full(len(local), -1, np.int64)
+            for i in np.unique(part["part"]).tolist():  # only the parts that have faces
+                index[i] = names.setdefault(local[i], len(names))
+            labels.append(index[part["part"]])
+        else:  # one part: its label, spelled out only if the mesh turns out to have names
+            labels.append((len(f), names.setdefault(part.get("name") or "", len(names))))
         verts.append(v)
         faces.append(f + offset if offset else f)
         offset += len(v)
@@ -311,6 +313,8 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         raise InputError(f"{what} {path}: contains no triangles")
     join = lambda arrays: arrays[0] if len(arrays) == 1 else np.concatenate(arrays)  # noqa: E731
     named = any(names)  # a file of one unnamed part has no parts to speak of
+    if named:
+        labels = [lab if isinstance(lab, np.ndarray) else np.full(lab[0], lab[1], np.int64) for lab in labels]
     mesh = Mesh(
         vertices=join(verts),
         faces=join(faces),

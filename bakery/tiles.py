@@ -55,7 +55,7 @@ class HitSamples:
     normal : (3, m) unit high normal at the hit
     distance : (m,) signed distance along the ray (positive outward)
     height : (m,) signed distance of the hit from P along the low's unit normal
-    face : (m,) high triangle; bary : (m, 3) float64 barycentrics in it
+    face : (m,) high triangle; weights : (w0, w1, w2) (m,) float64 barycentrics in it
     backface : (m,) bool the high normal faces away from the ray direction
     """
 
@@ -67,8 +67,13 @@ class HitSamples:
     distance: np.ndarray
     height: np.ndarray
     face: np.ndarray
-    bary: np.ndarray
+    weights: tuple
     backface: np.ndarray
+
+    @property
+    def bary(self) -> np.ndarray:
+        """(m, 3) float64 barycentrics of the hits (made when a channel asks for them)."""
+        return np.stack(self.weights, axis=1)
 
 
 @dataclasses.dataclass
@@ -216,7 +221,7 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     else:  # the hit's offset from P along the low's unit normal
         height = hd * encode_mod.dot3(dirs, N) / np.sqrt(encode_mod.dot3(N, N))
     s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, height=height, face=hf,
-                   bary=np.stack([w0, w1, w2], axis=1), backface=back)
+                   weights=(w0, w1, w2), backface=back)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W
@@ -259,11 +264,13 @@ def _accumulate(ch, values: np.ndarray, tex: np.ndarray, got: np.ndarray, nhit: 
     """
     from .maps import Average
 
-    out[...] = ch.empty
     if nhit is None:  # at most one sample per texel: plain scatter
+        if len(tex) < len(out):  # texels without a sample keep the empty value
+            out[...] = ch.empty
         for k in range(len(values)):
             out[tex, k] = values[k]
         return
+    out[...] = ch.empty
     size = len(out)
     acc = np.empty((len(values), size))
     for k in range(len(values)):
