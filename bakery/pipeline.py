@@ -15,7 +15,7 @@ from typing import Optional
 
 import numpy as np
 
-from .config import BakeOptions, LowOptions, MapKind, Match
+from .config import BakeOptions, LowOptions, MapKind, Match, RayNormals
 from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
@@ -90,6 +90,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         validate(cage, what="cage mesh")
         if options.front is not None:
             warnings.append("--front ignored: with a cage, rays start at the cage")
+        if options.ray_normals is RayNormals.LOW:
+            warnings.append("--ray-normals ignored: with a cage, rays run from the cage towards the low")
     channels = channels_for(options)
     want_normal = any(c.needs_tangents for c in channels)
     H, W, K = options.height, options.width, options.supersample
@@ -149,7 +151,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         if matching.mode is Match.NAME:
             if matching.unmatched:
                 warnings.append("low parts matching no high part, baked against the whole high: "
-                                + ", ".join(repr(n) for n in matching.unmatched))
+                                + ", ".join(repr(n) if n else "(unnamed faces)" for n in matching.unmatched))
             if matching.unclaimed:
                 warnings.append("high parts no low part matches, baked onto nothing: "
                                 + ", ".join(repr(n) for n in matching.unclaimed))

@@ -105,3 +105,28 @@ def test_8k_wide_map():
                                                                    rear=(0.1, False)))
     assert r.normal.shape == (4, 8192, 3) and np.isfinite(r.normal).all()
     assert r.report["counts"]["texels"] == 8192 * 4 and r.report["counts"]["misses"] == 0
+
+
+@pytest.mark.parametrize("scale,offset", [(1e-4, 0.0), (1e4, 0.0), (1.0, 1e5), (1e3, 2.5e7)],
+                         ids=["tiny", "huge", "far", "huge-far"])
+def test_hard_edges_cages_and_parts_at_any_scale_and_place(scale, offset):
+    """Smooth rays, a cage and matched parts give the unit-scale maps anywhere (float64 until
+    each part's scene is recentred and scaled on its own box)."""
+    from bakery.config import RayNormals
+    from bakery.scenes import RoundedBox, hard_cube, join_parts, two_parts
+
+    move = lambda m: dataclasses.replace(m, vertices=m.vertices * scale + offset)  # noqa: E731
+    high, low = RoundedBox().mesh(16, 6), hard_cube()
+    cage = dataclasses.replace(low, vertices=low.vertices + 0.1 * np.sign(low.vertices) / np.sqrt(3))
+    highs, lows = two_parts()
+    cases = [(high, low, None, dict(front=(0.1, False), rear=(0.3, False), ray_normals=RayNormals.SMOOTH)),
+             (high, low, cage, dict(rear=(0.3, False))),
+             (join_parts(highs), join_parts(lows), None, dict(front=(0.3, False), rear=(0.3, False)))]
+    for h, lo, c, kw in cases:
+        ref = bake_meshes(h, lo, BakeOptions(width=48, height=48, **kw), cage=c)
+        kw = kw | {k: (v[0] * scale, False) for k, v in kw.items() if k in ("front", "rear")}
+        r = bake_meshes(move(h), move(lo), BakeOptions(width=48, height=48, **kw), cage=None if c is None else move(c))
+        assert np.isfinite(r.normal).all() and np.isfinite(r.height).all()
+        assert r.report["counts"]["misses"] == ref.report["counts"]["misses"]
+        assert angle_deg(r.normal[r.hit], ref.normal[r.hit]).mean() < 0.01
+        assert np.abs(r.height / scale - ref.height).max() < 1e-4

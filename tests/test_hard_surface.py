@@ -137,6 +137,15 @@ def test_a_cage_split_at_hard_edges_is_reported_open():
     assert any("cage is open" in w for w in r.report["warnings"])
 
 
+def test_a_cage_overrides_front_and_ray_normals_with_warnings():
+    high, low = RoundedBox().mesh(16, 6), hard_cube()
+    r = bake_meshes(high, low, BakeOptions(width=32, height=32, front=(0.5, False), rear=(0.3, False),
+                                           ray_normals=RayNormals.LOW), cage=_pushed(low, 0.1))
+    assert any("--front ignored" in w for w in r.report["warnings"])
+    assert any("--ray-normals ignored" in w for w in r.report["warnings"])
+    assert r.report["rays"]["source"] == "cage"
+
+
 def test_a_cage_inside_the_low_is_counted():
     high, low = RoundedBox().mesh(16, 6), hard_cube()
     r = bake_meshes(high, low, BakeOptions(width=64, height=64, rear=(0.3, False)), cage=_pushed(low, -0.05))
