@@ -80,23 +80,25 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     sx, kx = along(uv_img, face_img, drawn)
     sy, ky = along(uv_img.transpose(1, 0, 2), face_img.T, drawn.T)
     sy, ky = sy.T, ky.T
-    rho = np.where(kx & ky, np.maximum(sx, sy), np.where(kx, sx, sy))
-    known = kx | ky
+    rho = np.where(kx & ky, np.maximum(sx, sy), np.where(kx, sx, sy)).reshape(-1)
+    known = (kx | ky).reshape(-1)
+    H, W = face_img.shape
+    missing = np.flatnonzero(drawn.reshape(-1) & ~known)  # usually a few pixels: work on them only
     for _ in range(2):  # spread from the neighbours, twice
-        missing = drawn & ~known
-        if not missing.any():
+        if not missing.size:
             break
-        cand = np.full(rho.shape, np.inf)
-        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
-            val = np.roll(np.where(known, rho, np.inf), shift, axis=axis)
-            edge = [slice(None)] * 2
-            edge[axis] = 0 if shift == 1 else -1
-            val[tuple(edge)] = np.inf  # no wrap-around
-            cand = np.minimum(cand, val)
-        fill = missing & np.isfinite(cand)
-        rho = np.where(fill, cand, rho)
-        known |= fill
-    lod = np.log2(np.maximum(np.where(known, rho, 1.0), 1.0))
+        i, j = np.divmod(missing, W)
+        cand = np.full(len(missing), np.inf)
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            ii, jj = i + di, j + dj
+            inside = (ii >= 0) & (ii < H) & (jj >= 0) & (jj < W)
+            idx = np.where(inside, ii * W + jj, 0)
+            cand = np.minimum(cand, np.where(inside & known[idx], rho[idx], np.inf))
+        fill = np.isfinite(cand)
+        rho[missing[fill]] = cand[fill]
+        known[missing[fill]] = True
+        missing = missing[~fill]
+    lod = np.log2(np.maximum(np.where(known, rho, 1.0), 1.0)).reshape(H, W)
     return np.where(drawn, lod, 0.0)
 
 
