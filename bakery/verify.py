@@ -20,6 +20,7 @@ class TexelFrames:
 
     texel : (n,) flat texel index; position, normal (unit), tangent : (n, 3); sign : (n,)
     normal_raw : (n, 3) the interpolated, unnormalized normal the decode uses
+    face : (n,) the low triangle at each texel centre; bary : (n, 3) its barycentrics there
     """
 
     texel: np.ndarray
@@ -28,6 +29,8 @@ class TexelFrames:
     normal_raw: np.ndarray
     tangent: np.ndarray
     sign: np.ndarray
+    face: np.ndarray
+    bary: np.ndarray
 
 
 def texel_frames(low: Mesh, height: int, width: int) -> TexelFrames:
@@ -41,7 +44,7 @@ def texel_frames(low: Mesh, height: int, width: int) -> TexelFrames:
     N = _interp(low.normals[low.faces], face, bary)
     T = _interp(frames.tangent, face, bary)
     s = np.where(_interp(frames.sign[:, :, None], face, bary)[:, 0] >= 0, 1.0, -1.0)
-    return TexelFrames(texel, P, N / np.linalg.norm(N, axis=1, keepdims=True), N, T, s)
+    return TexelFrames(texel, P, N / np.linalg.norm(N, axis=1, keepdims=True), N, T, s, face, bary)
 
 
 def decode_map(frames: TexelFrames, tangent_space: np.ndarray) -> np.ndarray:
@@ -53,3 +56,28 @@ def decode_map(frames: TexelFrames, tangent_space: np.ndarray) -> np.ndarray:
 def flat_map(frames: TexelFrames) -> np.ndarray:
     """World normals of a flat map (0, 0, 1) everywhere: the low's own shading normals."""
     return decode(np.tile([0.0, 0.0, 1.0], (len(frames.texel), 1)), frames.normal_raw, frames.tangent, frames.sign)
+
+
+@dataclasses.dataclass(frozen=True)
+class Projection:
+    """An analytic bake's rays at the texel centres (n texels): unit directions (n, 3) (outward),
+    the signed distance t (n,) along them to the surface, and its normals there (n, 3)."""
+
+    frames: TexelFrames
+    dirs: np.ndarray
+    t: np.ndarray
+    normal: np.ndarray
+
+
+def smooth_projection(low: Mesh, surface, height: int, width: int) -> Projection:
+    """The smooth-normal bake done analytically: from each texel centre of the low, the ray
+    inward along the interpolated smooth normal (raysource.smooth_corner_normals), met with a
+    surface that knows its exact ``intersect(origins, dirs) -> t`` and ``normal(points)``
+    (scenes.RoundedBox)."""
+    from .raysource import smooth_corner_normals
+
+    fr = texel_frames(low, height, width)
+    s = _interp(smooth_corner_normals(low), fr.face, fr.bary)
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    t = surface.intersect(fr.position, -s)
+    return Projection(fr, s, -t, surface.normal(fr.position - t[:, None] * s))

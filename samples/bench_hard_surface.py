@@ -56,41 +56,23 @@ def view_directions():
     return {"corner": corners, "edge": edges, "face-on": faces}
 
 
-def camera(points, direction, fov=35.0):
-    from bakery.preview.camera import Camera
-
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    c = (lo + hi) / 2
-    radius = float(np.linalg.norm(points - c, axis=1).max())
-    dist = radius / np.sin(np.radians(fov) / 2) * 1.05
-    up = (0.0, 1.0, 0.0) if abs(direction[1]) < 0.99 else (0.0, 0.0, 1.0)
-    return Camera(eye=tuple(c + dist * direction), target=tuple(c), up=up, fov=fov)
-
-
 def analytic_map(box, low, res, padding=16):
-    """The smooth-projection bake done analytically: (map (res, res, 3), texel frames, truth normals)."""
+    """The smooth-projection bake done analytically, as a padded map: (map (res, res, 3), the
+    projection at the texels)."""
     from bakery import bake as enc
     from bakery.dilate import FillPlan
-    from bakery.raysource import smooth_corner_normals
-    from bakery.texels import interpolate, iter_tiles
-    from bakery.verify import texel_frames
+    from bakery.verify import smooth_projection
 
-    fr = texel_frames(low, res, res)
-    tiles = list(iter_tiles(low.uv[low.faces], res, res))
-    face = np.concatenate([t.face for t in tiles])
-    bary = np.concatenate([t.bary for t in tiles])
-    s = interpolate(smooth_corner_normals(low), face, bary)
-    s /= np.linalg.norm(s, axis=1, keepdims=True)
-    t = box.intersect(fr.position, -s)
-    truth = box.normal(fr.position - t[:, None] * s)
-    c, _ = enc.tangent_space(truth.T, fr.normal_raw.T, fr.tangent.T, fr.sign)
+    p = smooth_projection(low, box, res, res)
+    fr = p.frames
+    c, _ = enc.tangent_space(p.normal.T, fr.normal_raw.T, fr.tangent.T, fr.sign)
     img = np.zeros((res * res, 3), np.float32)
     img[:] = (0.0, 0.0, 1.0)
     img[fr.texel] = c.T
     hit = np.zeros(res * res, bool)
     hit[fr.texel] = True
     img = FillPlan(hit.reshape(res, res), radius=padding).apply(img.reshape(res, res, 3), np.array([0.0, 0.0, 1.0]))
-    return img, fr, face, truth
+    return img, p
 
 
 def seam_excess(fr, face, world, truth, texel):
@@ -113,6 +95,7 @@ def hard_edges(res, figures):
     from bakery.config import BakeOptions, MapKind, RayNormals
     from bakery.maps import miss_colors
     from bakery.pipeline import bake_meshes
+    from bakery.preview.camera import look_from
     from bakery.preview.render import Maps, RenderOptions, compare_sheet
     from bakery.scenes import RoundedBox, hard_cube
     from bakery.verify import decode_map
@@ -131,7 +114,8 @@ def hard_edges(res, figures):
             dt = time.perf_counter() - t0
             best = dt if best is None else min(best, dt)
         bakes[rn.value], seconds[rn.value] = r, best
-    ana, fr, face, truth = analytic_map(box, low, res)
+    ana, projection = analytic_map(box, low, res)
+    fr, face, truth = projection.frames, projection.frames.face, projection.normal
     texel = 2.0 / (res / 3)
     print("| ray normals | bake s (in-process, best of 3) | misses | texel error vs analytic: mean (deg) | p99 | max "
           "| seam: jump across edges beyond the truth's, p99 (deg) |")
@@ -151,7 +135,7 @@ def hard_edges(res, figures):
         for name, m in maps.items():
             errs = []
             for i, d in enumerate(dirs):
-                cam = camera(low.vertices, d)
+                cam = look_from(low.vertices, d)
                 sheet, st = compare_sheet(high, low, Maps(normal=m), cam, opts)
                 errs.append(st["angle_deg"]["mean"])
                 if set_name == "corner" and i == 7 and name in ("smooth (default)", "low"):

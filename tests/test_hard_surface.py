@@ -13,9 +13,8 @@ from scipy.spatial import cKDTree
 from bakery.config import BakeOptions, RayNormals
 from bakery.pipeline import bake_meshes
 from bakery.raysource import smooth_corner_normals
-from bakery.scenes import RoundedBox, hard_cube, unit_quad, heightfield_high
-from bakery.texels import interpolate, iter_tiles
-from bakery.verify import decode_map, texel_frames
+from bakery.scenes import RoundedBox, hard_cube, heightfield_high, unit_quad
+from bakery.verify import decode_map, smooth_projection
 from conftest import angle_deg
 
 RES = 192
@@ -27,20 +26,13 @@ def box_scene(request):
     half, radius = BOXES[request.param]
     box = RoundedBox(half, radius)
     high, low = box.mesh(24, 12), hard_cube(half)
-    frames = texel_frames(low, RES, RES)
-    tiles = list(iter_tiles(low.uv[low.faces], RES, RES))
-    face = np.concatenate([t.face for t in tiles])
-    bary = np.concatenate([t.bary for t in tiles])
-    s = interpolate(smooth_corner_normals(low), face, bary)
-    s /= np.linalg.norm(s, axis=1, keepdims=True)
-    t = box.intersect(frames.position, -s)
-    assert np.isfinite(t).all()
-    truth = box.normal(frames.position - t[:, None] * s)
+    truth = smooth_projection(low, box, RES, RES)
+    assert np.isfinite(truth.t).all()
     bakes = {rn: bake_meshes(high, low, BakeOptions(width=RES, height=RES, front=(0.1, False), rear=(0.3, False),
                                                       ray_normals=rn))
              for rn in RayNormals}
-    return dict(box=box, high=high, low=low, frames=frames, face=face, truth=truth, bakes=bakes,
-                depth=-t * np.einsum("ij,ij->i", s, frames.normal))
+    return dict(box=box, high=high, low=low, frames=truth.frames, face=truth.frames.face, truth=truth.normal,
+                bakes=bakes, depth=truth.t * np.einsum("ij,ij->i", truth.dirs, truth.frames.normal))
 
 
 def test_smooth_rays_bake_the_analytic_smooth_projection(box_scene):

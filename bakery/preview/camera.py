@@ -46,21 +46,29 @@ class Camera:
         return m
 
 
-def orbit(points: np.ndarray, azimuth: float, elevation: float, fov: float = 35.0, up_axis: int = 1) -> Camera:
-    """A camera around a mesh's vertices (n, 3) (or its (2, 3) bounds), at azimuth / elevation
-    (degrees), framing their bounding sphere."""
+def look_from(points: np.ndarray, direction, fov: float = 35.0, up_axis: int = 1) -> Camera:
+    """A camera looking at a mesh's vertices (n, 3) (or its (2, 3) bounds) from `direction`
+    (from their centre towards the eye), framing their bounding sphere."""
     pts = np.asarray(points, dtype=np.float64)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     c = (lo + hi) / 2
     radius = max(float(np.linalg.norm(pts - c, axis=1).max()), 1e-12)
     dist = radius / np.sin(np.radians(fov) / 2) * 1.05
-    az, el = np.radians(azimuth), np.radians(elevation)
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
     up = np.zeros(3)
     up[up_axis] = 1.0
+    return Camera(eye=tuple(c + dist * d), target=tuple(c), up=tuple(up), fov=fov)
+
+
+def orbit(points: np.ndarray, azimuth: float, elevation: float, fov: float = 35.0, up_axis: int = 1) -> Camera:
+    """A camera around a mesh's vertices (n, 3) (or its (2, 3) bounds), at azimuth / elevation
+    (degrees), framing their bounding sphere."""
+    az, el = np.radians(azimuth), np.radians(elevation)
     # y-up: azimuth around +y, measured from +z toward +x
     a1, a2 = (up_axis + 2) % 3, (up_axis + 1) % 3
     d = np.zeros(3)
     d[a1] = np.cos(el) * np.cos(az)
     d[a2] = np.cos(el) * np.sin(az)
     d[up_axis] = np.sin(el)
-    return Camera(eye=tuple(c + dist * d), target=tuple(c), up=tuple(up), fov=fov)
+    return look_from(points, d, fov, up_axis)
