@@ -275,7 +275,9 @@ def _search_distances(high, low, options, source, scenes, matching, diag, caged)
             auto = np.asarray(auto)
             n = np.array([d["samples"] for d in per], dtype=np.float64)
             w = n / n.sum() if n.sum() > 0 else np.full(len(n), 1.0 / len(n))
-            deviation = {"mean": float(np.dot(w, [d["mean"] for d in per])), "max": float(max(d["max"] for d in per)),
+            # over all parts: the sample-weighted mean, the largest part p99 and max
+            deviation = {"mean": float(np.dot(w, [d["mean"] for d in per])), "p99": float(max(d["p99"] for d in per)),
+                         "max": float(max(d["max"] for d in per)),
                          "miss_fraction": float(np.dot(w, [d["miss_fraction"] for d in per])),
                          "samples": int(n.sum()), "parts": per}
     # with a cage, each ray's front is its own distance to the cage (`front` only sizes a written cage)
