@@ -66,6 +66,15 @@ def _summary(report: dict, outdir: str) -> str:
         f"  misses {c['misses']}, back-face hits {c['backface_hits']}, degenerate triangles {c['degenerate_triangles']}",
         f"  height {report['height']['min']:.6g} .. {report['height']['max']:.6g} mesh units",
     ]
+    rays = report.get("rays", {})
+    if rays.get("source"):
+        split = f" ({rays['split_corners']} corners on hard edges)" if rays.get("split_corners") else ""
+        lines.append(f"  rays along the {rays['source']}{split}" if rays["source"] != "cage" else "  rays from the cage")
+    parts = report.get("parts", {})
+    if parts.get("pairs"):
+        lines.append("  parts matched by name: " + ", ".join(
+            f"{p['low'] or '(unnamed)'} <- {', '.join(p['high']) if isinstance(p['high'], list) else p['high']}"
+            for p in parts["pairs"]))
     lines += [f"  warning: {w}" for w in report["warnings"]]
     return "\n".join(lines)
 
