@@ -149,37 +149,43 @@ def _bump_meta(report, options):
             "bakery:units": "mesh"}
 
 
-MAPS = {s.kind: s for s in (
-    MapSpec(MapKind.NORMAL, "normal", "normal", lambda o: o.format.suffix, _normal_bits, True,
-            lambda o: o.format is Format.PNG8, MipKind.NORMAL, _same, _normal_pixels,
-            lambda r, o: {"bakery:kind": "tangent-space normal", "bakery:convention": o.convention.value}),
-    MapSpec(MapKind.HEIGHT, "height", "height", lambda o: ".exr", lambda o: "float", True, lambda o: False,
-            MipKind.HEIGHT, _same, _plain, _height_meta),
-    MapSpec(MapKind.BUMP, "height", "bump", lambda o: ".png", lambda o: 16, True, lambda o: False, MipKind.BUMP,
-            lambda img, r, o: bump_values(img, r), _plain, _bump_meta),
-    MapSpec(MapKind.COLOR, "color", "color", lambda o: ".png", lambda o: 8, False, lambda o: True, MipKind.COLOR,
-            lambda img, r, o: linear_to_srgb(img), _plain, lambda r, o: {"bakery:kind": "color"}),
-    MapSpec(MapKind.OBJECT_NORMAL, "object_normal", "object_normal", lambda o: o.format.suffix, _normal_bits, True,
-            lambda o: o.format is Format.PNG8, MipKind.NORMAL, _same, _object_normal_pixels,
-            lambda r, o: {"bakery:kind": "object-space normal", "bakery:space": "mesh coordinates"}),
-    MapSpec(MapKind.DISTANCE, "distance", "distance", lambda o: ".exr", lambda o: "float", True, lambda o: False,
-            None, _same, _plain,
-            lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
-                          "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
-    MapSpec(MapKind.MISSES, "misses", "misses", lambda o: ".png", lambda o: 8, False, lambda o: False, None,
-            lambda img, r, o: miss_colors(img), _plain,
-            lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, blue: back-face hit, "
-                                                                   "black: outside the charts"}),
-)}
+def _fixed(value):
+    """An option-independent table entry."""
+    return lambda options: value
 
-# the order maps are listed and written in
-ORDER = (MapKind.NORMAL, MapKind.HEIGHT, MapKind.BUMP, MapKind.COLOR, MapKind.OBJECT_NORMAL, MapKind.DISTANCE,
-         MapKind.MISSES)
+
+# the map kinds, in the order they are listed and written
+MAPS = {s.kind: s for s in (
+    MapSpec(MapKind.NORMAL, channel="normal", stem="normal", suffix=lambda o: o.format.suffix, bits=_normal_bits,
+            linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.NORMAL, prepare=_same,
+            finish=_normal_pixels,
+            metadata=lambda r, o: {"bakery:kind": "tangent-space normal", "bakery:convention": o.convention.value}),
+    MapSpec(MapKind.HEIGHT, channel="height", stem="height", suffix=_fixed(".exr"), bits=_fixed("float"), linear=True,
+            dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain, metadata=_height_meta),
+    MapSpec(MapKind.BUMP, channel="height", stem="bump", suffix=_fixed(".png"), bits=_fixed(16), linear=True,
+            dither=_fixed(False), mip=MipKind.BUMP, prepare=lambda img, r, o: bump_values(img, r), finish=_plain,
+            metadata=_bump_meta),
+    MapSpec(MapKind.COLOR, channel="color", stem="color", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
+            dither=_fixed(True), mip=MipKind.COLOR, prepare=lambda img, r, o: linear_to_srgb(img), finish=_plain,
+            metadata=lambda r, o: {"bakery:kind": "color"}),
+    MapSpec(MapKind.OBJECT_NORMAL, channel="object_normal", stem="object_normal", suffix=lambda o: o.format.suffix,
+            bits=_normal_bits, linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.NORMAL,
+            prepare=_same, finish=_object_normal_pixels,
+            metadata=lambda r, o: {"bakery:kind": "object-space normal", "bakery:space": "mesh coordinates"}),
+    MapSpec(MapKind.DISTANCE, channel="distance", stem="distance", suffix=_fixed(".exr"), bits=_fixed("float"),
+            linear=True, dither=_fixed(False), mip=None, prepare=_same, finish=_plain,
+            metadata=lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
+                                   "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
+    MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
+            dither=_fixed(False), mip=None, prepare=lambda img, r, o: miss_colors(img), finish=_plain,
+            metadata=lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, "
+                                                                            "blue: back-face hit, black: outside the charts"}),
+)}
 
 
 def requested(options: BakeOptions) -> list[MapSpec]:
     """The specs of the maps a bake writes, in file order."""
-    return [MAPS[k] for k in ORDER if k in options.maps]
+    return [spec for kind, spec in MAPS.items() if kind in options.maps]
 
 
 def channels_for(options: BakeOptions) -> list[Channel]:

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import bake as encode_mod
 from .mesh import face_normals
+from .maps import Average
 from .rays import SceneSet
 from .raysource import RaySource
 from .stages import Progress, Timer
@@ -262,8 +263,6 @@ def _accumulate(ch, values: np.ndarray, tex: np.ndarray, got: np.ndarray, nhit: 
     tex : (m,) the texel of each sample; got : (size,) texels with a hit; nhit : samples per
     texel (None when there is one sample per texel at most).
     """
-    from .maps import Average
-
     if nhit is None:  # at most one sample per texel: plain scatter
         if len(tex) < len(out):  # texels without a sample keep the empty value
             out[...] = ch.empty
