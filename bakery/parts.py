@@ -94,7 +94,7 @@ def match_parts(low: Mesh, high: Mesh, mode: Match = Match.AUTO) -> Matching:
     everything = np.arange(high.n_faces)
     faces, parts, claimed = [], [], set()
     for name in low_names:
-        mine = [i for i, h in enumerate(high_names) if matches(base_name(name), h)]
+        mine = [i for i, h in enumerate(high_names) if matches(base_name(name), h) and len(tris[i])]
         claimed.update(mine)
         faces.append(np.sort(np.concatenate([tris[i] for i in mine])) if mine else everything)
         parts.append(tuple(high_names[i] for i in mine))

@@ -39,6 +39,9 @@ def test_matching_reports_pairs_unmatched_and_unclaimed():
     assert m.unmatched == ["C_low"] and m.unclaimed == ("spare_high",)
     assert len(m.high_faces[2]) == high.n_faces  # unmatched: the whole high
     assert m.report()["pairs"][2] == {"low": "C_low", "high": "everything"}
+    # a high part with no faces (a mesh built by hand) is nobody's match
+    empty = dataclasses.replace(high, part_names=high.part_names + ("C_high",))
+    assert match_parts(low, empty).high_parts[2] == ()
     # one named part on a side: no matching unless asked
     single = dataclasses.replace(low, part=np.zeros(low.n_faces, np.int64), part_names=("crate",))
     assert match_parts(single, high).mode is Match.OFF
