@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from . import samplers
 from .config import BakeOptions, MapKind
 from .conventions import FLAT_NORMAL, Convention, encode_normal
 from .imageio import Format
@@ -36,27 +37,31 @@ class Channel:
         of them with every_sample).
     empty : the value of a texel none of whose samples hit (before padding).
     padded : filled outward from the charts (and into chart texels without a hit).
+    sample : its sampler (samplers.py): (samples, ctx, counts) -> (width, n) values.
     needs_tangents : needs the low's MikkTSpace frames.
-    every_sample : averaged over every sample of the texel, hit or not (diagnostics of the rays).
+    every_sample : sampled and averaged over every sample of the texel, hit or not (diagnostics
+        of the rays), from samplers.EverySample instead of the hits.
     """
 
     name: str
     width: int
     average: Average
     empty: tuple
+    sample: Callable
     padded: bool = True
     needs_tangents: bool = False
     every_sample: bool = False
 
 
 CHANNELS = {c.name: c for c in (
-    Channel("normal", 3, Average.VECTOR, tuple(FLAT_NORMAL), needs_tangents=True),  # tangent space
-    Channel("height", 1, Average.MEAN, (0.0,)),  # signed distance along the low normal, mesh units
-    Channel("color", 3, Average.MEAN, (0.0, 0.0, 0.0)),  # linear light
-    Channel("object_normal", 3, Average.VECTOR, (0.0, 0.0, 0.0)),  # the high's normal, mesh coordinates
-    Channel("distance", 1, Average.MEAN, (0.0,), padded=False),  # along the ray, mesh units
+    Channel("normal", 3, Average.VECTOR, tuple(FLAT_NORMAL), samplers.sample_normal, needs_tangents=True),  # tangent space
+    Channel("height", 1, Average.MEAN, (0.0,), samplers.sample_height),  # along the low normal, mesh units
+    Channel("color", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_color),  # linear light
+    # the high's normal, mesh coordinates
+    Channel("object_normal", 3, Average.VECTOR, (0.0, 0.0, 0.0), samplers.sample_object_normal),
+    Channel("distance", 1, Average.MEAN, (0.0,), samplers.sample_distance, padded=False),  # along the ray
     # (1, missed, back-face hit) per sample: coverage, the fraction missed, the fraction on a back face
-    Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), padded=False, every_sample=True),
+    Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_misses, padded=False, every_sample=True),
 )}
 
 

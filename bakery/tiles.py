@@ -13,10 +13,11 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import bake as encode_mod
-from .mesh import face_normals
 from .maps import Average
+from .mesh import face_normals
 from .rays import SceneSet
 from .raysource import RaySource
+from .samplers import EverySample, HitSamples
 from .stages import Progress, Timer
 
 
@@ -45,68 +46,6 @@ class TileContext:
     def interpolated(self) -> int:
         """Columns of low_corners interpolated at every sample: P | N (| X)."""
         return 6 if self.source.corners is None else 9
-
-
-@dataclasses.dataclass
-class HitSamples:
-    """The samples of a band whose rays hit, components first (m of them).
-
-    P, N, dirs : (3, m) low point, interpolated (unnormalized) low normal, unit ray direction
-    frame : (4, m) interpolated low tangent and sign, or None without tangents
-    normal : (3, m) unit high normal at the hit
-    distance : (m,) signed distance along the ray (positive outward)
-    height : (m,) signed distance of the hit from P along the low's unit normal
-    face : (m,) high triangle; weights : (w0, w1, w2) (m,) float64 barycentrics in it
-    backface : (m,) bool the high normal faces away from the ray direction
-    """
-
-    P: np.ndarray
-    N: np.ndarray
-    dirs: np.ndarray
-    frame: Optional[np.ndarray]
-    normal: np.ndarray
-    distance: np.ndarray
-    height: np.ndarray
-    face: np.ndarray
-    weights: tuple
-    backface: np.ndarray
-
-    @property
-    def bary(self) -> np.ndarray:
-        """(m, 3) float64 barycentrics of the hits (made when a channel asks for them)."""
-        return np.stack(self.weights, axis=1)
-
-
-@dataclasses.dataclass
-class EverySample:
-    """Every sample of a band, hit or not (n of them): missed (n,) bool no usable hit;
-    backface (n,) bool a hit on a surface facing away from the ray."""
-
-    missed: np.ndarray
-    backface: np.ndarray
-
-
-def _sample_normal(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
-    c, singular = encode_mod.tangent_space(s.normal, s.N, s.frame[0:3], np.where(s.frame[3] >= 0, 1.0, -1.0))
-    counts["singular_frames"] = singular
-    return c
-
-
-def _sample_color(s: HitSamples, ctx: TileContext, counts: dict) -> np.ndarray:
-    hit_points = (s.P + s.distance * s.dirs).T  # on the high, object space
-    return ctx.color_fn(s.face, s.bary, hit_points).T
-
-
-# each channel's per-sample values (width, m) from the hits (HitSamples), or (width, n) from
-# every sample (EverySample) for the channels marked every_sample
-SAMPLERS = {
-    "normal": _sample_normal,
-    "height": lambda s, ctx, counts: s.height[None, :],
-    "color": _sample_color,
-    "object_normal": lambda s, ctx, counts: s.normal,
-    "distance": lambda s, ctx, counts: s.distance[None, :],
-    "misses": lambda e, ctx, counts: np.stack([np.ones(len(e.missed)), e.missed, e.backface]),
-}
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples",
@@ -242,7 +181,7 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     every = None
     for ch in ctx.channels:
         if not ch.every_sample:
-            values = SAMPLERS[ch.name](s, ctx, counts)
+            values = ch.sample(s, ctx, counts)
             _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
             continue
         if every is None:
@@ -251,7 +190,7 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
             every = EverySample(missed=~ok, backface=backface)
             tex_all = tile.texel - base
             n_all = None if one_per_texel else np.bincount(tex_all, minlength=size)
-        _accumulate(ch, SAMPLERS[ch.name](every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
+        _accumulate(ch, ch.sample(every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 

@@ -1,0 +1,83 @@
+"""What a bake samples at each ray hit: the data a band hands to the channels (HitSamples, or
+EverySample for the diagnostics of every ray), and each channel's sampler, a function
+``(samples, ctx, counts) -> (width, n) values`` named by its entry in maps.CHANNELS.
+
+ctx is the band's tiles.TileContext (colour source, scenes); counts collects what the sampler
+counts (singular tangent frames).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Optional
+
+import numpy as np
+
+from . import bake as encode_mod
+
+
+@dataclasses.dataclass
+class HitSamples:
+    """The samples of a band whose rays hit, components first (m of them).
+
+    P, N, dirs : (3, m) low point, interpolated (unnormalized) low normal, unit ray direction
+    frame : (4, m) interpolated low tangent and sign, or None without tangents
+    normal : (3, m) unit high normal at the hit
+    distance : (m,) signed distance along the ray (positive outward)
+    height : (m,) signed distance of the hit from P along the low's unit normal
+    face : (m,) high triangle; weights : (w0, w1, w2) (m,) float64 barycentrics in it
+    backface : (m,) bool the high normal faces away from the ray direction
+    """
+
+    P: np.ndarray
+    N: np.ndarray
+    dirs: np.ndarray
+    frame: Optional[np.ndarray]
+    normal: np.ndarray
+    distance: np.ndarray
+    height: np.ndarray
+    face: np.ndarray
+    weights: tuple
+    backface: np.ndarray
+
+    @property
+    def bary(self) -> np.ndarray:
+        """(m, 3) float64 barycentrics of the hits (made when a channel asks for them)."""
+        return np.stack(self.weights, axis=1)
+
+
+@dataclasses.dataclass
+class EverySample:
+    """Every sample of a band, hit or not (n of them): missed (n,) bool no usable hit;
+    backface (n,) bool a hit on a surface facing away from the ray."""
+
+    missed: np.ndarray
+    backface: np.ndarray
+
+
+def sample_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    c, singular = encode_mod.tangent_space(s.normal, s.N, s.frame[0:3], np.where(s.frame[3] >= 0, 1.0, -1.0))
+    counts["singular_frames"] = singular
+    return c
+
+
+def sample_color(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    hit_points = (s.P + s.distance * s.dirs).T  # on the high, object space
+    return ctx.color_fn(s.face, s.bary, hit_points).T
+
+
+def sample_height(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    return s.height[None, :]
+
+
+def sample_object_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    return s.normal
+
+
+def sample_distance(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    return s.distance[None, :]
+
+
+def sample_misses(e: EverySample, ctx, counts: dict) -> np.ndarray:
+    """(1, missed, back-face hit) of every sample: averaged, the coverage and both fractions."""
+    return np.stack([np.ones(len(e.missed)), e.missed, e.backface])
