@@ -20,6 +20,7 @@ class MapKind(enum.Enum):
     OBJECT_NORMAL = "object_normal"  # the high's normal in the mesh's own coordinates, 0.5 n + 0.5
     MISSES = "misses"  # diagnostics: texels without a hit red, back-face hits blue, charts grey
     DISTANCE = "distance"  # diagnostics: signed distance of each sample's hit along its ray, float EXR
+    AO = "ao"  # ambient occlusion at the hit: the cosine-weighted open fraction of the hemisphere
 
 
 class ColorSource(enum.Enum):
@@ -121,6 +122,10 @@ class BakeOptions:
     write_cage : also write cage.obj, the cage the bake used (the given one, or the low pushed out
         by `front` along the ray directions), to edit and bake with again.
     match : whether each low part is baked only against its own high parts, matched by name.
+    ao_rays : occlusion rays per sample of the ambient-occlusion map (K), >= 1.
+    ao_distance : how far occluders count, as front and rear; None (the default): 10% of the
+        high's bounding-box diagonal.
+    ao_include_low : the low occludes too (else only the high; with matched parts, all of it).
     """
 
     width: int = 1024
@@ -147,6 +152,9 @@ class BakeOptions:
     ray_normals: RayNormals = RayNormals.SMOOTH
     write_cage: bool = False
     match: Match = Match.AUTO
+    ao_rays: int = 64
+    ao_distance: tuple | None = None
+    ao_include_low: bool = False
 
     def __post_init__(self):
         if self.color_source is None:
@@ -159,7 +167,9 @@ class BakeOptions:
             raise OptionError(f"--supersample must be 1..16, got {self.supersample}")
         if not 0 <= self.padding <= 4096:
             raise OptionError(f"--padding must be 0..4096 texels, got {self.padding}")
-        for name in ("front", "rear"):
+        if not 1 <= self.ao_rays <= 65536:
+            raise OptionError(f"--ao-rays must be 1..65536, got {self.ao_rays}")
+        for name in ("front", "rear", "ao_distance"):
             spec = getattr(self, name)
             if spec is not None and not isinstance(spec, tuple):
                 object.__setattr__(self, name, parse_distance(spec))
@@ -187,7 +197,9 @@ class BakeOptions:
               "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
              if MapKind.COLOR in self.maps else {}) | (
             {"mips": True, "mip_mode": self.mip_mode, "mip_container": self.mip_container,
-             "normal_variance": self.normal_variance} if self.mips else {})
+             "normal_variance": self.normal_variance} if self.mips else {}) | (
+            {"ao_rays": self.ao_rays, "ao_distance": dist(self.ao_distance) if self.ao_distance else "10%",
+             "ao_include_low": self.ao_include_low} if MapKind.AO in self.maps else {})
 
 
 class Order(enum.Enum):

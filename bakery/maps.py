@@ -41,6 +41,8 @@ class Channel:
     needs_tangents : needs the low's MikkTSpace frames.
     every_sample : sampled and averaged over every sample of the texel, hit or not (diagnostics
         of the rays), from samplers.EverySample instead of the hits.
+    occlusion : casts rays of its own from the hits (needs the occluders' scene).
+    seeded : needs each sample's index (its rays are seeded from it).
     """
 
     name: str
@@ -51,6 +53,8 @@ class Channel:
     padded: bool = True
     needs_tangents: bool = False
     every_sample: bool = False
+    occlusion: bool = False
+    seeded: bool = False
 
 
 CHANNELS = {c.name: c for c in (
@@ -62,6 +66,8 @@ CHANNELS = {c.name: c for c in (
     Channel("distance", 1, Average.MEAN, (0.0,), samplers.sample_distance, padded=False),  # along the ray
     # (1, missed, back-face hit) per sample: coverage, the fraction missed, the fraction on a back face
     Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_misses, padded=False, every_sample=True),
+    # the cosine-weighted open fraction of the hemisphere at the hit, 1 = open
+    Channel("ao", 1, Average.MEAN, (1.0,), samplers.sample_ao, occlusion=True, seeded=True),
 )}
 
 
@@ -181,6 +187,10 @@ MAPS = {s.kind: s for s in (
             linear=True, dither=_fixed(False), mip=None, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
                                    "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
+    MapSpec(MapKind.AO, channel="ao", stem="ao", suffix=lambda o: ".exr" if o.format is Format.EXR else ".png",
+            bits=_normal_bits, linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.HEIGHT, prepare=_same,
+            finish=_plain, metadata=lambda r, o: {"bakery:kind": "ambient occlusion", "bakery:rays": o.ao_rays,
+                                                  "bakery:distance": r["settings"]["ao_distance_units"]}),
     MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
             dither=_fixed(False), mip=None, prepare=lambda img, r, o: miss_colors(img), finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, "

@@ -20,7 +20,7 @@ from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
-from .rays import SceneSet
+from .rays import RayCaster, SceneSet
 from .parts import match_parts
 from .raysource import make_ray_source, pushed_cage
 from .raysource import deviation as measure_deviation
@@ -167,6 +167,13 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                                                    cage is not None)
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
+    ao = None
+    if any(c.occlusion for c in channels):
+        progress("bvh", 0, 1)
+        with timer.stage("raycast"):
+            ao = _ao_setup(high, low, options, scenes, matching, diag)
+        progress("bvh", 1, 1)
+        counts["ao_rays"] = 0
     with timer.stage("sample"):
         # per-corner attributes gathered once: low P | N (| the ray source's X) (| T | sign)
         low_parts = [low.vertices[low.faces], low.normals[low.faces]]
@@ -176,7 +183,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
     level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
-                      front=front, rear=rear, channels=channels, color_fn=color_fn, options=options, timer=timer)
+                      front=front, rear=rear, channels=channels, color_fn=color_fn, ao=ao, options=options, timer=timer)
     try:
         images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
         rebaked = None
@@ -194,6 +201,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                     rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
         scenes.close()
+        if ao is not None and ao.own:
+            ao.caster.close()
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
@@ -227,7 +236,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     report = {
         "settings": options.to_dict() | {"front_units": "cage" if cage is not None else _per_part(front, matching),
                                          "rear_units": _per_part(rear, matching), "high_diagonal": diag,
-                                         "cage": None if cage is None else cage.name},
+                                         "cage": None if cage is None else cage.name}
+        | ({"ao_distance_units": ao.distance} if ao is not None else {}),
         "parts": matching.report(),
         "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
                  "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
@@ -301,8 +311,32 @@ def _auto_distance(deviation: dict, diag: float) -> float:
     return auto
 
 
+@dataclasses.dataclass(frozen=True)
+class AOSetup:
+    """What the ambient-occlusion sampler casts against: caster (rays.RayCaster of the
+    occluders), rays per sample, distance (mesh units), seed; own: built for AO alone."""
+
+    caster: object
+    rays: int
+    distance: float
+    seed: int
+    own: bool
+
+
+def _ao_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, matching, diag: float) -> AOSetup:
+    """The occluders of AO: the whole high (every part, as Substance's 'Always'), and the low too
+    with ao_include_low; the bake's own scene when that is what it already is."""
+    distance = resolve_distance(options.ao_distance, diag) if options.ao_distance is not None else 0.1 * diag
+    if not options.ao_include_low and len(scenes.scenes) == 1 and scenes.face_maps[0] is None:
+        return AOSetup(scenes.scenes[0], options.ao_rays, distance, options.seed, own=False)
+    v, f = high.vertices, high.faces
+    if options.ao_include_low:
+        v, f = np.concatenate([v, low.vertices]), np.concatenate([f, low.faces + len(high.vertices)])
+    return AOSetup(RayCaster(v, f, threads=options.threads), options.ao_rays, distance, options.seed, own=True)
+
+
 def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, group, front, rear, channels, color_fn,
-                options, timer, progress):
+                ao, options, timer, progress):
     """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
     flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
@@ -310,7 +344,7 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, grou
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
     ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, scenes, source,
-                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group)
+                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, ao)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
     return images, coverage.reshape(H, W), hit_mask.reshape(H, W)

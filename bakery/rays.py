@@ -124,6 +124,29 @@ class RayCaster:
         list(self._pool.map(run, range(0, n, _CHUNK)))
         return (prim, tfar, u, v, ng) if output else (prim,)
 
+    def occluded_local(self, o32: np.ndarray, d32: np.ndarray, tfar32: np.ndarray, *, parallel: bool = True
+                       ) -> np.ndarray:
+        """Any-hit (occlusion) queries of rays already in the scene's local float32 frame:
+        (n,) bool, True where something lies within tfar. Threaded over chunks like :meth:`raw`."""
+        n = len(o32)
+        out = np.empty(n, bool)
+
+        def run(lo: int) -> None:
+            hi = min(n, lo + _CHUNK)
+            geom = self._scene.run(o32[lo:hi], d32[lo:hi], dists=tfar32[lo:hi], query="OCCLUDED")
+            out[lo:hi] = geom != -1  # the geometry id of a blocker, -1 where the ray is free
+
+        if parallel and self._pool is not None and n > _CHUNK:
+            list(self._pool.map(run, range(0, n, _CHUNK)))
+        else:
+            for lo in range(0, n, _CHUNK):
+                run(lo)
+        return out
+
+    def to_local(self, points: np.ndarray) -> np.ndarray:
+        """(n, 3) float32 positions of mesh-unit points (n, 3) in the scene's recentred, scaled frame."""
+        return ((np.asarray(points, np.float64) - self.center) * (1.0 / self.scale)).astype(np.float32)
+
     def closest_hits(self, origins: np.ndarray, dirs: np.ndarray, front: float, rear: float, *,
                      parallel: bool = True, components_first: bool = False) -> Hits:
         """From each origin, search along +dir up to `front` and along -dir up to `rear`,

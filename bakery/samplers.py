@@ -27,6 +27,8 @@ class HitSamples:
     height : (m,) signed distance of the hit from P along the low's unit normal
     face : (m,) high triangle; weights : (w0, w1, w2) (m,) float64 barycentrics in it
     backface : (m,) bool the high normal faces away from the ray direction
+    ids : (m,) int64 each sample's index in the map's sample grid (seeds its rays), when a
+        channel is seeded; parallel : whether the band may spread its rays over the thread pool
     """
 
     P: np.ndarray
@@ -39,6 +41,8 @@ class HitSamples:
     face: np.ndarray
     weights: tuple
     backface: np.ndarray
+    ids: Optional[np.ndarray] = None
+    parallel: bool = True
 
     @property
     def bary(self) -> np.ndarray:
@@ -81,3 +85,17 @@ def sample_distance(s: HitSamples, ctx, counts: dict) -> np.ndarray:
 def sample_misses(e: EverySample, ctx, counts: dict) -> np.ndarray:
     """(1, missed, back-face hit) of every sample: averaged, the coverage and both fractions."""
     return np.stack([np.ones(len(e.missed)), e.missed, e.backface])
+
+
+def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle."""
+    from .mesh import face_normals
+    from .occlusion import ambient_occlusion
+
+    ao = ctx.ao
+    points = s.P + s.distance * s.dirs
+    geometric = face_normals(ctx.high_vertices, ctx.high_faces[s.face])[0].T
+    geometric *= np.where(encode_mod.dot3(geometric, s.normal) < 0, -1.0, 1.0)  # on the shading normal's side
+    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * ao.rays
+    return ambient_occlusion(ao.caster, points, s.normal, geometric, s.ids, rays=ao.rays, distance=ao.distance,
+                             seed=ao.seed, parallel=s.parallel)[None, :]

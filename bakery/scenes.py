@@ -388,3 +388,41 @@ def two_parts(lift: float = 0.02, inset: float = 0.15) -> tuple[dict, dict]:
     a_low = _moved(hard_cube((1.0, 1.0, top)), uv_scale=(1.0, 0.75))
     b_low = _moved(hard_cube((0.4, 0.4, 0.04)), (0, 0, z_b), uv_scale=(0.45, 0.45), uv_offset=(0.0, 0.55))
     return {"A_high": a_high, "B_high": b_high}, {"A_low": a_low, "B_low": b_low}
+
+
+class Trench:
+    """A floor between two long walls: the floor z = 0 for 0 <= y <= 1, walls y = 0 and y = 1 of
+    height h, all 2 * half_length long in x. At distance y from the wall y = 0 the floor's
+    cosine-weighted open fraction (its exact ambient occlusion, walls infinitely long) is
+    ((1 - y) / sqrt((1 - y)^2 + h^2) + y / sqrt(y^2 + h^2)) / 2."""
+
+    def __init__(self, h: float = 1.0, half_length: float = 100.0):
+        self.h = float(h)
+        self.half_length = float(half_length)
+
+    def ao(self, y: np.ndarray) -> np.ndarray:
+        y = np.asarray(y, dtype=np.float64)
+        h = self.h
+        return ((1 - y) / np.sqrt((1 - y) ** 2 + h * h) + y / np.sqrt(y * y + h * h)) / 2
+
+    def high(self) -> Mesh:
+        """Floor and walls, two triangles each, hard edges (each its own vertices and normal;
+        the walls face into the trench)."""
+        L, h = self.half_length, self.h
+        quads = [  # corners counter-clockwise seen from the side the normal points to
+            ([[-L, 0, 0], [L, 0, 0], [L, 1, 0], [-L, 1, 0]], [0, 0, 1]),  # floor
+            ([[-L, 0, 0], [-L, 0, h], [L, 0, h], [L, 0, 0]], [0, 1, 0]),  # wall y = 0
+            ([[-L, 1, 0], [L, 1, 0], [L, 1, h], [-L, 1, h]], [0, -1, 0]),  # wall y = 1
+        ]
+        v = np.array([c for q, _ in quads for c in q], dtype=np.float64)
+        n = np.repeat(np.array([nn for _, nn in quads], dtype=np.float64), 4, axis=0)
+        f = np.array([[4 * i, 4 * i + 1, 4 * i + 2] for i in range(3)] + [[4 * i, 4 * i + 2, 4 * i + 3] for i in range(3)],
+                     dtype=np.int64)
+        return Mesh(vertices=v, faces=f, normals=n, name="trench")
+
+    def low(self, lift: float = 1e-3) -> Mesh:
+        """The middle of the floor, x in [-0.5, 0.5], a hair above it, with UV = (x + 0.5, y)."""
+        v = np.array([[-0.5, 0, lift], [0.5, 0, lift], [0.5, 1, lift], [-0.5, 1, lift]], dtype=np.float64)
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
+        return Mesh(vertices=v, faces=np.array([[0, 1, 2], [0, 2, 3]]), normals=np.tile([0.0, 0, 1], (4, 1)), uv=uv,
+                    name="trench-floor")

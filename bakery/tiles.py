@@ -41,6 +41,7 @@ class TileContext:
     supersample: int
     color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
     group: Optional[np.ndarray] = None  # (F,) group (scene) of each low triangle; None: one group
+    ao: Optional[object] = None  # the ambient-occlusion setup (pipeline.AOSetup) when AO is baked
 
     @property
     def interpolated(self) -> int:
@@ -49,7 +50,7 @@ class TileContext:
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples",
-                "cage_inward_samples")
+                "cage_inward_samples", "ao_rays")
 _TILE_STAGES = ("sample", "raycast", "encode")
 
 
@@ -160,8 +161,13 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
         height = hd  # the rays follow the low normal
     else:  # the hit's offset from P along the low's unit normal
         height = hd * encode_mod.dot3(dirs, N) / np.sqrt(encode_mod.dot3(N, N))
+    ids = None
+    if any(ch.seeded for ch in ctx.channels):  # each sample's index in the K-times sample grid
+        runs = tile.runs
+        ids = runs.row[tile.run] * (W * ctx.supersample) + runs.j0[tile.run] + tile.offset
+        ids = ids if keep is None else ids[keep]
     s = HitSamples(P=P, N=N, dirs=dirs, frame=frame, normal=hn, distance=hd, height=height, face=hf,
-                   weights=(w0, w1, w2), backface=back)
+                   weights=(w0, w1, w2), backface=back, ids=ids, parallel=parallel_rays)
     # per-texel accumulation: every texel of the band's rows has all its samples here
     base = tile.row0 * W
     size = (tile.row1 - tile.row0) * W

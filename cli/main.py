@@ -92,7 +92,7 @@ def cli(verbose: bool) -> None:
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto"):
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -105,7 +105,8 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         color_source=ColorSource(color_source), color_frequency=color_frequency, color_amplitude=color_amplitude,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
-        match=Match(match),
+        match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
+        ao_include_low=ao_include_low,
     )
 
 
@@ -114,8 +115,9 @@ def bake_options(f):
     decorators = [
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
         click.option("--maps", default="normal,height", show_default=True,
-                     help="Comma-separated maps: normal, height, bump, color, object_normal, and the diagnostics "
-                          "misses (misses.png: no hit red, back-face hits blue) and distance (distance.exr)."),
+                     help="Comma-separated maps: normal, height, bump, color, object_normal, ao (ambient occlusion), "
+                          "and the diagnostics misses (misses.png: no hit red, back-face hits blue) and distance "
+                          "(distance.exr)."),
         click.option("--front", default=None,
                      help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
                           "diagonal. Default: measured from the low-to-high deviation."),
@@ -128,6 +130,12 @@ def bake_options(f):
                      help="Bake each low part (OBJ object or group, glTF node) only against its high parts: X, X_low "
                           "or X_lo against X, X_high, X_hi, X_high*. auto: by name when both meshes have more than "
                           "one named part."),
+        click.option("--ao-rays", type=click.IntRange(1, 65536), default=64, show_default=True,
+                     help="Ambient occlusion: rays per sample (cosine-weighted, low-discrepancy, seeded per sample)."),
+        click.option("--ao-distance", default=None,
+                     help="Ambient occlusion: how far occluders count, mesh units or N% / Nd of the high's diagonal "
+                          "(default 10%)."),
+        click.option("--ao-include-low", is_flag=True, help="Ambient occlusion: the low occludes too."),
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),

@@ -1,0 +1,89 @@
+"""Ambient occlusion at the high's surface, by Embree occlusion (any-hit) queries.
+
+AO at a point with shading normal n is the cosine-weighted fraction of the hemisphere around n
+whose rays reach the occlusion distance D without hitting anything:
+
+    AO = (1 / pi) * integral over the hemisphere of V(w) (n . w) dw,   1 = open, 0 = closed,
+
+estimated with K rays drawn from the cosine-weighted hemisphere (so AO is the fraction of them
+that are free). The K directions of a sample are a Hammersley point set, mapped to the
+hemisphere and shifted (Cranley-Patterson rotation) by an offset hashed from the sample's own
+index in the map and the seed: low-discrepancy within a sample, decorrelated between samples,
+and the same bytes on every run and machine. Rays start 1e-5 of the scene's half-diagonal off
+the surface, along the hit triangle's geometric normal: a distance relative to the scene, so
+no ray hits its own triangle at any scale.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# rays per occlusion call: large batches keep Embree busy, small enough for bounded memory
+_BATCH = 1 << 20
+_OFFSET = 1e-5  # start off the surface, in units of the scene's half-diagonal
+
+
+def hammersley(k: int) -> np.ndarray:
+    """(k, 2) float64 Hammersley points in [0, 1)^2: (i / k, radical inverse of i in base 2)."""
+    i = np.arange(k, dtype=np.uint64)
+    bits = i.copy()
+    # reverse the 32 low bits
+    bits = ((bits & np.uint64(0x55555555)) << np.uint64(1)) | ((bits >> np.uint64(1)) & np.uint64(0x55555555))
+    bits = ((bits & np.uint64(0x33333333)) << np.uint64(2)) | ((bits >> np.uint64(2)) & np.uint64(0x33333333))
+    bits = ((bits & np.uint64(0x0F0F0F0F)) << np.uint64(4)) | ((bits >> np.uint64(4)) & np.uint64(0x0F0F0F0F))
+    bits = ((bits & np.uint64(0x00FF00FF)) << np.uint64(8)) | ((bits >> np.uint64(8)) & np.uint64(0x00FF00FF))
+    bits = ((bits & np.uint64(0x0000FFFF)) << np.uint64(16)) | ((bits >> np.uint64(16)) & np.uint64(0x0000FFFF))
+    return np.stack([(i.astype(np.float64) + 0.5) / k, bits.astype(np.float64) / 2.0 ** 32], axis=1)
+
+
+def hash_unit(ids: np.ndarray, seed: int, salt: int) -> np.ndarray:
+    """(n,) float64 in [0, 1): a splitmix64 hash of integer ids, the seed and a salt."""
+    with np.errstate(over="ignore"):
+        z = np.asarray(ids, dtype=np.uint64) + np.uint64((seed * 0x9E3779B97F4A7C15 + salt * 0xBF58476D1CE4E5B9)
+                                                           & 0xFFFFFFFFFFFFFFFF)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+
+
+def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (3, m) completing unit normals n (3, m) to a right-handed frame
+    (Duff et al. 2017, branchless)."""
+    x, y, z = n
+    s = np.where(z >= 0, 1.0, -1.0)
+    a = -1.0 / (s + z)
+    b = x * y * a
+    return np.stack([1.0 + s * x * x * a, s * b, -s * x]), np.stack([b, s + y * y * a, -y])
+
+
+def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
+                      rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
+    """(m,) AO in [0, 1] at surface points.
+
+    caster : rays.RayCaster of the occluders; points (3, m) mesh units; normals (3, m) unit
+    shading normals; geometric (3, m) unit geometric normals on the same side; ids (m,) int,
+    each sample's own index (seeds its directions); rays : K; distance : D, mesh units.
+    """
+    m = points.shape[1]
+    out = np.empty(m)
+    pattern = hammersley(rays)
+    local = caster.to_local(points.T) + np.float32(_OFFSET) * geometric.T.astype(np.float32)
+    tfar = np.float32(distance / caster.scale)
+    per = max(1, _BATCH // rays)
+    for lo in range(0, m, per):
+        hi = min(m, lo + per)
+        n = normals[:, lo:hi]
+        t1, t2 = orthonormal_basis(n)
+        shift = np.stack([hash_unit(ids[lo:hi], seed, 1), hash_unit(ids[lo:hi], seed, 2)], axis=1)
+        u = (pattern[None, :, :] + shift[:, None, :]) % 1.0  # (k, K, 2)
+        r = np.sqrt(u[..., 0])
+        phi = 2.0 * np.pi * u[..., 1]
+        lx, ly, lz = r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u[..., 0]))
+        d = np.empty((hi - lo, rays, 3), np.float32)
+        for c in range(3):  # world direction = lx t1 + ly t2 + lz n, component by component
+            d[..., c] = lx * t1[c][:, None] + ly * t2[c][:, None] + lz * n[c][:, None]
+        o = np.repeat(local[lo:hi], rays, axis=0)
+        blocked = caster.occluded_local(o, d.reshape(-1, 3), np.full(len(o), tfar, np.float32), parallel=parallel)
+        out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
+    return out

@@ -1,0 +1,87 @@
+"""Ambient occlusion baked by ray casting, against the closed-form answer of a trench: a floor
+between two long walls of height h has, at distance y from one wall of a trench of width 1, the
+cosine-weighted open fraction ((1 - y) / sqrt((1 - y)^2 + h^2) + y / sqrt(y^2 + h^2)) / 2."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from bakery.config import BakeOptions, MapKind
+from bakery.conventions import texel_centers_uv
+from bakery.imageio import read_image
+from bakery.mesh import save_obj, save_ply
+from bakery.pipeline import bake_meshes
+from bakery.scenes import Trench
+from cli.main import cli
+
+RES = 64
+
+
+def _ao(trench, rays, res=RES, **kw):
+    opts = BakeOptions(width=res, height=res, maps=frozenset({MapKind.AO}), front=(0.01, False), rear=(0.01, False),
+                       ao_rays=rays, ao_distance=(1000.0, False), **kw)
+    return bake_meshes(trench.high(), trench.low(), opts)
+
+
+@pytest.mark.parametrize("h", [0.6, 1.5])
+def test_ao_matches_the_trench_closed_form_and_converges(h):
+    trench = Trench(h)
+    _, v = texel_centers_uv(RES, RES)
+    truth = trench.ao(v)[:, None]
+    rms = {}
+    for rays in (16, 64, 256):
+        r = _ao(trench, rays)
+        err = r.images["ao"] - truth
+        assert abs(err.mean()) < 0.005, (rays, err.mean())  # no bias
+        rms[rays] = float(np.sqrt((err ** 2).mean()))
+        assert "tangents" not in r.report["timings"]  # an AO-only bake needs no tangent frames
+        assert r.report["counts"]["ao_rays"] == rays * RES * RES
+    assert rms[16] <= 0.078 and rms[64] <= 0.024, rms  # Blender's at the same counts
+    assert rms[256] < rms[64] < rms[16]
+
+
+def test_ao_is_deterministic_and_the_same_at_any_scale():
+    trench = Trench(1.0)
+    a, b = _ao(trench, 32), _ao(trench, 32)
+    assert np.array_equal(a.images["ao"], b.images["ao"])
+    for scale in (1e-4, 1e4):
+        moved = Trench(1.0)
+        big = bake_meshes(dataclasses.replace(moved.high(), vertices=moved.high().vertices * scale),
+                          dataclasses.replace(moved.low(), vertices=moved.low().vertices * scale),
+                          BakeOptions(width=RES, height=RES, maps=frozenset({MapKind.AO}), front=(0.01 * scale, False),
+                                      rear=(0.01 * scale, False), ao_rays=32, ao_distance=(1000.0 * scale, False)))
+        assert np.abs(big.images["ao"] - a.images["ao"]).mean() < 0.002
+    other_seed = _ao(trench, 32, seed=1)
+    assert not np.array_equal(other_seed.images["ao"], a.images["ao"])
+
+
+def test_the_low_occludes_when_asked():
+    trench = Trench(1.0)
+    lid = dataclasses.replace(trench.low(), vertices=trench.low().vertices + [0.0, 0.0, 0.2])
+    opts = dict(width=32, height=32, maps=frozenset({MapKind.AO}), front=(0.01, False), rear=(0.3, False),
+                ao_distance=(1000.0, False))
+    open_ = bake_meshes(trench.high(), lid, BakeOptions(**opts))
+    shut = bake_meshes(trench.high(), lid, BakeOptions(**opts, ao_include_low=True))
+    assert shut.images["ao"].mean() < open_.images["ao"].mean() - 0.3
+
+
+def test_ao_files_supersampling_and_mips(tmp_path):
+    trench = Trench(1.0)
+    save_ply(tmp_path / "high.ply", trench.high())
+    save_obj(tmp_path / "low.obj", trench.low())
+    base = ["bake", tmp_path / "high.ply", "--low", tmp_path / "low.obj", "--res", 32, "--front", 0.01, "--rear", 0.01,
+            "--maps", "ao", "--ao-rays", 16, "--ao-distance", 1000, "-q"]
+    r = CliRunner().invoke(cli, [str(a) for a in base + ["-o", tmp_path / "png", "--supersample", 2, "--mips"]],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    img, attrs = read_image(tmp_path / "png" / "ao.png")
+    assert img.shape == (32, 32, 1) and attrs["bakery:kind"] == "ambient occlusion"
+    assert (tmp_path / "png" / "ao_mip1.png").exists()
+    _, v = texel_centers_uv(32, 32)
+    assert np.abs(img[..., 0] - Trench(1.0).ao(v)[:, None]).mean() < 0.03
+    r = CliRunner().invoke(cli, [str(a) for a in base + ["-o", tmp_path / "exr", "--format", "exr"]],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "exr" / "ao.exr").exists()
