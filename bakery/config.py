@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import enum
 
+import numpy as np
+
 from .conventions import Convention, parse_distance
 from .errors import OptionError
 from .imageio import Format
@@ -21,6 +23,8 @@ class MapKind(enum.Enum):
     MISSES = "misses"  # diagnostics: texels without a hit red, back-face hits blue, charts grey
     DISTANCE = "distance"  # diagnostics: signed distance of each sample's hit along its ray, float EXR
     AO = "ao"  # ambient occlusion at the hit: the cosine-weighted open fraction of the hemisphere
+    LIGHT = "light"  # irradiance at the hit from the bake's lights, with shadows, float EXR
+    THICKNESS = "thickness"  # mean distance rays travel inside the high, / ao_distance: 0 thin, 1 thick
 
 
 class ColorSource(enum.Enum):
@@ -72,6 +76,17 @@ def parse_maps(text: str) -> frozenset[MapKind]:
         except ValueError:
             raise OptionError(f"unknown map {name!r}; choose from " + ", ".join(k.value for k in MapKind)) from None
     return frozenset(out)
+
+
+def parse_light(text: str) -> tuple:
+    """'X,Y,Z' or 'X,Y,Z,INTENSITY' -> (x, y, z, intensity), intensity 1 by default."""
+    try:
+        vals = [float(v) for v in str(text).split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (3, 4):
+        raise OptionError(f"a light is X,Y,Z[,INTENSITY], got {text!r}")
+    return tuple(vals) if len(vals) == 4 else tuple(vals) + (1.0,)
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -126,6 +141,9 @@ class BakeOptions:
     ao_distance : how far occluders count, as front and rear; None (the default): 10% of the
         high's bounding-box diagonal.
     ao_include_low : the low occludes too (else only the high; with matched parts, all of it).
+    lights : point lights of the light map, ((x, y, z, intensity), ...), mesh units.
+    light_dirs : directional lights of the light map, ((x, y, z, intensity), ...), (x, y, z)
+        the direction towards the light.
     """
 
     width: int = 1024
@@ -155,6 +173,8 @@ class BakeOptions:
     ao_rays: int = 64
     ao_distance: tuple | None = None
     ao_include_low: bool = False
+    lights: tuple = ()
+    light_dirs: tuple = ()
 
     def __post_init__(self):
         if self.color_source is None:
@@ -167,6 +187,13 @@ class BakeOptions:
             raise OptionError(f"--supersample must be 1..16, got {self.supersample}")
         if not 0 <= self.padding <= 4096:
             raise OptionError(f"--padding must be 0..4096 texels, got {self.padding}")
+        if MapKind.LIGHT in self.maps and not (self.lights or self.light_dirs):
+            raise OptionError("--maps light needs lights: --light X,Y,Z[,I] or --light-dir X,Y,Z[,I]")
+        for spec in tuple(self.lights) + tuple(self.light_dirs):
+            if len(spec) != 4 or not all(np.isfinite(spec)) or spec[3] < 0:
+                raise OptionError(f"a light is X,Y,Z,INTENSITY with a finite position and intensity >= 0, got {spec}")
+        if any(not any(d[:3]) for d in self.light_dirs):
+            raise OptionError("--light-dir needs a direction other than 0,0,0")
         if not 1 <= self.ao_rays <= 65536:
             raise OptionError(f"--ao-rays must be 1..65536, got {self.ao_rays}")
         for name in ("front", "rear", "ao_distance"):
@@ -199,7 +226,9 @@ class BakeOptions:
             {"mips": True, "mip_mode": self.mip_mode, "mip_container": self.mip_container,
              "normal_variance": self.normal_variance} if self.mips else {}) | (
             {"ao_rays": self.ao_rays, "ao_distance": dist(self.ao_distance) if self.ao_distance else "10%",
-             "ao_include_low": self.ao_include_low} if MapKind.AO in self.maps else {})
+             "ao_include_low": self.ao_include_low} if {MapKind.AO, MapKind.THICKNESS} & self.maps else {}) | (
+            {"lights": [list(p) for p in self.lights], "light_dirs": [list(d) for d in self.light_dirs]}
+            if MapKind.LIGHT in self.maps else {})
 
 
 class Order(enum.Enum):

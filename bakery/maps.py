@@ -68,6 +68,10 @@ CHANNELS = {c.name: c for c in (
     Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_misses, padded=False, every_sample=True),
     # the cosine-weighted open fraction of the hemisphere at the hit, 1 = open
     Channel("ao", 1, Average.MEAN, (1.0,), samplers.sample_ao, occlusion=True, seeded=True),
+    # irradiance from the bake's lights, shadowed, in the units of their intensity
+    Channel("light", 1, Average.MEAN, (0.0,), samplers.sample_light, occlusion=True),
+    # mean distance rays travel inside the high, / ao_distance: 0 thin, 1 thick
+    Channel("thickness", 1, Average.MEAN, (0.0,), samplers.sample_thickness, occlusion=True, seeded=True),
 )}
 
 
@@ -191,6 +195,15 @@ MAPS = {s.kind: s for s in (
             bits=_normal_bits, linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.HEIGHT, prepare=_same,
             finish=_plain, metadata=lambda r, o: {"bakery:kind": "ambient occlusion", "bakery:rays": o.ao_rays,
                                                   "bakery:distance": r["settings"]["ao_distance_units"]}),
+    MapSpec(MapKind.LIGHT, channel="light", stem="light", suffix=_fixed(".exr"), bits=_fixed("float"), linear=True,
+            dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            metadata=lambda r, o: {"bakery:kind": "light map", "bakery:units": "irradiance, in the lights' intensity "
+                                                                               "per mesh unit squared"}),
+    MapSpec(MapKind.THICKNESS, channel="thickness", stem="thickness",
+            suffix=lambda o: ".exr" if o.format is Format.EXR else ".png", bits=_normal_bits, linear=True,
+            dither=lambda o: o.format is Format.PNG8, mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            metadata=lambda r, o: {"bakery:kind": "thickness", "bakery:rays": o.ao_rays,
+                                   "bakery:distance": r["settings"]["ao_distance_units"]}),
     MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
             dither=_fixed(False), mip=None, prepare=lambda img, r, o: miss_colors(img), finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, "

@@ -1,4 +1,5 @@
-"""Ambient occlusion at the high's surface, by Embree occlusion (any-hit) queries.
+"""Light at the high's surface, by ray casting: ambient occlusion and lit light maps with Embree
+occlusion (any-hit) queries, thickness with closest-hit queries into the mesh.
 
 AO at a point with shading normal n is the cosine-weighted fraction of the hemisphere around n
 whose rays reach the occlusion distance D without hitting anything:
@@ -12,6 +13,11 @@ index in the map and the seed: low-discrepancy within a sample, decorrelated bet
 and the same bytes on every run and machine. Rays start 1e-5 of the scene's half-diagonal off
 the surface, along the hit triangle's geometric normal: a distance relative to the scene, so
 no ray hits its own triangle at any scale.
+
+A light map holds the irradiance E = sum over lights of I max(0, n . l) / s^2 V (point lights at
+distance s; directional lights without the 1 / s^2), V the light's visibility from the point (a
+shadow ray). Thickness is the mean distance K rays travel inside the mesh from the point (a
+cosine lobe around -n), each at most D, divided by D: 0 thin, 1 thick (as Substance defines it).
 """
 
 from __future__ import annotations
@@ -57,6 +63,21 @@ def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([1.0 + s * x * x * a, s * b, -s * x]), np.stack([b, s + y * y * a, -y])
 
 
+def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.ndarray) -> np.ndarray:
+    """(m, K, 3) float32 cosine-weighted directions around unit normals (3, m): the pattern's K
+    points shifted by a hash of each sample's id."""
+    t1, t2 = orthonormal_basis(normals)
+    shift = np.stack([hash_unit(ids, seed, 1), hash_unit(ids, seed, 2)], axis=1)
+    u = (pattern[None, :, :] + shift[:, None, :]) % 1.0  # (m, K, 2)
+    r = np.sqrt(u[..., 0])
+    phi = 2.0 * np.pi * u[..., 1]
+    lx, ly, lz = r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u[..., 0]))
+    d = np.empty(u.shape[:2] + (3,), np.float32)
+    for c in range(3):  # world direction = lx t1 + ly t2 + lz n, component by component
+        d[..., c] = lx * t1[c][:, None] + ly * t2[c][:, None] + lz * normals[c][:, None]
+    return d
+
+
 def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
                       rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
     """(m,) AO in [0, 1] at surface points.
@@ -73,17 +94,58 @@ def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric
     per = max(1, _BATCH // rays)
     for lo in range(0, m, per):
         hi = min(m, lo + per)
-        n = normals[:, lo:hi]
-        t1, t2 = orthonormal_basis(n)
-        shift = np.stack([hash_unit(ids[lo:hi], seed, 1), hash_unit(ids[lo:hi], seed, 2)], axis=1)
-        u = (pattern[None, :, :] + shift[:, None, :]) % 1.0  # (k, K, 2)
-        r = np.sqrt(u[..., 0])
-        phi = 2.0 * np.pi * u[..., 1]
-        lx, ly, lz = r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u[..., 0]))
-        d = np.empty((hi - lo, rays, 3), np.float32)
-        for c in range(3):  # world direction = lx t1 + ly t2 + lz n, component by component
-            d[..., c] = lx * t1[c][:, None] + ly * t2[c][:, None] + lz * n[c][:, None]
+        d = _hemisphere(normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
         o = np.repeat(local[lo:hi], rays, axis=0)
-        blocked = caster.occluded_local(o, d.reshape(-1, 3), np.full(len(o), tfar, np.float32), parallel=parallel)
+        blocked = caster.occluded_local(o, d, np.full(len(o), tfar, np.float32), parallel=parallel)
         out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
     return out
+
+
+def thickness(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
+              rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
+    """(m,) thickness in [0, 1] at surface points (arguments as :func:`ambient_occlusion`): the
+    mean of min(t, D) / D over K rays into the mesh around -n, t the distance to the first
+    surface they meet (D where they meet none)."""
+    m = points.shape[1]
+    out = np.empty(m)
+    pattern = hammersley(rays)
+    local = caster.to_local(points.T) - np.float32(_OFFSET) * geometric.T.astype(np.float32)
+    reach = np.float32(distance / caster.scale)
+    per = max(1, _BATCH // rays)
+    for lo in range(0, m, per):
+        hi = min(m, lo + per)
+        d = _hemisphere(-normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
+        o = np.repeat(local[lo:hi], rays, axis=0)
+        prim, t = caster.raw(o, d, np.full(len(o), reach, np.float32), parallel=parallel)[:2]
+        travelled = np.where(prim >= 0, np.minimum(t, reach), reach) / reach
+        out[lo:hi] = travelled.reshape(hi - lo, rays).mean(axis=1)
+    return out
+
+
+def light_map(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, lights, *,
+              parallel: bool = True) -> np.ndarray:
+    """(m,) irradiance at surface points (points, normals, geometric as :func:`ambient_occlusion`).
+
+    lights : iterable of (kind, (x, y, z), intensity), kind "point" (a position, mesh units) or
+    "directional" (the direction towards the light). Each lit point casts a shadow ray to each
+    light, against the occluders."""
+    m = points.shape[1]
+    E = np.zeros(m)
+    local = caster.to_local(points.T) + np.float32(_OFFSET) * geometric.T.astype(np.float32)
+    for kind, where, intensity in lights:
+        where = np.asarray(where, dtype=np.float64)
+        if kind == "point":
+            to = where[:, None] - points
+            s2 = np.maximum(np.einsum("ij,ij->j", to, to), 1e-300)
+            s = np.sqrt(s2)
+            ldir, falloff, reach = to / s, intensity / s2, s / caster.scale
+        else:
+            ldir = np.repeat((where / np.linalg.norm(where))[:, None], m, axis=1)
+            falloff, reach = np.full(m, float(intensity)), np.full(m, 4.0)  # across the whole scene
+        ndl = np.maximum(np.einsum("ij,ij->j", normals, ldir), 0.0)
+        lit = np.flatnonzero(ndl > 0)
+        if lit.size:
+            blocked = caster.occluded_local(np.ascontiguousarray(local[lit]), ldir[:, lit].T.astype(np.float32),
+                                            (reach[lit] * (1.0 - 1e-6)).astype(np.float32), parallel=parallel)
+            E[lit] += np.where(blocked, 0.0, falloff[lit] * ndl[lit])
+    return E

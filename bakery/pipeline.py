@@ -167,13 +167,13 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                                                    cage is not None)
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
-    ao = None
+    light = None
     if any(c.occlusion for c in channels):
         progress("bvh", 0, 1)
         with timer.stage("raycast"):
-            ao = _ao_setup(high, low, options, scenes, matching, diag)
+            light = _light_setup(high, low, options, scenes, diag)
         progress("bvh", 1, 1)
-        counts["ao_rays"] = 0
+        counts["ao_rays"] = counts["shadow_rays"] = 0
     with timer.stage("sample"):
         # per-corner attributes gathered once: low P | N (| the ray source's X) (| T | sign)
         low_parts = [low.vertices[low.faces], low.normals[low.faces]]
@@ -183,7 +183,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             low_parts += [tangent, sign[:, :, None]]
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
     level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
-                      front=front, rear=rear, channels=channels, color_fn=color_fn, ao=ao, options=options, timer=timer)
+                      front=front, rear=rear, channels=channels, color_fn=color_fn, light=light, options=options,
+                      timer=timer)
     try:
         images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
         rebaked = None
@@ -201,8 +202,8 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                     rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
         scenes.close()
-        if ao is not None and ao.own:
-            ao.caster.close()
+        if light is not None:
+            light.close()
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
@@ -237,7 +238,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         "settings": options.to_dict() | {"front_units": "cage" if cage is not None else _per_part(front, matching),
                                          "rear_units": _per_part(rear, matching), "high_diagonal": diag,
                                          "cage": None if cage is None else cage.name}
-        | ({"ao_distance_units": ao.distance} if ao is not None else {}),
+        | ({"ao_distance_units": light.distance} if light is not None else {}),
         "parts": matching.report(),
         "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
                  "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},
@@ -312,31 +313,47 @@ def _auto_distance(deviation: dict, diag: float) -> float:
 
 
 @dataclasses.dataclass(frozen=True)
-class AOSetup:
-    """What the ambient-occlusion sampler casts against: caster (rays.RayCaster of the
-    occluders), rays per sample, distance (mesh units), seed; own: built for AO alone."""
+class LightSetup:
+    """What the AO, light and thickness samplers cast against: occluders (rays.RayCaster of the
+    whole high, and the low with ao_include_low), high (of the whole high: thickness), rays per
+    sample, distance (mesh units), seed, lights ((kind, (x, y, z), intensity), ...); owned:
+    the casters built for these maps alone (closed after the bake)."""
 
-    caster: object
+    occluders: object
+    high: object
     rays: int
     distance: float
     seed: int
-    own: bool
+    lights: tuple
+    owned: tuple
+
+    def close(self) -> None:
+        for caster in self.owned:
+            caster.close()
 
 
-def _ao_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, matching, diag: float) -> AOSetup:
-    """The occluders of AO: the whole high (every part, as Substance's 'Always'), and the low too
-    with ao_include_low; the bake's own scene when that is what it already is."""
+def _light_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, diag: float) -> LightSetup:
+    """The occluders of the light maps: the whole high (every part, as Substance's 'Always'), and
+    the low too with ao_include_low; the bake's own scene when that is what it already is."""
     distance = resolve_distance(options.ao_distance, diag) if options.ao_distance is not None else 0.1 * diag
-    if not options.ao_include_low and len(scenes.scenes) == 1 and scenes.face_maps[0] is None:
-        return AOSetup(scenes.scenes[0], options.ao_rays, distance, options.seed, own=False)
-    v, f = high.vertices, high.faces
+    owned = []
+    if len(scenes.scenes) == 1 and scenes.face_maps[0] is None:
+        whole = scenes.scenes[0]
+    else:
+        whole = RayCaster(high.vertices, high.faces, threads=options.threads)
+        owned.append(whole)
+    occluders = whole
     if options.ao_include_low:
-        v, f = np.concatenate([v, low.vertices]), np.concatenate([f, low.faces + len(high.vertices)])
-    return AOSetup(RayCaster(v, f, threads=options.threads), options.ao_rays, distance, options.seed, own=True)
+        v = np.concatenate([high.vertices, low.vertices])
+        occluders = RayCaster(v, np.concatenate([high.faces, low.faces + len(high.vertices)]), threads=options.threads)
+        owned.append(occluders)
+    lights = tuple(("point", tuple(p[:3]), float(p[3])) for p in options.lights) + tuple(
+        ("directional", tuple(d[:3]), float(d[3])) for d in options.light_dirs)
+    return LightSetup(occluders, whole, options.ao_rays, distance, options.seed, lights, tuple(owned))
 
 
 def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, group, front, rear, channels, color_fn,
-                ao, options, timer, progress):
+                light, options, timer, progress):
     """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
     flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
@@ -344,7 +361,7 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, grou
     with timer.stage("sample"):
         raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
     ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, scenes, source,
-                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, ao)
+                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, light)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
     return images, coverage.reshape(H, W), hit_mask.reshape(H, W)

@@ -87,15 +87,43 @@ def sample_misses(e: EverySample, ctx, counts: dict) -> np.ndarray:
     return np.stack([np.ones(len(e.missed)), e.missed, e.backface])
 
 
-def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
-    """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle."""
+def _at_hits(s: HitSamples, ctx):
+    """Hit points (3, m) and their triangles' geometric normals (3, m), on the shading normal's side."""
     from .mesh import face_normals
-    from .occlusion import ambient_occlusion
 
-    ao = ctx.ao
     points = s.P + s.distance * s.dirs
     geometric = face_normals(ctx.high_vertices, ctx.high_faces[s.face])[0].T
-    geometric *= np.where(encode_mod.dot3(geometric, s.normal) < 0, -1.0, 1.0)  # on the shading normal's side
-    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * ao.rays
-    return ambient_occlusion(ao.caster, points, s.normal, geometric, s.ids, rays=ao.rays, distance=ao.distance,
-                             seed=ao.seed, parallel=s.parallel)[None, :]
+    geometric *= np.where(encode_mod.dot3(geometric, s.normal) < 0, -1.0, 1.0)
+    return points, geometric
+
+
+def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle."""
+    from .occlusion import ambient_occlusion
+
+    lm = ctx.light
+    points, geometric = _at_hits(s, ctx)
+    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * lm.rays
+    return ambient_occlusion(lm.occluders, points, s.normal, geometric, s.ids, rays=lm.rays, distance=lm.distance,
+                             seed=lm.seed, parallel=s.parallel)[None, :]
+
+
+def sample_thickness(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """Thickness at the hits: how far rays travel inside the high (occlusion.py)."""
+    from .occlusion import thickness
+
+    lm = ctx.light
+    points, geometric = _at_hits(s, ctx)
+    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * lm.rays
+    return thickness(lm.high, points, s.normal, geometric, s.ids, rays=lm.rays, distance=lm.distance, seed=lm.seed,
+                     parallel=s.parallel)[None, :]
+
+
+def sample_light(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """Irradiance at the hits from the bake's lights, with shadow rays (occlusion.py)."""
+    from .occlusion import light_map
+
+    lm = ctx.light
+    points, geometric = _at_hits(s, ctx)
+    counts["shadow_rays"] = counts.get("shadow_rays", 0) + s.normal.shape[1] * len(lm.lights)
+    return light_map(lm.occluders, points, s.normal, geometric, lm.lights, parallel=s.parallel)[None, :]

@@ -426,3 +426,45 @@ class Trench:
         uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
         return Mesh(vertices=v, faces=np.array([[0, 1, 2], [0, 2, 3]]), normals=np.tile([0.0, 0, 1], (4, 1)), uv=uv,
                     name="trench-floor")
+
+
+def shadow_wall(wall_x: float = 0.3, wall_h: float = 0.3) -> tuple[Mesh, Mesh]:
+    """A light-map scene: (high, low). The high is the unit floor (z = 0, 0 <= x, y <= 1) and a
+    thin wall standing on it at x = wall_x, wall_h high, running past the floor in y; the low is
+    the floor a hair above it with UV = xy. A light at (0, y, zl) shadows the floor from the wall
+    to x = wall_x zl / (zl - wall_h)."""
+    floor = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    wall = [[wall_x, -1, 0], [wall_x, -1, wall_h], [wall_x, 2, wall_h], [wall_x, 2, 0]]
+    v = np.array(floor + wall, dtype=np.float64)
+    n = np.array([[0, 0, 1]] * 4 + [[-1, 0, 0]] * 4, dtype=np.float64)
+    f = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]], dtype=np.int64)
+    high = Mesh(vertices=v, faces=f, normals=n, name="shadow-wall")
+    lv = np.array(floor, dtype=np.float64) + [0.0, 0.0, 1e-3]
+    low = Mesh(vertices=lv, faces=np.array([[0, 1, 2], [0, 2, 3]]), normals=np.tile([0.0, 0, 1], (4, 1)),
+               uv=lv[:, :2].copy(), name="floor")
+    return high, low
+
+
+class Slab:
+    """A closed box of thickness t in z (the unit square in x, y): from the middle of its top face,
+    rays into it around -z travel t / cos(theta) to the bottom (or out through a side)."""
+
+    def __init__(self, t: float = 0.2):
+        self.t = float(t)
+
+    def high(self) -> Mesh:
+        return hard_box((0.0, 0.0, -self.t), (1.0, 1.0, 0.0))
+
+    def low(self) -> Mesh:
+        v = np.array([[0.25, 0.25, 1e-3], [0.75, 0.25, 1e-3], [0.75, 0.75, 1e-3], [0.25, 0.75, 1e-3]])
+        return Mesh(vertices=v, faces=np.array([[0, 1, 2], [0, 2, 3]]), normals=np.tile([0.0, 0, 1], (4, 1)),
+                    uv=(v[:, :2] - 0.25) * 2, name="slab-top")
+
+
+def hard_box(lo, hi) -> Mesh:
+    """An axis-aligned box from corner lo to corner hi with hard edges (each face its own
+    vertices and outward normal), 12 triangles."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    cube = hard_cube()
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    return Mesh(vertices=centre + cube.vertices * half, faces=cube.faces, normals=cube.normals, name="box")

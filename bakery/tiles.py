@@ -41,7 +41,7 @@ class TileContext:
     supersample: int
     color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
     group: Optional[np.ndarray] = None  # (F,) group (scene) of each low triangle; None: one group
-    ao: Optional[object] = None  # the ambient-occlusion setup (pipeline.AOSetup) when AO is baked
+    light: Optional[object] = None  # the occluders and lights of AO, light and thickness maps (pipeline.LightSetup)
 
     @property
     def interpolated(self) -> int:
@@ -50,7 +50,7 @@ class TileContext:
 
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples",
-                "cage_inward_samples", "ao_rays")
+                "cage_inward_samples", "ao_rays", "shadow_rays")
 _TILE_STAGES = ("sample", "raycast", "encode")
 
 

@@ -92,8 +92,8 @@ def cli(verbose: bool) -> None:
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False):
-    from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_maps, parse_resolution
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=()):
+    from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
 
@@ -106,7 +106,8 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         color_phase=color_phase, seed=seed, mips=mips, mip_mode=mip_mode, mip_container=mip_container,
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
         match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
-        ao_include_low=ao_include_low,
+        ao_include_low=ao_include_low, lights=tuple(parse_light(t) for t in lights),
+        light_dirs=tuple(parse_light(t) for t in light_dirs),
     )
 
 
@@ -116,8 +117,8 @@ def bake_options(f):
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
         click.option("--maps", default="normal,height", show_default=True,
                      help="Comma-separated maps: normal, height, bump, color, object_normal, ao (ambient occlusion), "
-                          "and the diagnostics misses (misses.png: no hit red, back-face hits blue) and distance "
-                          "(distance.exr)."),
+                          "light (light.exr, with --light/--light-dir), thickness, and the diagnostics misses "
+                          "(misses.png: no hit red, back-face hits blue) and distance (distance.exr)."),
         click.option("--front", default=None,
                      help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
                           "diagonal. Default: measured from the low-to-high deviation."),
@@ -135,7 +136,11 @@ def bake_options(f):
         click.option("--ao-distance", default=None,
                      help="Ambient occlusion: how far occluders count, mesh units or N% / Nd of the high's diagonal "
                           "(default 10%)."),
-        click.option("--ao-include-low", is_flag=True, help="Ambient occlusion: the low occludes too."),
+        click.option("--ao-include-low", is_flag=True, help="Ambient occlusion and light map: the low occludes too."),
+        click.option("--light", "lights", multiple=True,
+                     help="Light map: a point light X,Y,Z[,INTENSITY] (mesh units; repeatable)."),
+        click.option("--light-dir", "light_dirs", multiple=True,
+                     help="Light map: a directional light X,Y,Z[,INTENSITY], towards the light (repeatable)."),
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),

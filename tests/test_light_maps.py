@@ -85,3 +85,58 @@ def test_ao_files_supersampling_and_mips(tmp_path):
                            catch_exceptions=False)
     assert r.exit_code == 0, r.output
     assert (tmp_path / "exr" / "ao.exr").exists()
+
+
+def test_light_map_is_the_analytic_irradiance_and_zero_in_the_shadow():
+    from bakery.scenes import shadow_wall
+
+    high, low = shadow_wall(0.3, 0.3)
+    light, intensity = np.array([0.0, 0.5, 0.6]), 2.0
+    r = bake_meshes(high, low, BakeOptions(width=RES, height=RES, maps=frozenset({MapKind.LIGHT}), front=(0.01, False),
+                                           rear=(0.01, False), lights=((*light, intensity),)))
+    E = r.images["light"]
+    u, v = texel_centers_uv(RES, RES)
+    U, V = np.meshgrid(u, v)
+    to = light - np.stack([U, V, np.zeros_like(U)], axis=-1)
+    s2 = (to ** 2).sum(axis=-1)
+    truth = intensity * (to[..., 2] / np.sqrt(s2)) / s2  # I cos(theta) / s^2
+    end = 0.3 * 0.6 / (0.6 - 0.3)  # where the wall's shadow ends
+    near_edge = (np.abs(U - 0.3) < 2 / RES) | (np.abs(U - end) < 2 / RES)
+    shadow = (U > 0.3) & (U < end) & ~near_edge
+    lit = ~((U > 0.3) & (U < end)) & ~near_edge
+    assert np.all(np.abs(E[lit] - truth[lit]) <= 0.005 * truth[lit])
+    assert np.all(E[shadow] == 0)
+    # a directional light straight down: E = I everywhere but right behind the wall... which it does not shadow
+    d = bake_meshes(high, low, BakeOptions(width=16, height=16, maps=frozenset({MapKind.LIGHT}), front=(0.01, False),
+                                           rear=(0.01, False), light_dirs=((0.0, 0.0, 1.0, 3.0),)))
+    assert np.allclose(d.images["light"], 3.0)
+
+
+def test_light_map_needs_a_light():
+    from bakery.errors import OptionError
+
+    with pytest.raises(OptionError, match="needs lights"):
+        BakeOptions(maps=frozenset({MapKind.LIGHT}))
+
+
+def test_thickness_is_the_mean_distance_inside_divided_by_the_distance():
+    from bakery.scenes import Slab
+
+    slab = Slab(0.2)
+    r = bake_meshes(slab.high(), slab.low(), BakeOptions(width=8, height=8, maps=frozenset({MapKind.THICKNESS}),
+                                                       front=(0.01, False), rear=(0.01, False), ao_rays=1024,
+                                                       ao_distance=(1.0, False)))
+    th = r.images["thickness"]
+    # the truth: cosine-weighted rays from the top face into the box, each until it leaves the box
+    _, v = texel_centers_uv(8, 8)
+    rng = np.random.default_rng(0)
+    u1, u2 = rng.random(200_000), rng.random(200_000)
+    rad, phi = np.sqrt(u1), 2 * np.pi * u2
+    d = np.stack([rad * np.cos(phi), rad * np.sin(phi), -np.sqrt(1 - u1)], axis=1)
+    for i in (1, 4, 6):
+        for j in (1, 3, 6):
+            p = np.array([0.25 + 0.5 * (j + 0.5) / 8, 0.25 + 0.5 * (1 - (i + 0.5) / 8), 0.0])
+            with np.errstate(divide="ignore"):
+                t_exit = np.min(np.where(d > 0, (np.array([1.0, 1.0, 0.0]) - p) / d,
+                                         np.where(d < 0, (np.array([0.0, 0.0, -0.2]) - p) / d, np.inf)), axis=1)
+            assert abs(th[i, j] - np.minimum(t_exit, 1.0).mean()) < 0.01, (i, j, th[i, j])
