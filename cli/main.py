@@ -339,6 +339,9 @@ def _triple(text):
 @click.option("--bump-scale", type=float, default=1.0, show_default=True,
               help="Multiplies the bump heights (on top of bakery's scale metadata).")
 @click.option("--color", "color_map", type=click.Path(dir_okay=False), help="Colour map (sRGB).")
+@click.option("--ao", "ao_map", type=click.Path(dir_okay=False), help="Ambient-occlusion map: scales the ambient term.")
+@click.option("--light-map", "light_map", type=click.Path(dir_okay=False),
+              help="Light map (bakery's light.exr): replaces the lights' diffuse term.")
 @click.option("--high", type=click.Path(dir_okay=False), help="The high mesh, for --compare.")
 @click.option("--size", default="1024x768", show_default=True, help="Image size WxH.")
 @click.option("--supersample", type=click.IntRange(1, 8), default=1, show_default=True, help="Antialiasing: K x K samples per pixel.")
@@ -361,7 +364,8 @@ def _triple(text):
 @click.option("--convention", type=click.Choice(["gl", "dx"]), default="gl", show_default=True, help="Normal map green.")
 @click.option("--overwrite", is_flag=True, help="Replace existing outputs.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary.")
-def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, high, size, supersample, filt, eye, target, up, fov,
+def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, light_map, high, size, supersample, filt,
+            eye, target, up, fov,
             view, turntable, lights, aov, compare, env, reflect, cull, unlit, convention, overwrite, quiet):
     """Render MESH with its maps with bakery's own software rasterizer."""
     from bakery.config import parse_resolution
@@ -413,7 +417,8 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, high, size, 
         opts = RenderOptions(width=w, height=h, supersample=supersample, filter=filt, cull_backfaces=cull, lit=not unlit,
                              env=env_faces, lights=tuple(light_list) or None,
                              material=Material(reflect=reflect if env else 0.0))
-        maps = load_maps(normal_map, bump_map, color_map, convention=Convention(convention), bump_scale=bump_scale)
+        maps = load_maps(normal_map, bump_map, color_map, convention=Convention(convention), bump_scale=bump_scale,
+                         ao=ao_map, light=light_map)
         cam = dict(eye=_triple(eye), target=_triple(target), up=_triple(up), fov=fov, view=view_t)
         return preview_files(mesh, out, maps=maps, high_path=high, options=opts, camera_args=cam, aov=aov,
                              compare=compare, turntable=turntable, overwrite=overwrite)

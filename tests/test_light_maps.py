@@ -140,3 +140,38 @@ def test_thickness_is_the_mean_distance_inside_divided_by_the_distance():
                 t_exit = np.min(np.where(d > 0, (np.array([1.0, 1.0, 0.0]) - p) / d,
                                          np.where(d < 0, (np.array([0.0, 0.0, -0.2]) - p) / d, np.inf)), axis=1)
             assert abs(th[i, j] - np.minimum(t_exit, 1.0).mean()) < 0.01, (i, j, th[i, j])
+
+
+def test_preview_shades_with_the_baked_ao_and_light_map(tmp_path):
+    from bakery.mips import srgb_to_linear
+    from bakery.preview.camera import Camera
+    from bakery.preview.render import Maps, RenderOptions, render
+    from bakery.preview.shade import Material
+
+    low = Trench(1.0).low()
+    cam = Camera(eye=(0.0, 0.5, 3.0), target=(0.0, 0.5, 0.0), up=(0.0, 1.0, 0.0), fov=30)
+    flat = Material(ambient=0.2, diffuse=0.8, specular=0.0)
+    opts = RenderOptions(width=32, height=32, material=flat)
+    ones = np.ones((16, 16))
+    lit = render(low, cam, Maps(ao=ones), opts)
+    dark = render(low, cam, Maps(ao=ones * 0.0), opts)
+    inside = lit.mask
+    assert (dark.image[inside] < lit.image[inside]).all()  # the ambient term is gone
+    # a light map replaces the lights' diffuse term: linear colour = albedo (ambient + diffuse E)
+    E = 0.5
+    baked = render(low, cam, Maps(light=ones * E, ao=ones * 0.0), opts)
+    albedo = srgb_to_linear(np.array(flat.albedo))
+    assert np.allclose(srgb_to_linear(baked.image[inside]), albedo * flat.diffuse * E, atol=2e-3)
+    # from the command line
+    trench = Trench(1.0)
+    save_obj(tmp_path / "low.obj", trench.low())
+    save_ply(tmp_path / "high.ply", trench.high())
+    r = CliRunner().invoke(cli, ["bake", str(tmp_path / "high.ply"), "--low", str(tmp_path / "low.obj"), "-o",
+                                 str(tmp_path / "b"), "--res", "16", "--front", "0.01", "--rear", "0.01", "--maps",
+                                 "ao,light", "--light", "0,0.5,2,4", "--ao-rays", "8", "-q"], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["preview", str(tmp_path / "low.obj"), "--ao", str(tmp_path / "b" / "ao.png"),
+                                 "--light-map", str(tmp_path / "b" / "light.exr"), "-o", str(tmp_path / "p.png"),
+                                 "--size", "32x32", "-q"], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "p.png").exists()

@@ -18,9 +18,10 @@ AOVS = ("normal", "depth", "uv", "mip-level")
 
 
 def load_maps(normal: str | None, bump: str | None, color: str | None, *, convention: Convention = Convention.GL,
-              bump_scale: float = 1.0) -> Maps:
+              bump_scale: float = 1.0, ao: str | None = None, light: str | None = None) -> Maps:
     """Maps from files: a normal map decoded to unit vectors; a bump map to heights in mesh units
-    (using bakery's scale/offset metadata when present, times bump_scale); a colour map as sRGB."""
+    (using bakery's scale/offset metadata when present, times bump_scale); a colour map as sRGB;
+    an ambient-occlusion map and a light map (first channel) as they are."""
     n = b = c = None
     if normal:
         img, _ = _read(normal, "normal map")
@@ -34,7 +35,9 @@ def load_maps(normal: str | None, bump: str | None, color: str | None, *, conven
     if color:
         img, _ = _read(color, "colour map")
         c = img[:, :, :3] if img.shape[2] >= 3 else np.repeat(img[:, :, :1], 3, axis=2)
-    return Maps(normal=n, bump=b, color=c)
+    scalars = {name: _read(path, what)[0][:, :, 0].astype(np.float64) if path else None
+               for name, path, what in (("ao", ao, "ambient-occlusion map"), ("light", light, "light map"))}
+    return Maps(normal=n, bump=b, color=c, **scalars)
 
 
 def _read(path: str, what: str):

@@ -22,11 +22,15 @@ class Maps:
     normal : (h, w, 3) tangent-space unit vectors (decoded, convention applied)
     bump : (h, w) heights in mesh units
     color : (h, w, 3) sRGB
+    ao : (h, w) ambient occlusion, 1 = open: scales the ambient term
+    light : (h, w) baked irradiance: replaces the lights' diffuse term
     """
 
     normal: np.ndarray | None = None
     bump: np.ndarray | None = None
     color: np.ndarray | None = None
+    ao: np.ndarray | None = None
+    light: np.ndarray | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,6 +105,8 @@ class Prepared:
     normal_tex: MappedTexture | None = None
     bump_tex: MappedTexture | None = None
     color_tex: MappedTexture | None = None
+    ao_tex: MappedTexture | None = None
+    light_tex: MappedTexture | None = None
     derivatives: tuple | None = None
 
 
@@ -118,6 +124,12 @@ def prepare(mesh: Mesh, maps: Maps = Maps(), filter: str = "trilinear") -> Prepa
         h = maps.bump.astype(np.float64)[:, :, None]
         p.bump_tex = MappedTexture([lv.data for lv in build_chain(h, None, MipKind.HEIGHT, padding=0)], filter)
         p.derivatives = _surface_derivatives(mesh)
+    for name in ("ao", "light"):  # scalars, averaged arithmetically
+        img = getattr(maps, name)
+        if img is not None:
+            h = np.asarray(img, dtype=np.float64)[:, :, None]
+            setattr(p, f"{name}_tex", MappedTexture([lv.data for lv in build_chain(h, None, MipKind.HEIGHT, padding=0)],
+                                                    filter))
     if maps.color is not None:
         # linear light, averaged arithmetically
         lin = srgb_to_linear(maps.color)
@@ -172,7 +184,7 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
         return lod_cache[key]
 
     mip_level = np.zeros(len(on))
-    ref = prep.color_tex or prep.normal_tex or prep.bump_tex
+    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
     if ref is not None:
         mip_level = lod_for(ref)
     if prep.normal_tex is not None:
@@ -198,7 +210,9 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     n = np.where(back[:, None], -n, n)
     if options.lit:
         lights = options.lights or default_lights(camera)
-        rgb = phong(P, n, eye, color, lights, options.material)
+        scalar = {name: None if tex is None else tex.sample(uv, lod_for(tex))[:, 0]
+                  for name, tex in (("ao", prep.ao_tex), ("light", prep.light_tex))}
+        rgb = phong(P, n, eye, color, lights, options.material, ambient_scale=scalar["ao"], irradiance=scalar["light"])
         if options.env is not None and options.material.reflect > 0:
             faces = sky_cube() if options.env == "sky" else options.env
             v = eye[None, :] - P

@@ -120,11 +120,19 @@ def bump_normal(n: np.ndarray, Pu: np.ndarray, Pv: np.ndarray, hu: np.ndarray, h
     return p / np.linalg.norm(p, axis=1, keepdims=True)
 
 
-def phong(P, n, eye, color, lights, mat: Material) -> np.ndarray:
-    """Linear RGB (k, 3) of Phong lighting with distance attenuation (n already faces the viewer's side)."""
+def phong(P, n, eye, color, lights, mat: Material, *, ambient_scale: np.ndarray | None = None,
+          irradiance: np.ndarray | None = None) -> np.ndarray:
+    """Linear RGB (k, 3) of Phong lighting with distance attenuation (n already faces the viewer's side).
+
+    ambient_scale : (k,) multiplies the ambient term (an ambient-occlusion map).
+    irradiance : (k,) replaces the lights' diffuse term sum Ij / s^2 (n.l) (a baked light map);
+    their specular term stays.
+    """
     v = eye[None, :] - P
     v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
-    out = mat.ambient * color
+    out = mat.ambient * color * (1.0 if ambient_scale is None else ambient_scale[:, None])
+    if irradiance is not None:
+        out = out + mat.diffuse * color * irradiance[:, None]
     for light in lights:
         L = np.asarray(light.position, dtype=np.float64)[None, :] - P
         s2 = np.maximum(np.einsum("ij,ij->i", L, L), 1e-300)
@@ -132,7 +140,8 @@ def phong(P, n, eye, color, lights, mat: Material) -> np.ndarray:
         ndl = np.maximum(np.einsum("ij,ij->i", n, L), 0.0)
         r = 2 * ndl[:, None] * n - L
         spec = np.where(ndl > 0, np.maximum(np.einsum("ij,ij->i", v, r), 0.0) ** mat.shininess, 0.0)
-        out = out + (light.intensity / s2)[:, None] * (mat.diffuse * color * ndl[:, None] + mat.specular * spec[:, None])
+        diffuse = 0.0 if irradiance is not None else mat.diffuse * color * ndl[:, None]
+        out = out + (light.intensity / s2)[:, None] * (diffuse + mat.specular * spec[:, None])
     return out
 
 
