@@ -65,16 +65,29 @@ def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.ndarray) -> np.ndarray:
     """(m, K, 3) float32 cosine-weighted directions around unit normals (3, m): the pattern's K
-    points shifted by a hash of each sample's id."""
+    points shifted by a hash of each sample's id.
+
+    A point (u1, u2) maps to r = sqrt(u1), phi = 2 pi u2, direction (r cos phi, r sin phi,
+    sqrt(1 - u1)) in the normal's frame. The shift of u2 is a rotation of the azimuth, so the
+    pattern's cos and sin are computed once and rotated per sample (no transcendental per ray).
+    """
     t1, t2 = orthonormal_basis(normals)
-    shift = np.stack([hash_unit(ids, seed, 1), hash_unit(ids, seed, 2)], axis=1)
-    u = (pattern[None, :, :] + shift[:, None, :]) % 1.0  # (m, K, 2)
-    r = np.sqrt(u[..., 0])
-    phi = 2.0 * np.pi * u[..., 1]
-    lx, ly, lz = r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u[..., 0]))
-    d = np.empty(u.shape[:2] + (3,), np.float32)
+    s1, s2 = hash_unit(ids, seed, 1), hash_unit(ids, seed, 2)
+    u1 = pattern[None, :, 0].astype(np.float32) + s1[:, None].astype(np.float32)
+    u1 -= np.floor(u1)  # the radial coordinate, shifted modulo 1
+    r = np.sqrt(u1)
+    lz = np.sqrt(np.maximum(np.float32(1.0) - u1, np.float32(0.0)))
+    cp, sp = (f(2 * np.pi * pattern[:, 1]).astype(np.float32) for f in (np.cos, np.sin))
+    cs, ss = (f(2 * np.pi * s2).astype(np.float32)[:, None] for f in (np.cos, np.sin))
+    lx = r * (cp * cs - sp * ss)  # r cos(phi_pattern + phi_shift)
+    ly = r * (sp * cs + cp * ss)
+    t1, t2, nn = (np.asarray(a, np.float32) for a in (t1, t2, normals))
+    d = np.empty(u1.shape + (3,), np.float32)
     for c in range(3):  # world direction = lx t1 + ly t2 + lz n, component by component
-        d[..., c] = lx * t1[c][:, None] + ly * t2[c][:, None] + lz * normals[c][:, None]
+        out = d[..., c]
+        np.multiply(lx, t1[c][:, None], out=out)
+        out += ly * t2[c][:, None]
+        out += lz * nn[c][:, None]
     return d
 
 
