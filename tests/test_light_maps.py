@@ -175,3 +175,28 @@ def test_preview_shades_with_the_baked_ao_and_light_map(tmp_path):
                                  "--size", "32x32", "-q"], catch_exceptions=False)
     assert r.exit_code == 0, r.output
     assert (tmp_path / "p.png").exists()
+
+
+def test_light_maps_with_matched_parts_and_a_cage():
+    from bakery.scenes import RoundedBox, hard_cube, join_parts, two_parts
+
+    highs, lows = two_parts()
+    opts = dict(width=32, height=32, maps=frozenset({MapKind.AO, MapKind.THICKNESS, MapKind.LIGHT}),
+                front=(0.3, False), rear=(0.3, False), ao_rays=16, lights=((0.0, 0.0, 3.0, 9.0),))
+    matched = bake_meshes(join_parts(highs), join_parts(lows), BakeOptions(**opts))
+    assert matched.report["parts"]["match"] == "name"
+    for name in ("ao", "light", "thickness"):
+        img = matched.images[name]
+        assert np.isfinite(img).all() and img.min() >= 0
+    # part B (the plate hovering over A) shadows A's top in AO: the whole high occludes
+    alone = bake_meshes(highs["A_high"], lows["A_low"], BakeOptions(**opts))
+    hit = alone.hit
+    assert matched.images["ao"][hit].mean() < alone.images["ao"][hit].mean() - 0.01
+    high, low = RoundedBox().mesh(16, 6), hard_cube()
+    cage = dataclasses.replace(low, vertices=low.vertices + 0.1 * np.sign(low.vertices) / np.sqrt(3))
+    caged = bake_meshes(high, low, BakeOptions(width=32, height=32, maps=frozenset({MapKind.AO}), rear=(0.3, False),
+                                               ao_rays=16), cage=cage)
+    free = caged.images["ao"][caged.coverage]
+    # a convex box: nothing occludes, but for the odd ray of a coarse facet's smooth-normal lobe
+    # that dips under the facet into its neighbour
+    assert free.mean() > 0.995 and free.min() >= 0.9
