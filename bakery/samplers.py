@@ -43,6 +43,14 @@ class HitSamples:
     backface: np.ndarray
     ids: Optional[np.ndarray] = None
     parallel: bool = True
+    cache: dict = dataclasses.field(default_factory=dict)  # what several samplers derive, made once
+
+    @property
+    def points(self) -> np.ndarray:
+        """(3, m) the hit points on the high, mesh units."""
+        if "points" not in self.cache:
+            self.cache["points"] = self.P + self.distance * self.dirs
+        return self.cache["points"]
 
     @property
     def bary(self) -> np.ndarray:
@@ -66,8 +74,7 @@ def sample_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
 
 
 def sample_color(s: HitSamples, ctx, counts: dict) -> np.ndarray:
-    hit_points = (s.P + s.distance * s.dirs).T  # on the high, object space
-    return ctx.color_fn(s.face, s.bary, hit_points).T
+    return ctx.color_fn(s.face, s.bary, s.points.T).T  # at the hit points, object space
 
 
 def sample_height(s: HitSamples, ctx, counts: dict) -> np.ndarray:
@@ -88,13 +95,15 @@ def sample_misses(e: EverySample, ctx, counts: dict) -> np.ndarray:
 
 
 def _at_hits(s: HitSamples, ctx):
-    """Hit points (3, m) and their triangles' geometric normals (3, m), on the shading normal's side."""
-    from .mesh import face_normals
+    """Hit points (3, m) and their triangles' geometric normals (3, m), on the shading normal's
+    side (made once for all the light maps of a band)."""
+    if "geometric" not in s.cache:
+        from .mesh import face_normals
 
-    points = s.P + s.distance * s.dirs
-    geometric = face_normals(ctx.high_vertices, ctx.high_faces[s.face])[0].T
-    geometric *= np.where(encode_mod.dot3(geometric, s.normal) < 0, -1.0, 1.0)
-    return points, geometric
+        geometric = face_normals(ctx.high_vertices, ctx.high_faces[s.face])[0].T
+        geometric *= np.where(encode_mod.dot3(geometric, s.normal) < 0, -1.0, 1.0)
+        s.cache["geometric"] = geometric
+    return s.points, s.cache["geometric"]
 
 
 def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
