@@ -91,6 +91,20 @@ def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.nda
     return d
 
 
+def _lobe_batches(caster, points, normals, geometric, ids, rays: int, seed: int, inward: bool):
+    """The K rays of each sample around n (or -n, inward), in batches of about a million:
+    yields (lo, hi, origins (k K, 3), dirs (k K, 3)) in the caster's local float32 frame, for the
+    samples lo:hi, the origins moved off the surface along the geometric normal (in, inward)."""
+    pattern = hammersley(rays)
+    side = -1.0 if inward else 1.0
+    local = caster.to_local(points.T) + np.float32(side * _OFFSET) * geometric.T.astype(np.float32)
+    per = max(1, _BATCH // rays)
+    for lo in range(0, points.shape[1], per):
+        hi = min(points.shape[1], lo + per)
+        d = _hemisphere(side * normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
+        yield lo, hi, np.repeat(local[lo:hi], rays, axis=0), d
+
+
 def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
                       rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
     """(m,) AO in [0, 1] at surface points.
@@ -99,16 +113,9 @@ def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric
     shading normals; geometric (3, m) unit geometric normals on the same side; ids (m,) int,
     each sample's own index (seeds its directions); rays : K; distance : D, mesh units.
     """
-    m = points.shape[1]
-    out = np.empty(m)
-    pattern = hammersley(rays)
-    local = caster.to_local(points.T) + np.float32(_OFFSET) * geometric.T.astype(np.float32)
+    out = np.empty(points.shape[1])
     tfar = np.float32(distance / caster.scale)
-    per = max(1, _BATCH // rays)
-    for lo in range(0, m, per):
-        hi = min(m, lo + per)
-        d = _hemisphere(normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
-        o = np.repeat(local[lo:hi], rays, axis=0)
+    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=False):
         blocked = caster.occluded_local(o, d, np.full(len(o), tfar, np.float32), parallel=parallel)
         out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
     return out
@@ -119,16 +126,9 @@ def thickness(caster, points: np.ndarray, normals: np.ndarray, geometric: np.nda
     """(m,) thickness in [0, 1] at surface points (arguments as :func:`ambient_occlusion`): the
     mean of min(t, D) / D over K rays into the mesh around -n, t the distance to the first
     surface they meet (D where they meet none)."""
-    m = points.shape[1]
-    out = np.empty(m)
-    pattern = hammersley(rays)
-    local = caster.to_local(points.T) - np.float32(_OFFSET) * geometric.T.astype(np.float32)
+    out = np.empty(points.shape[1])
     reach = np.float32(distance / caster.scale)
-    per = max(1, _BATCH // rays)
-    for lo in range(0, m, per):
-        hi = min(m, lo + per)
-        d = _hemisphere(-normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
-        o = np.repeat(local[lo:hi], rays, axis=0)
+    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=True):
         prim, t = caster.raw(o, d, np.full(len(o), reach, np.float32), parallel=parallel)[:2]
         travelled = np.where(prim >= 0, np.minimum(t, reach), reach) / reach
         out[lo:hi] = travelled.reshape(hi - lo, rays).mean(axis=1)
