@@ -225,6 +225,12 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             warnings.append(f"{counts['cage_inward_samples']} samples have their cage point inside the low: their rays "
                             "start inside and run outward")
 
+    bad = {name: int((~np.isfinite(img)).any(axis=-1).sum() if img.ndim == 3 else (~np.isfinite(img)).sum())
+           for name, img in images.items()}
+    bad = {name: n for name, n in bad.items() if n}
+    if bad:  # checked before any file is written: a bake writes all of its files or none
+        raise BakeryError("the bake does not fit in float32 (NaN or Inf at " + ", ".join(
+            f"{n} texels of the {name} map" for name, n in bad.items()) + "): are the lights too bright or too close?")
     hvals = images["height"][hit_mask]
     height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
 

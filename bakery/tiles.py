@@ -184,19 +184,21 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
         nhit = np.bincount(tex, minlength=size)
         got = nhit > 0
     ctx.hit_mask[base:base + size] = got
-    every = None
-    for ch in ctx.channels:
-        if not ch.every_sample:
-            values = ch.sample(s, ctx, counts)
-            _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
-            continue
-        if every is None:
-            backface = np.zeros(n, bool)
-            backface[keep if keep is not None else slice(None)] = back
-            every = EverySample(missed=~ok, backface=backface)
-            tex_all = tile.texel - base
-            n_all = None if one_per_texel else np.bincount(tex_all, minlength=size)
-        _accumulate(ch, ch.sample(every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
+    # values beyond float32 become Inf in the images: the bake reports them, not numpy here
+    with np.errstate(over="ignore", invalid="ignore"):
+        every = None
+        for ch in ctx.channels:
+            if not ch.every_sample:
+                values = ch.sample(s, ctx, counts)
+                _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
+                continue
+            if every is None:
+                backface = np.zeros(n, bool)
+                backface[keep if keep is not None else slice(None)] = back
+                every = EverySample(missed=~ok, backface=backface)
+                tex_all = tile.texel - base
+                n_all = None if one_per_texel else np.bincount(tex_all, minlength=size)
+            _accumulate(ch, ch.sample(every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
     times["encode"] = time.perf_counter() - t2
     return counts, times, band[1] - band[0]
 

@@ -200,3 +200,19 @@ def test_light_maps_with_matched_parts_and_a_cage():
     # a convex box: nothing occludes, but for the odd ray of a coarse facet's smooth-normal lobe
     # that dips under the facet into its neighbour
     assert free.mean() > 0.995 and free.min() >= 0.9
+
+
+def test_a_light_map_beyond_float32_is_one_error_and_no_files(tmp_path):
+    from bakery.scenes import shadow_wall
+
+    high, low = shadow_wall()
+    save_ply(tmp_path / "high.ply", high)
+    save_obj(tmp_path / "low.obj", low)
+    # a light on the floor at a texel centre, far too bright: I / s^2 overflows float32 there
+    r = CliRunner().invoke(cli, ["bake", str(tmp_path / "high.ply"), "--low", str(tmp_path / "low.obj"), "-o",
+                                 str(tmp_path / "out"), "--res", "64", "--front", "0.01", "--rear", "0.01", "--maps",
+                                 "normal,light", "--light", "0.5078125,0.5078125,0,1e38", "-q"], catch_exceptions=False)
+    assert r.exit_code == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "NaN or Inf" in lines[0] and "light map" in lines[0], r.stderr
+    assert not (tmp_path / "out").exists()  # not even the normal map
