@@ -96,6 +96,14 @@ def weld_positions(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return unique, inverse.reshape(-1)
 
 
+def pair_labels(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) int64 dense labels of the distinct pairs (a[i], b[i]) of non-negative integers (n,):
+    equal pairs, equal labels (e.g. a welded position and a part: one label per position per part)."""
+    a, b = np.asarray(a, np.int64), np.asarray(b, np.int64)
+    _, label = np.unique(a * (int(b.max()) + 1) + b, return_inverse=True)
+    return label.reshape(-1)
+
+
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit face normals (F, 3) float64 (zero for degenerate faces) and twice the areas (F,)."""
     v0, v1, v2 = (np.take(vertices, faces[:, k], axis=0) for k in range(3))
@@ -144,8 +152,7 @@ def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray, part: np.ndar
         # one label per (position, part of the vertex's faces)
         vpart = np.zeros(len(vertices), np.int64)
         vpart[faces.reshape(-1)] = np.repeat(np.asarray(part, np.int64), 3)
-        _, weld = np.unique(weld * (int(vpart.max()) + 1) + vpart, return_inverse=True)
-        weld = weld.reshape(-1)
+        weld = pair_labels(weld, vpart)
     fn, _ = face_normals(vertices, faces)
     angle = corner_angles(vertices, faces)
     acc = np.zeros((int(weld.max()) + 1 if weld.size else 0, 3))

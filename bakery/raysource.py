@@ -25,7 +25,7 @@ import numpy as np
 from .bake import dot3
 from .config import RayNormals
 from .errors import InputError
-from .mesh import Mesh, corner_angles, face_normals, weld_positions
+from .mesh import Mesh, corner_angles, face_normals, pair_labels, weld_positions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,9 +81,7 @@ def smooth_corner_normals(low: Mesh, part: np.ndarray | None = None) -> np.ndarr
     label = weld[low.faces].reshape(-1)
     if part is not None:
         # corners of different parts never average: one label per (position, part)
-        key = label * (int(part.max()) + 1) + np.repeat(part.astype(np.int64), 3)
-        _, label = np.unique(key, return_inverse=True)
-        label = label.reshape(-1)
+        label = pair_labels(label, np.repeat(part, 3))
     angle = corner_angles(low.vertices, low.faces).reshape(-1)
     flat = own.reshape(-1, 3)
     acc = np.empty((3, int(label.max()) + 1))
