@@ -448,8 +448,7 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     elif low.uv is None:
         low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
     paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
-    result = bake_meshes(high, low, options, cage=cage if low_path is not None else None, progress=progress,
-                         timer=timer)
+    result = bake_meshes(high, low, options, cage=cage, progress=progress, timer=timer)
     if uv_report is None and low_options.uv != "xatlas":
         result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
     if uv_report is not None:
