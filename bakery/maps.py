@@ -75,8 +75,14 @@ CHANNELS = {c.name: c for c in (
 )}
 
 
-def _normal_bits(options: BakeOptions):
+def _format_bits(options: BakeOptions):
+    """The bit depth --format sets for the maps that follow it (normals, AO, thickness)."""
     return "half" if options.format is Format.EXR else 8 if options.format is Format.PNG8 else 16
+
+
+def _format_dither(options: BakeOptions) -> bool:
+    """8-bit PNGs of the maps that follow --format are dithered."""
+    return options.format is Format.PNG8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,8 +177,8 @@ def _fixed(value):
 
 # the map kinds, in the order they are listed and written
 MAPS = {s.kind: s for s in (
-    MapSpec(MapKind.NORMAL, channel="normal", stem="normal", suffix=lambda o: o.format.suffix, bits=_normal_bits,
-            linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.NORMAL, prepare=_same,
+    MapSpec(MapKind.NORMAL, channel="normal", stem="normal", suffix=lambda o: o.format.suffix, bits=_format_bits,
+            linear=True, dither=_format_dither, mip=MipKind.NORMAL, prepare=_same,
             finish=_normal_pixels,
             metadata=lambda r, o: {"bakery:kind": "tangent-space normal", "bakery:convention": o.convention.value}),
     MapSpec(MapKind.HEIGHT, channel="height", stem="height", suffix=_fixed(".exr"), bits=_fixed("float"), linear=True,
@@ -184,15 +190,15 @@ MAPS = {s.kind: s for s in (
             dither=_fixed(True), mip=MipKind.COLOR, prepare=lambda img, r, o: linear_to_srgb(img), finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "color"}),
     MapSpec(MapKind.OBJECT_NORMAL, channel="object_normal", stem="object_normal", suffix=lambda o: o.format.suffix,
-            bits=_normal_bits, linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.NORMAL,
+            bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.NORMAL,
             prepare=_same, finish=_object_normal_pixels,
             metadata=lambda r, o: {"bakery:kind": "object-space normal", "bakery:space": "mesh coordinates"}),
     MapSpec(MapKind.DISTANCE, channel="distance", stem="distance", suffix=_fixed(".exr"), bits=_fixed("float"),
             linear=True, dither=_fixed(False), mip=None, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
                                    "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
-    MapSpec(MapKind.AO, channel="ao", stem="ao", suffix=lambda o: ".exr" if o.format is Format.EXR else ".png",
-            bits=_normal_bits, linear=True, dither=lambda o: o.format is Format.PNG8, mip=MipKind.HEIGHT, prepare=_same,
+    MapSpec(MapKind.AO, channel="ao", stem="ao", suffix=lambda o: o.format.suffix,
+            bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.HEIGHT, prepare=_same,
             finish=_plain, metadata=lambda r, o: {"bakery:kind": "ambient occlusion", "bakery:rays": o.ao_rays,
                                                   "bakery:distance": r["settings"]["ao_distance_units"]}),
     MapSpec(MapKind.LIGHT, channel="light", stem="light", suffix=_fixed(".exr"), bits=_fixed("float"), linear=True,
@@ -200,8 +206,8 @@ MAPS = {s.kind: s for s in (
             metadata=lambda r, o: {"bakery:kind": "light map", "bakery:units": "irradiance, in the lights' intensity "
                                                                                "per mesh unit squared"}),
     MapSpec(MapKind.THICKNESS, channel="thickness", stem="thickness",
-            suffix=lambda o: ".exr" if o.format is Format.EXR else ".png", bits=_normal_bits, linear=True,
-            dither=lambda o: o.format is Format.PNG8, mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            suffix=lambda o: o.format.suffix, bits=_format_bits, linear=True,
+            dither=_format_dither, mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "thickness", "bakery:rays": o.ao_rays,
                                    "bakery:distance": r["settings"]["ao_distance_units"]}),
     MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
