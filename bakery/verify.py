@@ -14,6 +14,16 @@ from .texels import interpolate as _interp
 from .texels import iter_tiles
 
 
+def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles in degrees between vectors along the last axis (..., 3), any length: atan2 of the
+    cross and dot products, exact down to identical vectors (arccos of the dot is not, near 0)."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
 @dataclasses.dataclass(frozen=True)
 class TexelFrames:
     """The low's interpolants at each covered texel centre (n texels).

@@ -18,14 +18,12 @@ import time
 
 import numpy as np
 
+from bakery.verify import angle_deg
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "..", "tests", "data")
 
 
-def angle(a, b):
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))
 
 
 def tangents_table():
@@ -36,7 +34,7 @@ def tangents_table():
     for name in ["NormalTangentTest", "xatlas_sphere_low", "spot_triangulated"]:
         d = np.load(os.path.join(DATA, f"{name}.mikktspace.npz"))
         r = mikktspace(d["corner_position"], d["corner_normal"], d["corner_uv"])
-        a = angle(r.tangent, d["corner_tangent"])
+        a = angle_deg(r.tangent, d["corner_tangent"])
         print(f"| {name} | {a.size} | {a.max():.4f} | {(a < 0.1).mean():.2%} | {int((r.sign != d['corner_sign']).sum())} |")
 
 
@@ -58,7 +56,7 @@ def plane_table():
         # supersampled texels average the normal over the texel: compare with the texel-centre
         # truth anyway, which is what a reader of the map assumes
         n, h = field.texel_truth(res, res, mirror)
-        e = angle(r.normal.astype(np.float64), n)
+        e = angle_deg(r.normal.astype(np.float64), n)
         he = np.abs(r.height - h).max()
         print(f"| {res} | {k} | {'mirrored' if mirror else 'one'} | {e.mean():.4f} | {np.percentile(e, 99):.4f} | "
               f"{e.max():.4f} | {he:.1e} | {dt:.2f} |")
@@ -84,8 +82,8 @@ def sphere_table():
         r = bake_meshes(high, low, BakeOptions(width=res, height=res, front=(0.1, False), rear=(0.1, False)))
         fr = texel_frames(low, res, res)
         truth = surface.normal(fr.position + surface.intersect(fr.position, fr.normal, reach=0.1)[:, None] * fr.normal)
-        baked = angle(decode_map(fr, r.normal), truth)
-        flat = angle(flat_map(fr), truth)
+        baked = angle_deg(decode_map(fr, r.normal), truth)
+        flat = angle_deg(flat_map(fr), truth)
         print(f"| {res} | {baked.mean():.4f} | {np.percentile(baked, 99):.4f} | {flat.mean():.3f} | "
               f"{np.percentile(flat, 99):.3f} | {flat.mean() / baked.mean():.0f}x |")
 

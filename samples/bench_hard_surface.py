@@ -27,16 +27,12 @@ import time
 
 import numpy as np
 
+from bakery.verify import angle_deg
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIGURES = os.path.join(HERE, "figures")
 
 
-def angle(a, b):
-    a = np.asarray(a, np.float64)
-    b = np.asarray(b, np.float64)
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
 
 
 def view_directions():
@@ -85,8 +81,8 @@ def seam_excess(fr, face, world, truth, texel):
         mine, other = side == f, side != f
         d, j = cKDTree(fr.position[other]).query(fr.position[mine])
         near = d < 1.5 * texel
-        jump = angle(world[mine][near], world[other][j[near]])
-        true_jump = angle(truth[mine][near], truth[other][j[near]])
+        jump = angle_deg(world[mine][near], world[other][j[near]])
+        true_jump = angle_deg(truth[mine][near], truth[other][j[near]])
         out.append(jump - true_jump)
     return float(np.percentile(np.concatenate(out), 99))
 
@@ -122,7 +118,7 @@ def hard_edges(res, figures):
     print("|---|---|---|---|---|---|---|")
     for name, r in bakes.items():
         world = decode_map(fr, r.normal)
-        e = angle(world, truth)
+        e = angle_deg(world, truth)
         print(f"| {name} | {seconds[name]:.2f} | {r.report['counts']['miss_texels']} | {e.mean():.4f} | "
               f"{np.percentile(e, 99):.4f} | {e.max():.3f} | {seam_excess(fr, face, world, truth, texel):.2f} |")
     print()
@@ -187,7 +183,7 @@ def cage(high, low, res):
     t_cage = time.perf_counter() - t0
     smooth = bake_meshes(high, low, BakeOptions(width=res, height=res, front=(d, False), rear=(0.3, False)))
     hit = smooth.hit
-    e = angle(caged.normal[hit], smooth.normal[hit])
+    e = angle_deg(caged.normal[hit], smooth.normal[hit])
     print(f"## Cage: the cube pushed out {d} along its smooth normals, against --ray-normals smooth --front {d}\n")
     print("| texels | mean diff (deg) | max diff (deg) | max height diff | cage bake s |")
     print("|---|---|---|---|---|")
@@ -213,7 +209,7 @@ def parts(res):
         alone = bake_meshes(highs[name + "_high"], lows[name + "_low"], BakeOptions(**opts))
         hit = alone.hit
         for label, r in (("matched (default)", matched), ("--match off", merged)):
-            e = angle(r.normal[hit], alone.normal[hit])
+            e = angle_deg(r.normal[hit], alone.normal[hit])
             print(f"| {name} | {label} | {int(hit.sum())} | {int((e > 1).sum())} | {np.percentile(e, 99):.3f} | "
                   f"{e.max():.3g} | {np.abs(r.height[hit] - alone.height[hit]).max():.3g} |")
     print()

@@ -18,13 +18,11 @@ import time
 
 import numpy as np
 
+from bakery.verify import angle_deg
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def angle(a, b):
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))
 
 
 def mips_table(res: int = 1024) -> None:
@@ -52,7 +50,7 @@ def mips_table(res: int = 1024) -> None:
     print("|---|---|---|---|---|---|---|")
     for lvl, ((maps, cov), nf, hf) in enumerate(zip(r.rebaked, normal_chain[1:], height_chain[1:]), start=1):
         inside = cov > 0
-        d = angle(nf.data[inside].astype(np.float64), maps["normal"][inside].astype(np.float64))
+        d = angle_deg(nf.data[inside].astype(np.float64), maps["normal"][inside].astype(np.float64))
         dh = np.abs(hf.data[..., 0][inside] - maps["height"][inside])
         h, w = cov.shape
         print(f"| {lvl} | {w}x{h} | {1 << lvl}x{1 << lvl} | {d.mean():.3f} | {np.percentile(d, 99):.3f} | "
@@ -72,7 +70,7 @@ def height_table() -> None:
             t0 = time.perf_counter()
             n = height_to_normal(h, kernel=kernel, wrap=True)
             dt = time.perf_counter() - t0
-            e = angle(n.astype(np.float64), truth)
+            e = angle_deg(n.astype(np.float64), truth)
             print(f"| {kernel.value} | {res} | {e.mean():.5f} | {e.max():.5f} | {dt * 1e3:.0f} |")
 
 
