@@ -8,6 +8,7 @@ import numpy as np
 
 from ..mesh import Mesh, face_normals, with_normals
 from ..mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
+from ..sampling import sample_nearest
 from ..texels import interpolate
 from .camera import Camera
 from .raster import rasterize
@@ -314,7 +315,9 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     hm = np.where(both[..., None], heat(ang, scale), np.asarray(options.background, np.float32))
     mapped = fm.image
     if misses is not None:
-        marked = fm.mask & _shows_texels(fm.uv, misses)
+        # the texel each pixel shows, as the renderer's nearest lookup finds it
+        shown = sample_nearest(misses[:, :, None].astype(np.float32), fm.uv.reshape(-1, 2)).reshape(fm.mask.shape)
+        marked = fm.mask & (shown > 0.5)
         stats["miss_pixels"] = int(marked.sum())
         mapped = np.where(marked[..., None], MISS_MARK, mapped)
         hm = np.where(marked[..., None], MISS_MARK, hm)
@@ -322,10 +325,3 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     bottom = np.concatenate([mapped, hm], axis=1)
     return np.concatenate([top, bottom], axis=0), stats
 
-
-def _shows_texels(uv: np.ndarray, texels: np.ndarray) -> np.ndarray:
-    """(H, W) bool: pixels whose UV (H, W, 2) falls in a texel set (h, w) bool of a map."""
-    h, w = texels.shape
-    col = np.clip(np.floor(uv[..., 0] * w), 0, w - 1).astype(np.int64)
-    row = np.clip(np.floor((1.0 - uv[..., 1]) * h), 0, h - 1).astype(np.int64)
-    return texels[row, col]
