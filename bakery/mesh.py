@@ -106,12 +106,7 @@ def pair_labels(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit face normals (F, 3) float64 (zero for degenerate faces) and twice the areas (F,)."""
-    v0, v1, v2 = (np.take(vertices, faces[:, k], axis=0) for k in range(3))
-    a, b = v1 - v0, v2 - v0
-    n = np.empty_like(a)
-    n[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    n[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    n[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    n = face_cross(vertices, faces)
     length = np.sqrt(np.einsum("ij,ij->i", n, n))
     safe = np.where(length > 0, length, 1.0)
     return n / safe[:, None], length
@@ -127,43 +122,116 @@ def zero_area_faces(vertices: np.ndarray, faces: np.ndarray, *, chunk: int = 1 <
     return out
 
 
+def mix64(z: np.ndarray) -> np.ndarray:
+    """splitmix64's finalizer on uint64 (n,): every input bit moves every output bit, so
+    coordinates whose low bits are all zero (float32 values widened) still hash apart."""
+    with np.errstate(over="ignore"):
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+
+def weld_labels(vertices: np.ndarray) -> np.ndarray:
+    """(V,) int64 dense labels of positions: equal positions, equal labels (-0.0 equals 0.0).
+
+    The same grouping as weld_positions' inverse (the labels may be numbered differently),
+    found by sorting one 64-bit hash per vertex rather than rows of three coordinates (a tenth
+    of the time on millions of vertices); every group is checked against its first member, and a
+    hash collision falls back to the exact row sort.
+    """
+    v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0
+    if len(v) == 0:
+        return np.zeros(0, np.int64)
+    bits = v.view(np.uint64)
+    h = mix64(bits[:, 0])
+    h = mix64(h ^ bits[:, 1])
+    h = mix64(h ^ bits[:, 2])
+    order = np.argsort(h)
+    sorted_h = h[order]
+    start = np.empty(len(h), bool)
+    start[0] = True
+    np.not_equal(sorted_h[1:], sorted_h[:-1], out=start[1:])
+    label = np.empty(len(h), np.int64)
+    label[order] = np.cumsum(start) - 1
+    first = order[start]  # one member of each group, in label order
+    if not np.array_equal(bits[first[label]], bits):
+        return weld_positions(v)[1]
+    return label
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    n = np.empty_like(a)
+    n[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    n[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    n[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return n
+
+
+def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) float64 cross((v1 - v0), (v2 - v0)) of each triangle: twice its area along its normal."""
+    v0, v1, v2 = (np.take(vertices, faces[:, k], axis=0) for k in range(3))
+    return _cross(v1 - v0, v2 - v0)
+
+
+def _face_geometry(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cross (F, 3) as face_cross, twice the areas (F,), interior angles (F, 3)).
+
+    Angles are atan2(|e1 x e2|, e1 . e2) at each corner (|e1 x e2| is twice the area at every
+    corner): exact for slivers, where arccos of the cosine loses digits; 0 at a corner with a
+    zero edge."""
+    v0, v1, v2 = (np.take(vertices, faces[:, k], axis=0) for k in range(3))
+    e0, e1, e2 = v1 - v0, v2 - v1, v0 - v2
+    cross = _cross(e0, -e2)
+    twice_area = np.sqrt(np.einsum("ij,ij->i", cross, cross))
+    dots = np.stack([-np.einsum("ij,ij->i", e0, e2), -np.einsum("ij,ij->i", e1, e0),
+                     -np.einsum("ij,ij->i", e2, e1)], axis=1)
+    angle = np.arctan2(np.broadcast_to(twice_area[:, None], dots.shape), dots)
+    zero_edge = np.stack([~(np.einsum("ij,ij->i", e, e) > 0) for e in (e0, e1, e2)], axis=1)
+    dead = zero_edge | np.roll(zero_edge, 1, axis=1)
+    return cross, twice_area, np.where(dead, 0.0, angle)
+
+
 def corner_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F, 3) float64 interior angle of each triangle at each corner (0 where an edge is zero)."""
-    tri = vertices[faces]
-    # interior angle at each corner from the two edges leaving it
-    e1 = np.roll(tri, -1, axis=1) - tri
-    e2 = np.roll(tri, 1, axis=1) - tri
-    l1 = np.linalg.norm(e1, axis=2)
-    l2 = np.linalg.norm(e2, axis=2)
-    denom = l1 * l2
-    cos = np.einsum("fck,fck->fc", e1, e2) / np.where(denom > 0, denom, 1.0)
-    return np.where(denom > 0, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+    return _face_geometry(vertices, faces)[2]
 
 
-def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray, part: np.ndarray | None = None) -> np.ndarray:
+def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray, part: np.ndarray | None = None,
+                          *, chunk: int = 1 << 20, piece: int = 1 << 16) -> np.ndarray:
     """Angle-weighted vertex normals over welded positions (as Blender computes them).
 
     vertices : (V, 3) float64, faces : (F, 3) int; part : (F,) int, optional: positions weld only
     within a part (separate objects never share a normal). Returns (V, 3) float64 unit normals
-    (a vertex whose faces are all degenerate gets +Z).
+    (a vertex whose faces are all degenerate gets +Z). The geometry is computed `piece` faces at
+    a time into one reused buffer, summed per position `chunk` faces at a time: on highs of
+    millions of triangles, arrays of F rows cost more in first-touch page faults than in
+    arithmetic.
     """
-    _, weld = weld_positions(vertices)
+    weld = weld_labels(vertices)
     if part is not None and len(faces):
         # one label per (position, part of the vertex's faces)
         vpart = np.zeros(len(vertices), np.int64)
         vpart[faces.reshape(-1)] = np.repeat(np.asarray(part, np.int64), 3)
         weld = pair_labels(weld, vpart)
-    fn, _ = face_normals(vertices, faces)
-    angle = corner_angles(vertices, faces)
-    acc = np.zeros((int(weld.max()) + 1 if weld.size else 0, 3))
-    contrib = angle[:, :, None] * fn[:, None, :]
-    np.add.at(acc, weld[faces].reshape(-1), contrib.reshape(-1, 3))
-    n = acc[weld]
-    length = np.linalg.norm(n, axis=1)
-    out = np.zeros_like(n)
-    out[:, 2] = 1.0
-    ok = length > 0
-    out[ok] = n[ok] / length[ok, None]
+    n_labels = int(weld.max()) + 1 if weld.size else 0
+    acc = np.zeros((3, n_labels))
+    weights = np.empty((3, min(chunk, len(faces)), 3))
+    for lo in range(0, len(faces), chunk):
+        hi = min(lo + chunk, len(faces))
+        for a in range(lo, hi, piece):
+            f = faces[a:min(a + piece, hi)]
+            cross, twice_area, angle = _face_geometry(vertices, f)
+            fn = cross / np.where(twice_area > 0, twice_area, 1.0)[:, None]
+            np.multiply(angle[None], fn.T[:, :, None], out=weights[:, a - lo:a - lo + len(f)])
+        label = weld[faces[lo:hi]].reshape(-1)
+        for k in range(3):  # bincount per component: deterministic, faster than np.add.at
+            acc[k] += np.bincount(label, weights=weights[k, :hi - lo].reshape(-1), minlength=n_labels)
+    out = np.empty((len(vertices), 3))
+    for a in range(0, len(vertices), piece):
+        n = acc[:, weld[a:a + piece]]
+        length = np.sqrt(np.einsum("ij,ij->j", n, n))
+        ok = length > 0
+        out[a:a + piece] = np.where(ok, n / np.where(ok, length, 1.0), np.array([[0.0], [0.0], [1.0]])).T
     return out
 
 

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .mesh import mix64
+
 # rays per occlusion call: large batches keep Embree busy, small enough for bounded memory
 _BATCH = 1 << 20
 _OFFSET = 1e-5  # start off the surface, in units of the scene's half-diagonal
@@ -47,9 +49,7 @@ def hash_unit(ids: np.ndarray, seed: int, salt: int) -> np.ndarray:
     with np.errstate(over="ignore"):
         z = np.asarray(ids, dtype=np.uint64) + np.uint64((seed * 0x9E3779B97F4A7C15 + salt * 0xBF58476D1CE4E5B9)
                                                            & 0xFFFFFFFFFFFFFFFF)
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        z = z ^ (z >> np.uint64(31))
+    z = mix64(z)
     return (z >> np.uint64(11)).astype(np.float64) / float(1 << 53)
 
 

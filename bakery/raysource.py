@@ -25,7 +25,7 @@ import numpy as np
 from .bake import dot3
 from .config import RayNormals
 from .errors import InputError
-from .mesh import Mesh, corner_angles, face_normals, pair_labels, weld_positions
+from .mesh import Mesh, corner_angles, face_normals, pair_labels, weld_labels, weld_positions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,8 +77,7 @@ def smooth_corner_normals(low: Mesh, part: np.ndarray | None = None) -> np.ndarr
     position (and of the same part, when `part` (F,) is given); a corner whose neighbours'
     normals cancel keeps its own."""
     own = low.normals[low.faces]
-    _, weld = weld_positions(low.vertices)
-    label = weld[low.faces].reshape(-1)
+    label = weld_labels(low.vertices)[low.faces].reshape(-1)
     if part is not None:
         # corners of different parts never average: one label per (position, part)
         label = pair_labels(label, np.repeat(part, 3))
