@@ -134,28 +134,36 @@ def mix64(z: np.ndarray) -> np.ndarray:
 def weld_labels(vertices: np.ndarray) -> np.ndarray:
     """(V,) int64 dense labels of positions: equal positions, equal labels (-0.0 equals 0.0).
 
-    The same grouping as weld_positions' inverse (the labels may be numbered differently),
-    found by sorting one 64-bit hash per vertex rather than rows of three coordinates (a tenth
+    The same grouping as weld_positions' inverse, numbered in the order of each group's first
+    vertex (so an already welded mesh gets 0, 1, 2, ...), found by sorting one 64-bit hash per vertex rather than rows of three coordinates (a tenth
     of the time on millions of vertices); every group is checked against its first member, and a
     hash collision falls back to the exact row sort.
     """
-    v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0
+    v = np.asarray(vertices, dtype=np.float64)
     if len(v) == 0:
         return np.zeros(0, np.int64)
-    bits = v.view(np.uint64)
-    h = mix64(bits[:, 0])
-    h = mix64(h ^ bits[:, 1])
-    h = mix64(h ^ bits[:, 2])
+    piece = 1 << 16  # rows at a time: small temporaries, no page faults of whole-mesh copies
+    h = np.empty(len(v), np.uint64)
+    for a in range(0, len(v), piece):
+        bits = (v[a:a + piece] + 0.0).view(np.uint64)  # +0.0 turns -0.0 into 0.0
+        h[a:a + piece] = mix64(mix64(mix64(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2])
     order = np.argsort(h)
     sorted_h = h[order]
     start = np.empty(len(h), bool)
     start[0] = True
     np.not_equal(sorted_h[1:], sorted_h[:-1], out=start[1:])
-    label = np.empty(len(h), np.int64)
-    label[order] = np.cumsum(start) - 1
-    first = order[start]  # one member of each group, in label order
-    if not np.array_equal(bits[first[label]], bits):
-        return weld_positions(v)[1]
+    group = np.empty(len(h), np.int64)
+    group[order] = np.cumsum(start) - 1
+    # number the groups in the order of their first vertex, so that faces near each other in
+    # the file have labels near each other (smooth_vertex_normals sums them in windows)
+    first = np.minimum.reduceat(order, np.flatnonzero(start))
+    is_first = np.zeros(len(h), bool)
+    is_first[first] = True
+    rank = np.cumsum(is_first) - 1
+    label = rank[first[group]]
+    for a in range(0, len(v), piece):
+        if not np.array_equal(v[first[group[a:a + piece]]] + 0.0, v[a:a + piece] + 0.0):
+            return weld_positions(v)[1]
     return label
 
 
@@ -224,8 +232,11 @@ def smooth_vertex_normals(vertices: np.ndarray, faces: np.ndarray, part: np.ndar
             fn = cross / np.where(twice_area > 0, twice_area, 1.0)[:, None]
             np.multiply(angle[None], fn.T[:, :, None], out=weights[:, a - lo:a - lo + len(f)])
         label = weld[faces[lo:hi]].reshape(-1)
+        # the window of labels this chunk touches (narrow when the file is in any sensible order)
+        first, last = int(label.min()), int(label.max()) + 1
         for k in range(3):  # bincount per component: deterministic, faster than np.add.at
-            acc[k] += np.bincount(label, weights=weights[k, :hi - lo].reshape(-1), minlength=n_labels)
+            acc[k, first:last] += np.bincount(label - first, weights=weights[k, :hi - lo].reshape(-1),
+                                              minlength=last - first)
     out = np.empty((len(vertices), 3))
     for a in range(0, len(vertices), piece):
         n = acc[:, weld[a:a + piece]]
