@@ -144,6 +144,7 @@ class BakeOptions:
     lights : point lights of the light map, ((x, y, z, intensity), ...), mesh units.
     light_dirs : directional lights of the light map, ((x, y, z, intensity), ...), (x, y, z)
         the direction towards the light.
+    strict : a chart whose texels mostly found no surface is an error, not a warning.
     """
 
     width: int = 1024
@@ -175,6 +176,7 @@ class BakeOptions:
     ao_include_low: bool = False
     lights: tuple = ()
     light_dirs: tuple = ()
+    strict: bool = False
 
     def __post_init__(self):
         if self.color_source is None:

@@ -295,6 +295,8 @@ def _trimesh_parts(path: str, gltf_tangents: list):
         loaded = trimesh.load(path, force="scene", process=False, **split)
     except Exception as exc:  # trimesh raises many kinds; all mean "could not read it"
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if isinstance(exc, IndexError):  # numpy's words for a face naming a vertex the file lacks
+            msg = "a face refers to a vertex (or texture coordinate, or normal) the file does not have"
         raise InputError(f"cannot read {path}: {msg}") from exc
     graph = loaded.graph
     for node in graph.nodes_geometry:

@@ -60,6 +60,14 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_lo
     paths = output_paths(outdir, options, with_low=with_low)
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise OutputError(f"output {outdir} exists and is not a directory")
+    # checked before the bake: the nearest existing folder on the way must be one we can write in
+    ancestor = os.path.abspath(outdir)
+    while not os.path.exists(ancestor):
+        ancestor = os.path.dirname(ancestor)
+    if not os.path.isdir(ancestor):
+        raise OutputError(f"cannot create output folder {outdir}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write output folder {outdir}: no write permission in {ancestor}")
     existing = [p for p in paths.values() if os.path.exists(p)]
     if existing and not overwrite:
         raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")

@@ -24,6 +24,7 @@ from .rays import RayCaster, SceneSet
 from .parts import match_parts
 from .raysource import make_ray_source, pushed_cage
 from .raysource import deviation as measure_deviation
+from .raysource import reach as measure_reach
 from .sampling import sample_bilinear
 from .stages import Progress, Timer, no_progress
 from .tangents import mesh_tangents
@@ -185,8 +186,16 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
                       front=front, rear=rear, channels=channels, color_fn=color_fn, light=light, options=options,
                       timer=timer)
+    short = None
     try:
         images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
+        if not coverage.any():
+            raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
+        short = _short_reach(coverage, hit_mask, high, low, source, scenes, matching, front, rear, cage is not None)
+        if short is not None:
+            if options.strict or not hit_mask.any():
+                raise BakeryError(short)
+            warnings.append(short)
         rebaked = None
         if options.mips and options.mip_mode == "rebake":
             from .mips import level_sizes
@@ -207,15 +216,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
-    if counts["texels"] == 0:
-        raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
-    if not hit_mask.any():
-        reach = "from the cage" if cage is not None else f"front {np.max(front):g}"
-        raise BakeryError(
-            f"no ray hit the high mesh ({counts['samples']} samples, {reach}, rear {np.max(rear):g} mesh units): "
-            "are HIGH and LOW aligned? try larger --front/--rear"
-        )
-    if counts["miss_texels"]:
+    if counts["miss_texels"] and short is None:  # (else the mostly-missed line said it)
         warnings.append(f"{counts['miss_texels']} texels inside charts had no hit and were filled from neighbours")
     if counts["uv_overlap_samples"]:
         warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
@@ -301,6 +302,49 @@ def _search_distances(high, low, options, source, scenes, matching, diag, caged)
     front = resolve_distance(options.front, diag) if options.front is not None else auto if not caged else 0.0
     rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
     return front, rear, deviation
+
+
+def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear, caged) -> str | None:
+    """One line when most texels of a chart (a connected patch of covered texels) found no
+    surface: how many charts, the worst one's fraction, the distances searched, and the
+    distances that reach the high (1.5 times the farthest hit each way along the bake's rays at
+    random points of the low, searching as far as the high and low span). None when every chart
+    is mostly hit."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(coverage, structure=np.ones((3, 3), bool))
+    size = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+    missed = np.bincount(labels.ravel(), weights=(coverage & ~hit).ravel(), minlength=n + 1)[1:]
+    frac = missed / np.maximum(size, 1)
+    bad = frac > 0.5
+    if not bad.any():
+        return None
+    worst = int(np.argmax(np.where(bad, frac, -1.0)))
+    searched = (f"from the cage, rear {np.max(rear):g}" if caged
+                else f"front {np.max(front):g} / rear {np.max(rear):g}")
+    if not hit.any():
+        line = f"no ray hit the high mesh ({int(coverage.sum()):,} texels, searching {searched} mesh units)"
+    else:
+        line = (f"{int(bad.sum())} of {n} charts mostly found no surface (worst {frac[worst]:.0%} of its "
+                f"{int(size[worst]):,} texels; {int(missed.sum()):,} texels missed in all) searching {searched} mesh units")
+    span = np.concatenate([high.bounds(), low.bounds()])
+    search = float(np.linalg.norm(span.max(axis=0) - span.min(axis=0)))
+    outward, inward = [], []
+    for g in range(matching.groups if matching.group is not None else 1):
+        faces = None if matching.group is None else np.flatnonzero(matching.group == g)
+        cast = (scenes.closest_hits if matching.group is None else
+                lambda o, d, f, r, g=g: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g)))  # noqa: E731
+        out, inn = measure_reach(low, source, cast, search=search, faces=faces)
+        outward += [] if out is None else [out]
+        inward += [] if inn is None else [inn]
+    if not outward and not inward:
+        return line + f": nothing within {search:g} of the low along its rays (are HIGH and LOW aligned?)"
+    floor = 1e-3 * high.diagonal()
+    suggest = []
+    if not caged:
+        suggest.append(f"--front {max(1.5 * max(outward, default=0.0), float(np.max(front)), floor):.4g}")
+    suggest.append(f"--rear {max(1.5 * max(inward, default=0.0), float(np.max(rear)), floor):.4g}")
+    return line + ": " + " ".join(suggest) + " reach it"
 
 
 def _per_part(distance, matching):

@@ -159,6 +159,19 @@ def random_points(low: Mesh, samples: int, seed: int = 0, faces: np.ndarray | No
     return f, np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
 
 
+def _random_rays(low: Mesh, source: RaySource, samples: int, seed: int, faces: np.ndarray | None):
+    """The bake's rays at area-uniform random points of the low: (points (n, 3), dirs (n, 3),
+    per-ray front or None), or None when the triangles have no area."""
+    face, bary = random_points(low, samples, seed, faces)
+    if len(face) == 0:
+        return None
+    pts = np.einsum("nk,nkj->nj", bary, low.vertices[low.faces[face]])
+    nrm = np.einsum("nk,nkj->nj", bary, low.normals[low.faces[face]])
+    X = None if source.corners is None else np.einsum("nk,nkj->nj", bary, source.corners[face]).T
+    dirs, _, front = source.rays(pts.T, nrm.T, X)
+    return pts, np.ascontiguousarray(dirs.T), front
+
+
 def deviation(low: Mesh, source: RaySource, cast, *, search: float, samples: int = 100_000, seed: int = 0,
               faces: np.ndarray | None = None) -> dict:
     """Distance from the low surface to the high along the bake's rays, at random points.
@@ -168,16 +181,28 @@ def deviation(low: Mesh, source: RaySource, cast, *, search: float, samples: int
     Returns mean, p99, max (mesh units), the fraction of points with no hit within search, and
     the number of points.
     """
-    face, bary = random_points(low, samples, seed, faces)
-    if len(face) == 0:
+    rays = _random_rays(low, source, samples, seed, faces)
+    if rays is None:
         return {"mean": 0.0, "p99": 0.0, "max": 0.0, "miss_fraction": 1.0, "samples": 0}
-    pts = np.einsum("nk,nkj->nj", bary, low.vertices[low.faces[face]])
-    nrm = np.einsum("nk,nkj->nj", bary, low.normals[low.faces[face]])
-    X = None if source.corners is None else np.einsum("nk,nkj->nj", bary, source.corners[face]).T
-    dirs, _, front = source.rays(pts.T, nrm.T, X)
-    hits = cast(pts, np.ascontiguousarray(dirs.T), search if front is None else front, search)
+    pts, dirs, front = rays
+    hits = cast(pts, dirs, search if front is None else front, search)
     d = np.abs(hits.distance[hits.hit])
     if d.size == 0:
         return {"mean": 0.0, "p99": 0.0, "max": 0.0, "miss_fraction": 1.0, "samples": samples}
     return {"mean": float(d.mean()), "p99": float(np.percentile(d, 99)), "max": float(d.max()),
             "miss_fraction": float(1 - hits.hit.mean()), "samples": samples}
+
+
+def reach(low: Mesh, source: RaySource, cast, *, search: float, samples: int = 100_000, seed: int = 0,
+          faces: np.ndarray | None = None) -> tuple[float | None, float | None]:
+    """How far outward and inward the high lies from the low along the bake's rays: the largest
+    distance of the hits each way at random points of the low, searching `search` each way
+    (None for a side where nothing was hit). What --front / --rear would have to be."""
+    rays = _random_rays(low, source, samples, seed, faces)
+    if rays is None:
+        return None, None
+    pts, dirs, front = rays
+    hits = cast(pts, dirs, search if front is None else front, search)
+    d = hits.distance[hits.hit]
+    out, inn = d[d >= 0], -d[d < 0]
+    return (float(out.max()) if out.size else None), (float(inn.max()) if inn.size else None)

@@ -92,7 +92,7 @@ def cli(verbose: bool) -> None:
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=()):
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -107,7 +107,7 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
         match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
         ao_include_low=ao_include_low, lights=tuple(parse_light(t) for t in lights),
-        light_dirs=tuple(parse_light(t) for t in light_dirs),
+        light_dirs=tuple(parse_light(t) for t in light_dirs), strict=strict,
     )
 
 
@@ -144,6 +144,9 @@ def bake_options(f):
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),
+        click.option("--strict", is_flag=True,
+                     help="Exit 1 when most texels of a chart find no surface (else a warning naming the distances "
+                          "that reach the high)."),
         click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
                      help="K: K x K samples per texel, averaged as vectors."),
         click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,

@@ -185,3 +185,57 @@ def test_low_with_uvs_skips_simplify_and_parameterize(scene, tmp_path):
 def test_low_options_need_no_low(scene, tmp_path):
     r = run(*bake_args(scene, tmp_path / "o", "--faces", "100"))
     assert r.exit_code == 2 and "apply only" in r.output
+
+
+def _glb_without_meshes(path):
+    import struct
+
+    doc = json.dumps({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"name": "empty"}],
+                      "scene": 0}).encode()
+    doc += b" " * (-len(doc) % 4)
+    path.write_bytes(struct.pack("<III", 0x46546C67, 2, 20 + len(doc)) + struct.pack("<II", len(doc), 0x4E4F534A) + doc)
+    return path
+
+
+@pytest.mark.parametrize("case", ["glb-without-meshes-high", "glb-without-meshes-low", "high-index-out-of-range",
+                                  "high-inf", "output-under-a-file"])
+def test_more_bad_input_is_one_named_line_and_nothing_written(scene, tmp_path, case):
+    high, low, out = scene / "high.ply", scene / "low.obj", tmp_path / "out"
+    expect = {"glb-without-meshes-high": "no triangles", "glb-without-meshes-low": "no triangles",
+              "high-index-out-of-range": "refers to a vertex", "high-inf": "NaN or Inf",
+              "output-under-a-file": "is a file, not a folder"}[case]
+    if case.startswith("glb"):
+        glb = _glb_without_meshes(tmp_path / "empty.glb")
+        high, low = (glb, low) if case.endswith("high") else (high, glb)
+    elif case == "high-index-out-of-range":
+        high = _write(tmp_path / "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")
+    elif case == "high-inf":
+        m = heightfield_high(8)
+        v = m.vertices.copy()
+        v[5, 2] = np.inf
+        high = tmp_path / "inf.ply"
+        save_ply(high, Mesh(vertices=v, faces=m.faces))
+    else:
+        (tmp_path / "file").write_text("x")
+        out = tmp_path / "file" / "out"
+    r = run("bake", high, "--low", low, "-o", out, "--res", "16", "--front", "0.1", "--rear", "0.1")
+    assert r.exit_code == 1, r.output
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bakery: error:") and expect in lines[0], r.stderr
+    assert not out.exists() and sorted(os.listdir(tmp_path)) in ([], ["bad.obj"], ["empty.glb"], ["inf.ply"], ["file"])
+
+
+def test_strict_exits_1_when_a_chart_mostly_misses(tmp_path):
+    m = heightfield_high(32)
+    v = m.vertices.copy()
+    v[:, 2] += 0.4
+    save_ply(tmp_path / "high.ply", Mesh(vertices=v, faces=m.faces))
+    save_obj(tmp_path / "low.obj", unit_quad())
+    v[:32 * 33 // 3, 2] -= 0.4  # a third of the rows within reach
+    save_ply(tmp_path / "part.ply", Mesh(vertices=v, faces=m.faces))
+    args = ["--low", tmp_path / "low.obj", "--res", "32", "--front", "0.05", "--rear", "0.05"]
+    r = run("bake", tmp_path / "part.ply", "-o", tmp_path / "warned", *args)
+    assert r.exit_code == 0 and "mostly found no surface" in r.output and "--front 0.6" in r.output
+    r = run("bake", tmp_path / "part.ply", "-o", tmp_path / "strict", "--strict", *args)
+    assert r.exit_code == 1 and not (tmp_path / "strict").exists()
+    assert len(r.stderr.strip().splitlines()) == 1 and "mostly found no surface" in r.stderr
