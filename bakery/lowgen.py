@@ -25,7 +25,8 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: Timer,
              ) -> tuple[Mesh, dict]:
     """A game-ready low from the high alone: simplified, with charts and smooth normals."""
     from .simplify import components, repair, simplify_fast, simplify_with_uv, target_faces
-    from .uv import make_overlap_free, parameterize
+    from .proxy import DIRECT_LIMIT, carry_charts, proxy_faces
+    from .uv import UVMethod, make_overlap_free, parameterize
 
     info: dict = {"order": low_options.order.value}
     uvo = uv_options(low_options, resolution)
@@ -48,7 +49,12 @@ def make_low(high: Mesh, low_options: LowOptions, resolution: int, timer: Timer,
         progress("parameterize", 0, 1)
         with timer.stage("parameterize"):
             clean = dataclasses.replace(clean, normals=smooth_vertex_normals(clean.vertices, clean.faces))
-            charted, pinfo = parameterize(clean, uvo)
+            if clean.n_faces <= DIRECT_LIMIT or uvo.method is not UVMethod.XATLAS:
+                charted, pinfo = parameterize(clean, uvo)
+            else:  # xatlas on a proxy, its charts carried to the high (proxy.py)
+                proxy, pinfo = parameterize(simplify_fast(clean, proxy_faces(target)), uvo)
+                charted, carried = carry_charts(clean, proxy)
+                pinfo = dict(pinfo, charts_from_proxy=carried)
         progress("parameterize", 1, 1)
         with timer.stage("simplify"):
             low = simplify_with_uv(charted, target)

@@ -465,12 +465,13 @@ def _color_source(high: Mesh, options: BakeOptions):
 
 def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
                low_options: LowOptions | None = None, cage_path: str | None = None, overwrite: bool = False,
-               progress: Progress = no_progress) -> dict:
+               progress: Progress = no_progress, quality: dict | None = None) -> dict:
     """The `bakery bake` job: load the meshes (making the low when none is given, UVs when the
     low has none), bake, write the maps, the low (when bakery made or changed it) and
     report.json. Returns the report. Nothing is written unless the whole job succeeded.
 
     cage_path : a cage of the low (needs low_path: a cage is the low with its vertices moved).
+    quality : the --quality preset's record for the report (presets.resolve).
     """
     low_options = low_options or LowOptions()
     if cage_path is not None and low_path is None:
@@ -510,6 +511,8 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         if uv_report.get("overlapping_texels"):
             result.report["warnings"].append(f"{uv_report['overlapping_texels']} texels are covered by more than one triangle")
         result.report["settings"]["low"] = low_options.to_dict() if low_path is None else {"uv": low_options.uv}
+    if quality is not None:
+        result.report["settings"]["quality"] = quality
     progress("write", 0, 1)
     write_result(result, paths, options, timer, high=high)
     progress("write", 1, 1)

@@ -468,3 +468,93 @@ def hard_box(lo, hi) -> Mesh:
     cube = hard_cube()
     centre, half = (lo + hi) / 2, (hi - lo) / 2
     return Mesh(vertices=centre + cube.vertices * half, faces=cube.faces, normals=cube.normals, name="box")
+
+
+class TradeScene:
+    """The speed/accuracy trade scene: detail finer than a texel, with an exact answer.
+
+    z = g(x) + h(y) on the unit square, g and h piecewise linear: a fine knurl (triangle waves of
+    periods about 1/300, facets 1/600 wide: below a texel up to 512^2), a medium groove (periods
+    about 1/25) and a broad swell (a sine through the breakpoints). Every cell of the grid of
+    breakpoints is one plane, so the mesh *is* the surface (two triangles per cell, hard edges
+    between cells), and the truth of any texel is exact: its footprint's unit normals averaged
+    (area-weighted sums over the cells it overlaps, separable in x and y) and its heights
+    averaged (antiderivatives of g and h). The low is the unit quad (UV = xy, frame = xyz).
+    """
+
+    # per axis: (fine period count, fine slope, medium period count, medium slope, swell amplitude, swell cycles, phase)
+    axes = ((311.7, 0.6, 23.7, 0.35, 0.03, 1.3, 0.4), (287.3, 0.5, 31.1, 0.3, 0.025, 0.9, 1.7))
+
+    def __init__(self):
+        self.breaks, self.values = [], []
+        for f1, s1, f2, s2, a, k, ph in self.axes:
+            # triangle wave of slope +-s and period 1/f: creases every half period (offset: no
+            # crease on a texel edge of power-of-two maps)
+            creases = [(np.arange(int(2 * f) + 2) + 0.37) / (2 * f) for f in (f1, f2)]
+            x = np.unique(np.concatenate([[0.0, 1.0], *[c[(c > 0) & (c < 1)] for c in creases]]))
+            g = (self._tri(x, f1, s1) + self._tri(x, f2, s2) + a * np.sin(2 * np.pi * k * x + ph))
+            self.breaks.append(x)
+            self.values.append(g)
+
+    @staticmethod
+    def _tri(x, f, s):
+        """Triangle wave of slope +-s, period 1/f, creases at (m + 0.37) / (2 f), zero mean."""
+        t = x * 2 * f - 0.37  # crease at integers
+        frac = t - np.floor(t)
+        up = (np.floor(t).astype(np.int64) % 2) == 0
+        return s / (2 * f) * np.where(up, frac, 1 - frac) - s / (4 * f)
+
+    def high(self) -> Mesh:
+        """Two triangles per cell, each cell its own four vertices with the cell's normal."""
+        (x, gx), (y, hy) = zip(self.breaks, self.values)
+        nx, ny = len(x) - 1, len(y) - 1
+        slope_x = np.diff(gx) / np.diff(x)  # (nx,)
+        slope_y = np.diff(hy) / np.diff(y)
+        I, J = np.meshgrid(np.arange(nx), np.arange(ny))  # cell (column i, row j)
+        I, J = I.ravel(), J.ravel()
+        corner_i = np.stack([I, I + 1, I + 1, I], 1)
+        corner_j = np.stack([J, J, J + 1, J + 1], 1)
+        v = np.stack([x[corner_i], y[corner_j], gx[corner_i] + hy[corner_j]], axis=-1).reshape(-1, 3)
+        n = np.stack([-slope_x[I], -slope_y[J], np.ones(len(I))], 1)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        base = 4 * np.arange(len(I))[:, None]
+        faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+        return Mesh(vertices=v, faces=faces.astype(np.int64), normals=np.repeat(n, 4, axis=0), name="trade")
+
+    def low(self) -> Mesh:
+        return unit_quad()
+
+    @staticmethod
+    def _overlap(b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """(T, cells) length of each cell [b_k, b_k+1] inside each interval [lo_t, hi_t]."""
+        return np.clip(np.minimum(hi[:, None], b[None, 1:]) - np.maximum(lo[:, None], b[None, :-1]), 0.0, None)
+
+    @staticmethod
+    def _mean_pl(b, val, lo, hi):
+        """Mean of the piecewise-linear function (b, val) over each [lo, hi]: antiderivative
+        differences (exact)."""
+        seg = np.diff(b)
+        cum = np.concatenate([[0.0], np.cumsum(seg * (val[:-1] + val[1:]) / 2)])
+        slope = np.diff(val) / seg
+
+        def F(t):
+            k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(seg) - 1)
+            d = t - b[k]
+            return cum[k] + val[k] * d + 0.5 * slope[k] * d * d
+        return (F(hi) - F(lo)) / (hi - lo)
+
+    def truth(self, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """(normals (H, W, 3) unit, the footprint mean of the unit normals renormalized;
+        heights (H, W), the footprint mean) of an H x W map (row 0 at v = 1)."""
+        (x, gx), (y, hy) = zip(self.breaks, self.values)
+        sx, sy = np.diff(gx) / np.diff(x), np.diff(hy) / np.diff(y)
+        u0, u1 = np.arange(width) / width, (np.arange(width) + 1) / width
+        v1, v0 = 1 - np.arange(height) / height, 1 - (np.arange(height) + 1) / height
+        Wx = self._overlap(x, u0, u1) * width  # (W, nx), rows sum to 1
+        Wy = self._overlap(y, v0, v1) * height  # (H, ny)
+        inv = 1.0 / np.sqrt(1.0 + sx[None, :] ** 2 + sy[:, None] ** 2)  # (ny, nx)
+        comps = [-(inv * sx[None, :]), -(inv * sy[:, None]), inv]
+        n = np.stack([Wy @ c @ Wx.T for c in comps], axis=-1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        hgt = self._mean_pl(y, hy, v0, v1)[:, None] + self._mean_pl(x, gx, u0, u1)[None, :]
+        return n, hgt

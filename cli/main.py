@@ -144,6 +144,10 @@ def bake_options(f):
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),
+        click.option("--quality", type=click.Choice(["draft", "balanced", "production"]), default=None,
+                     help="A preset of the knobs that trade speed for accuracy (--supersample, --ao-rays, "
+                          "--mip-mode, --ray-normals, and --ratio/--order for a generated low), chosen from "
+                          "`bakery bench`'s measured curves; flags given override it."),
         click.option("--strict", is_flag=True,
                      help="Exit 1 when most texels of a chart find no surface (else a warning naming the distances "
                           "that reach the high)."),
@@ -182,10 +186,28 @@ def bake_options(f):
     return f
 
 
-def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, **option_kw):
+def _apply_quality(quality, option_kw, low_kw):
+    """Fill the knobs the command line left at their defaults from the --quality preset: returns
+    the report's record of it (None without one). option_kw / low_kw are updated in place."""
+    from bakery.presets import resolve
+
+    ctx = click.get_current_context()
+    given = {k: ctx.get_parameter_source(k) not in (click.core.ParameterSource.DEFAULT, None)
+             for k in ("supersample", "ao_rays", "mip_mode", "ray_normals")}
+    given.update({k: low_kw.get(k) is not None for k in ("ratio", "order", "faces")})
+    apply, record = resolve(quality, given, makes_low=low_kw.get("makes_low", False))
+    for k, v in apply.items():
+        (low_kw if k in ("ratio", "order") else option_kw)[k] = v
+    return record
+
+
+def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, quality=None,
+              quality_record=None, **option_kw):
     from bakery.errors import BakeryError, OptionError
     from bakery.pipeline import bake_files
 
+    if quality is not None and quality_record is None:
+        quality_record = _apply_quality(quality, option_kw, {})
     try:
         options = _bake_options(**option_kw)
     except OptionError as exc:
@@ -193,7 +215,7 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, ca
     bars = StageBars(enabled=not quiet)
     try:
         report = bake_files(high, low, outdir, options, low_options=low_options, cage_path=cage, overwrite=overwrite,
-                            progress=bars)
+                            progress=bars, quality=quality_record)
     except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
         bars.close()
         _fail(exc, _Ctx.verbose)
@@ -237,12 +259,15 @@ def bake(high, low, cage, outdir, faces, ratio, order, uv_method, texels_per_uni
         raise click.UsageError("--faces, --ratio and --order apply only when bakery makes the low (no --low)")
     if cage is not None and low is None:
         raise click.UsageError("--cage needs --low: a cage is the low with its vertices moved")
+    low_kw = {"ratio": ratio, "order": order, "faces": faces, "makes_low": low is None}
+    record = _apply_quality(kw["quality"], kw, low_kw) if kw["quality"] else None
+    ratio, order = low_kw["ratio"], low_kw["order"]
     try:
         low_options = LowOptions(faces=faces, ratio=ratio, order=Order(order or "simplify-first"), uv=uv_method,
                                  texels_per_unit=texels_per_unit, chart_padding=chart_padding, uv_timeout=uv_timeout)
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
-    _run_bake(high, low, outdir, low_options=low_options, cage=cage, **kw)
+    _run_bake(high, low, outdir, low_options=low_options, cage=cage, quality_record=record, **kw)
 
 
 @cli.command()
@@ -262,6 +287,26 @@ def demo(outdir, **kw):
     if not kw["quiet"] and not kw["as_json"]:
         click.echo(f"scene: {high} (high), {low} (low); maps, report.json and preview.png (high | low / "
                    f"low with its maps | normal-angle heat map) in {outdir}", err=True)
+
+
+@cli.command()
+@click.option("-o", "--output", "outdir", default="bakery-bench", show_default=True, type=click.Path(file_okay=False),
+              help="Folder for trade.csv and trade.png.")
+@click.option("--quick", is_flag=True, help="A small grid (under a minute): what the tests run.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress lines or table.")
+def bench(outdir, quick, quiet):
+    """Measure the speed/accuracy trade of every knob that trades (resolution, --supersample,
+    --mip-mode, --ray-normals, --ao-rays, --ratio, --order) on scenes with known answers: prints
+    a table, writes trade.csv and (with matplotlib: pip install 'bakery[plot]') trade.png."""
+    from bakery import bench as bench_mod
+
+    echo = (lambda *_: None) if quiet else (lambda line: click.echo(line, err=True))
+    rows = _simple_run(lambda: bench_mod.run(outdir, quick=quick, echo=echo))
+    if not quiet:
+        click.echo(bench_mod.table(rows))
+        png = os.path.join(outdir, "trade.png")
+        click.echo(f"wrote {os.path.join(outdir, 'trade.csv')}" + (f" and {png}" if os.path.exists(png) else
+                   " (no trade.png: pip install 'bakery[plot]' for the plot)"), err=True)
 
 
 def _simple_run(fn, quiet_ok=True):

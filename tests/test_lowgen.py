@@ -125,6 +125,10 @@ def test_both_orders_make_a_low_that_bakes_well(bumpy_sphere_ply, tmp_path, orde
     assert u["flipped_triangles"] == 0 and u["overlapping_texels"] == 0
     assert u["chart_count"] >= 1 and 0.3 < u["utilization"] <= 1
     assert u["simplification_deviation"]["max"] > 0
+    if order is Order.UV_FIRST:  # 120k triangles: charts made on a proxy and carried to the high, no fallback
+        p = u["parameterization"]
+        assert p["method"] == "xatlas" and "fallback_from" not in p
+        assert p["charts_from_proxy"]["charts"] > 1 and p["charts_from_proxy"]["proxy_triangles"] < 60_000
     # the written low, as any tool would import it, with the written map
     low = load_mesh(out / "low.obj")
     assert low.n_faces == rep["counts"]["low_triangles"]
@@ -202,3 +206,15 @@ def test_shelf_packing_never_overlaps_and_fits():
     # relative sizes are kept (one scale for all charts)
     scale = (hi - lo) / sizes
     assert np.allclose(scale, scale[0, 0], rtol=1e-9)
+
+
+def test_uv_first_low_follows_the_high_better_than_simplify_first(bumpy_sphere_ply, tmp_path):
+    """uv-first's advantage (pymeshlab's texture-aware collapse places vertices better): its low's
+    own shading error, with a flat map, is several times lower at the same triangle count."""
+    flat = {}
+    for order in (Order.SIMPLIFY_FIRST, Order.UV_FIRST):
+        out = tmp_path / order.value
+        bake_files(str(bumpy_sphere_ply), None, str(out), BakeOptions(width=128, height=128, format=Format.EXR),
+                   low_options=LowOptions(faces=2000, order=order))
+        flat[order] = _round_trip_errors(load_mesh(out / "low.obj"), np.zeros((128, 128, 3)) + [0, 0, 1], 128)[1].mean()
+    assert flat[Order.UV_FIRST] * 5 < flat[Order.SIMPLIFY_FIRST]
