@@ -255,7 +255,7 @@ def preset_names(setting: Setting) -> list[str]:
     for name, p in PRESETS.items():
         if setting.knob == "supersample" and p["supersample"] == setting.supersample:
             names.append(name)
-        elif setting.knob == "mip_mode" and p["mip_mode"] == setting.mip_mode and p["supersample"] == 1:
+        elif setting.knob == "mip_mode" and p["mip_mode"] == setting.mip_mode:
             names.append(name)
         elif setting.knob == "ao_rays" and p["ao_rays"] == setting.ao_rays:
             names.append(name)
@@ -328,6 +328,7 @@ def plot(rows: list[dict], path: str) -> bool:
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        import matplotlib.ticker
     except ImportError:
         return False
     panels = [("trade", "normal_mean_deg", "trade scene: normal error (deg)", "res"),
@@ -359,6 +360,10 @@ def plot(rows: list[dict], path: str) -> bool:
             ax.plot([], [], "s", ms=sizes[name], mfc="none", mec=c, mew=1.8, label=f"preset {name}")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers, not powers of ten, on short log ranges
+            axis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("all-in time (s)")
         ax.set_title(title, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)

@@ -1,8 +1,9 @@
 """`--quality draft|balanced|production`: named sets of the knobs that trade speed for accuracy,
 chosen from the curves `bakery bench` measures (README, "The speed/accuracy trade"). A preset
 sets only the knobs a command line leaves at their defaults; the report names the preset and
-every value it set. The map size is not in a preset: it is the asset's choice, and the bench
-shows what each size costs."""
+every value it set. The map size and the low's triangle budget (--ratio stays at its default)
+are not what a preset trades: they are the asset's choices, and the bench shows what each costs.
+--mip-mode is filter in all three: rebake measured the same error at three times the time."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ PRESETS = {
               "order": "simplify-first"},
     "balanced": {"supersample": 2, "ao_rays": 64, "mip_mode": "filter", "ray_normals": "smooth", "ratio": 0.02,
                  "order": "simplify-first"},
-    "production": {"supersample": 4, "ao_rays": 256, "mip_mode": "filter", "ray_normals": "smooth", "ratio": 0.05,
-                   "order": "simplify-first"},
+    "production": {"supersample": 4, "ao_rays": 256, "mip_mode": "filter", "ray_normals": "smooth", "ratio": 0.02,
+                   "order": "uv-first"},
 }
 
 # the knobs that apply only when bakery makes the low

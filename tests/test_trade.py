@@ -113,6 +113,7 @@ def test_quality_presets_set_the_knobs_and_flags_override(plane, tmp_path):
     assert "quality" not in s and s["supersample"] == 1
     # a generated low: ratio and order come from the preset unless --faces / --ratio / --order are given
     s = _settings(tmp_path, high, "--quality", "production")
-    assert s["low"]["ratio"] == PRESETS["production"]["ratio"] and s["quality"]["set"]["order"] == "simplify-first"
+    assert s["low"]["ratio"] == PRESETS["production"]["ratio"] and s["low"]["order"] == "uv-first"
+    assert s["quality"]["set"]["order"] == "uv-first"
     s = _settings(tmp_path, high, "--quality", "production", "--faces", "200")
     assert s["low"]["faces"] == 200 and "ratio" not in s["quality"]["set"] and "ratio" in s["quality"]["overridden"]
