@@ -270,3 +270,21 @@ def test_light_maps_at_any_scale_and_place(scale, offset):
             assert np.abs(b - a).max() < 1e-4 and a.max() > 0.5
         else:
             assert np.abs(a - b).mean() < 0.002 and np.abs(a - b).max() < 0.05
+
+
+def test_8192_squared_map():
+    """A full 8192^2 bake (67M texels, about 20 s and 2.7 GB): every texel hit, finite, and the
+    analytic field's normals at a grid of texel centres."""
+    high = heightfield_high(256)
+    r = bake_meshes(high, unit_quad(), BakeOptions(width=8192, height=8192, front=(0.1, False), rear=(0.1, False),
+                                                   padding=0))
+    assert r.normal.shape == (8192, 8192, 3) and r.report["counts"]["misses"] == 0
+    assert r.report["counts"]["texels"] == 8192 * 8192
+    assert np.isfinite(r.normal).all() and np.isfinite(r.height).all()
+    from bakery.conventions import texel_centers_uv
+
+    rows = np.arange(3, 8192, 97)
+    u, v = texel_centers_uv(8192, 8192)
+    U, V = np.meshgrid(u[rows], v[rows])
+    # the mesh's interpolated normals against the exact field: within the grid's resolution
+    assert angle_deg(r.normal[np.ix_(rows, rows)], HeightField().normal(U, V)).max() < 0.05
