@@ -310,6 +310,8 @@ def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear
     distances that reach the high (1.5 times the farthest hit each way along the bake's rays at
     random points of the low, searching as far as the high and low span). None when every chart
     is mostly hit."""
+    if hit.all() or not (coverage & ~hit).any():
+        return None  # nothing missed (and no scipy import on the fast path)
     from scipy import ndimage
 
     labels, n = ndimage.label(coverage, structure=np.ones((3, 3), bool))
