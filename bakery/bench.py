@@ -105,8 +105,8 @@ def _write_scenes(folder: str, quick: bool) -> dict:
 def _bake(setting: Setting, paths: dict, out: str) -> tuple[float, float]:
     """Run the setting's `bakery bake`: (wall seconds, peak MiB)."""
     high, low = paths[setting.scene]
-    cmd = [sys.executable, "-m", "bakery.bench", "bake", high, "-o", out, "--res", str(setting.res), "--overwrite",
-           "--quiet", "--supersample", str(setting.supersample)]
+    cmd = ["bake", high, "-o", out, "--res", str(setting.res), "--overwrite", "--quiet",
+           "--supersample", str(setting.supersample)]
     if low is not None:
         cmd += ["--low", low]
     if setting.scene == "trade":
@@ -120,10 +120,18 @@ def _bake(setting: Setting, paths: dict, out: str) -> tuple[float, float]:
                 "--rear", "0.01", "--padding", "0"]
     if setting.scene == "sphere":
         cmd += ["--ratio", str(setting.ratio), "--order", setting.order, "--format", "exr"]
+    return timed_run(cmd, scratch=os.path.dirname(out))
+
+
+def timed_run(args: list[str], *, scratch: str) -> tuple[float, float]:
+    """Run `bakery ARGS...` as a fresh process: (wall seconds, peak resident MiB of that process
+    alone). Raises RuntimeError with its error line when it fails. The benchmark scripts in
+    samples/ use this too. scratch : a folder for the peak-memory file."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    peak_file = os.path.join(os.path.dirname(out), "peak.txt")
+    peak_file = os.path.join(scratch, f"peak-{os.getpid()}.txt")
     env["BAKERY_PEAK_FILE"] = peak_file
+    cmd = [sys.executable, "-m", "bakery.bench", *map(str, args)]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -131,12 +139,15 @@ def _bake(setting: Setting, paths: dict, out: str) -> tuple[float, float]:
     err = proc.stderr.read().decode()
     proc.stderr.close()
     if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f"bench bake failed ({setting.label()}): {err.strip()}")
+        raise RuntimeError(f"bakery {' '.join(map(str, args[:2]))} failed: {err.strip()}")
     try:
         with open(peak_file) as fh:
             return wall, float(fh.read()) / 1024.0
     except (OSError, ValueError):  # no /proc: the rusage peak (which counts the forked parent's pages)
         return wall, usage.ru_maxrss / 1024.0
+    finally:
+        if os.path.exists(peak_file):
+            os.remove(peak_file)
 
 
 def _child() -> None:

@@ -17,28 +17,19 @@ import argparse
 import json
 import os
 import shutil
-import subprocess
-import sys
 import tempfile
-import time
 
 BLENDER = {1600: (26.3, 3.2)}  # grid n -> (all-in s, peak GB), Blender 4.2 on this machine class
 GOALS = {1600: "<= 1/3 of Blender's time, < 2 GB", 3200: "< 8 GB"}
 
 
 def bake(high: str, low: str, out: str, res: int) -> tuple[float, float, dict]:
-    exe = shutil.which("bakery")
-    cmd = ([exe] if exe else [sys.executable, "-m", "cli.main"]) + [
-        "bake", high, "--low", low, "-o", out, "--res", str(res), "--front", "0.1", "--rear", "0.1",
-        "--overwrite", "--quiet"]
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"bake failed: {proc.stderr.read().decode()}")
+    from bakery.bench import timed_run
+
+    wall, peak = timed_run(["bake", high, "--low", low, "-o", out, "--res", res, "--front", "0.1", "--rear", "0.1",
+                            "--overwrite", "--quiet"], scratch=os.path.dirname(out))
     with open(os.path.join(out, "report.json")) as fh:
-        return wall, usage.ru_maxrss / 1024.0, json.load(fh)
+        return wall, peak, json.load(fh)
 
 
 def main() -> None:
