@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import re
 
 import numpy as np
 
@@ -145,6 +146,7 @@ class BakeOptions:
     light_dirs : directional lights of the light map, ((x, y, z, intensity), ...), (x, y, z)
         the direction towards the light.
     strict : a chart whose texels mostly found no surface is an error, not a warning.
+    name : a prefix for every output file (NAME_normal.png, NAME_low.glb), "" for none.
     """
 
     width: int = 1024
@@ -177,6 +179,7 @@ class BakeOptions:
     lights: tuple = ()
     light_dirs: tuple = ()
     strict: bool = False
+    name: str = ""
 
     def __post_init__(self):
         if self.color_source is None:
@@ -198,6 +201,8 @@ class BakeOptions:
             raise OptionError("--light-dir needs a direction other than 0,0,0")
         if not 1 <= self.ao_rays <= 65536:
             raise OptionError(f"--ao-rays must be 1..65536, got {self.ao_rays}")
+        if self.name and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", self.name):
+            raise OptionError(f"--name is a file-name prefix of letters, digits, '.', '_' and '-', got {self.name!r}")
         for name in ("front", "rear", "ao_distance"):
             spec = getattr(self, name)
             if spec is not None and not isinstance(spec, tuple):
@@ -222,7 +227,7 @@ class BakeOptions:
             "convention": self.convention.value,
             "ray_normals": self.ray_normals.value,
             "match": self.match.value,
-        } | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
+        } | ({"name": self.name} if self.name else {}) | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
               "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
              if MapKind.COLOR in self.maps else {}) | (
             {"mips": True, "mip_mode": self.mip_mode, "mip_container": self.mip_container,

@@ -99,3 +99,17 @@ def resolve_distance(spec: tuple[float, bool], diagonal: float) -> float:
     """A parsed distance in mesh units, given the high mesh's bounding-box diagonal."""
     value, relative = spec
     return value * diagonal if relative else value
+
+
+def describe(convention: Convention) -> dict:
+    """The conventions a bake's files follow, for the report and low.glb's extras: what an
+    engine or a second tool needs to read the maps the same way."""
+    return {
+        "tangent_space": "MikkTSpace, per corner (Blender, Unity, Unreal, glTF)",
+        "normal_green": "+Y up (OpenGL)" if convention is Convention.GL else "-Y, green flipped (DirectX)",
+        "bitangent": "B = sign * cross(N, T), sign = +-1 in the tangent's w",
+        "normal_encoding": "color = 0.5 * n + 0.5 (x, y, z in red, green, blue)",
+        "uv_origin": "bottom-left, v up (OBJ); glTF stores 1 - v, as its spec requires; texel (0, 0) is the top-left",
+        "height": "signed distance from the low to the high along the low normal, mesh units, positive outward",
+        "low_glb_normal_texture": "+Y up (OpenGL), as glTF requires, whatever --convention says",
+    }

@@ -37,10 +37,11 @@ def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
 
 
 def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None,
-             color_png: bytes | None = None) -> None:
+             color_png: bytes | None = None, extras: dict | None = None) -> None:
     """Write a .glb: POSITION, NORMAL, TEXCOORD_0 (V flipped), TANGENT (w = +-1), uint32
     indices, and a material whose normalTexture is the embedded PNG (OpenGL +Y, linear) and,
-    when given, whose baseColorTexture is the embedded colour PNG (sRGB)."""
+    when given, whose baseColorTexture is the embedded colour PNG (sRGB); extras go into the
+    asset's `extras` (glTF's place for application data: bakery's conventions)."""
     path = os.fspath(path)
     blobs: list[bytes] = []
     views: list[dict] = []
@@ -76,7 +77,7 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
     material = {"name": "baked", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
                                                           "metallicFactor": 0.0, "roughnessFactor": 0.5}}
     doc = {
-        "asset": {"version": "2.0", "generator": "bakery"},
+        "asset": {"version": "2.0", "generator": "bakery", **({"extras": extras} if extras else {})},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": "low"}],

@@ -295,8 +295,11 @@ def _trimesh_parts(path: str, gltf_tangents: list):
         loaded = trimesh.load(path, force="scene", process=False, **split)
     except Exception as exc:  # trimesh raises many kinds; all mean "could not read it"
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        if isinstance(exc, IndexError):  # numpy's words for a face naming a vertex the file lacks
+        ext = os.path.splitext(path)[1].lstrip(".").upper() or "mesh"
+        if isinstance(exc, IndexError) and ext == "OBJ":  # numpy's words for a face naming a vertex it lacks
             msg = "a face refers to a vertex (or texture coordinate, or normal) the file does not have"
+        elif isinstance(exc, (IndexError, KeyError, ValueError, TypeError)):  # a parser lost in the bytes
+            msg = f"not a readable {ext} file ({msg})"
         raise InputError(f"cannot read {path}: {msg}") from exc
     graph = loaded.graph
     for node in graph.nodes_geometry:

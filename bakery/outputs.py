@@ -24,7 +24,19 @@ if TYPE_CHECKING:
 
 
 def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
-    """Files a bake writes in outdir, by name; with_low adds the low mesh files."""
+    """Files a bake writes in outdir, by name; with_low adds the low mesh files. With
+    options.name, every file name starts with NAME_ (crate_normal.png, crate_low.glb)."""
+    return {key: _prefixed(path, options.name) for key, path in _output_paths(outdir, options, with_low).items()}
+
+
+def _prefixed(path: str, name: str) -> str:
+    if not name:
+        return path
+    folder, base = os.path.split(path)
+    return os.path.join(folder, f"{name}_{base}")
+
+
+def _output_paths(outdir: str, options: BakeOptions, with_low: bool) -> dict[str, str]:
     out = {}
     specs = requested(options)
     for spec in specs:
@@ -202,7 +214,8 @@ def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) 
     if "color" in paths:
         with open(paths["color"], "rb") as fh:
             color_png = fh.read()
-    save_glb(paths["low_glb"], mesh, tangents, png, color_png)
+    save_glb(paths["low_glb"], mesh, tangents, png, color_png,
+             extras={"bakery": {"conventions": result.report["conventions"]}})
     save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None,
                            os.path.basename(paths["color"]) if "color" in paths else None)
 

@@ -16,6 +16,7 @@ from typing import Optional
 import numpy as np
 
 from .config import BakeOptions, LowOptions, MapKind, Match, RayNormals
+from .conventions import describe as describe_conventions
 from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
@@ -246,6 +247,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                                          "rear_units": _per_part(rear, matching), "high_diagonal": diag,
                                          "cage": None if cage is None else cage.name}
         | ({"ao_distance_units": light.distance} if light is not None else {}),
+        "conventions": describe_conventions(options.convention),
         "parts": matching.report(),
         "rays": {"source": source.kind, "split_corners": source.split_corners, "bvh_build_s": bvh_s, "cast_s": cast_s,
                  "per_second": counts["rays"] / cast_s if cast_s > 0 else 0.0},

@@ -92,7 +92,7 @@ def cli(verbose: bool) -> None:
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False):
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False, name=""):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -107,13 +107,26 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
         match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
         ao_include_low=ao_include_low, lights=tuple(parse_light(t) for t in lights),
-        light_dirs=tuple(parse_light(t) for t in light_dirs), strict=strict,
+        light_dirs=tuple(parse_light(t) for t in light_dirs), strict=strict, name=name or "",
     )
 
 
+def _load_config(ctx, param, value):
+    """--config: the file's settings become the command's defaults (flags given override them)."""
+    if value is not None:
+        from .settings import load
+
+        ctx.default_map = load(value, ctx.command, base=ctx.default_map)
+    return value
+
+
 def bake_options(f):
-    """The options `bake` and `demo` share."""
+    """The options `bake`, `demo` and `config` share."""
     decorators = [
+        click.option("--config", type=click.Path(dir_okay=False), is_eager=True, expose_value=True,
+                     callback=_load_config,
+                     help="A settings file (TOML): [bake] and [low] tables keyed by the long flag names; flags "
+                          "given override it. `bakery config --print` writes one."),
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
         click.option("--maps", default="normal,height", show_default=True,
                      help="Comma-separated maps: normal, height, bump, color, object_normal, ao (ambient occlusion), "
@@ -148,6 +161,8 @@ def bake_options(f):
                      help="A preset of the knobs that trade speed for accuracy (--supersample, --ao-rays, "
                           "--mip-mode, --ray-normals, and --ratio/--order for a generated low), chosen from "
                           "`bakery bench`'s measured curves; flags given override it."),
+        click.option("--name", default="", help="Prefix every output file name with NAME_ (crate_normal.png, "
+                                                "crate_low.glb, crate_report.json)."),
         click.option("--strict", is_flag=True,
                      help="Exit 1 when most texels of a chart find no surface (else a warning naming the distances "
                           "that reach the high)."),
@@ -201,8 +216,31 @@ def _apply_quality(quality, option_kw, low_kw):
     return record
 
 
+def low_options(f):
+    """The options of a generated low (`bake` and `config`)."""
+    decorators = [
+        click.option("--faces", type=click.IntRange(4, None), help="Triangles of the generated low (without --low)."),
+        click.option("--ratio", type=click.FloatRange(0, 1, min_open=True),
+                     help="Triangles of the generated low as a fraction of HIGH's (default 0.02; without --low)."),
+        click.option("--order", type=click.Choice(["simplify-first", "uv-first"]), default=None,
+                     help="simplify-first (default, fast): decimate, then unwrap the low; uv-first: unwrap HIGH, then "
+                          "UV-preserving decimation (without --low)."),
+        click.option("--uv", "uv_method", type=click.Choice(["xatlas", "planar", "cylindrical", "spherical", "box"]),
+                     default="xatlas", show_default=True, help="How a low without UVs gets them."),
+        click.option("--texels-per-unit", type=click.FloatRange(0, None), default=0.0,
+                     help="xatlas texel density, texels per mesh unit (0: chosen from --res)."),
+        click.option("--chart-padding", type=click.IntRange(0, 256), default=4, show_default=True,
+                     help="Texels between charts in the atlas."),
+        click.option("--uv-timeout", type=click.FloatRange(1, None), default=600.0, show_default=True,
+                     help="Seconds xatlas may run before the box-projection fallback is used."),
+    ]
+    for d in reversed(decorators):
+        f = d(f)
+    return f
+
+
 def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, quality=None,
-              quality_record=None, **option_kw):
+              quality_record=None, config=None, **option_kw):
     from bakery.errors import BakeryError, OptionError
     from bakery.pipeline import bake_files
 
@@ -235,39 +273,139 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, ca
               help="A cage: the low with its vertices moved (the same faces, corners and order). Rays start at the "
                    "cage and run towards and past the low, up to --rear; --front is ignored.")
 @click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False), help="Output folder.")
-@click.option("--faces", type=click.IntRange(4, None), help="Triangles of the generated low (without --low).")
-@click.option("--ratio", type=click.FloatRange(0, 1, min_open=True),
-              help="Triangles of the generated low as a fraction of HIGH's (default 0.02; without --low).")
-@click.option("--order", type=click.Choice(["simplify-first", "uv-first"]), default=None,
-              help="simplify-first (default, fast): decimate, then unwrap the low; uv-first: unwrap HIGH, then "
-                   "UV-preserving decimation (without --low).")
-@click.option("--uv", "uv_method", type=click.Choice(["xatlas", "planar", "cylindrical", "spherical", "box"]),
-              default="xatlas", show_default=True, help="How a low without UVs gets them.")
-@click.option("--texels-per-unit", type=click.FloatRange(0, None), default=0.0,
-              help="xatlas texel density, texels per mesh unit (0: chosen from --res).")
-@click.option("--chart-padding", type=click.IntRange(0, 256), default=4, show_default=True,
-              help="Texels between charts in the atlas.")
-@click.option("--uv-timeout", type=click.FloatRange(1, None), default=600.0, show_default=True,
-              help="Seconds xatlas may run before the box-projection fallback is used.")
+@low_options
 @bake_options
 def bake(high, low, cage, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
     """Bake normal and height maps of HIGH onto the UVs of --low, or onto a low bakery makes."""
     from bakery.config import LowOptions, Order
     from bakery.errors import OptionError
 
-    if low is not None and (faces is not None or ratio is not None or order is not None):
-        raise click.UsageError("--faces, --ratio and --order apply only when bakery makes the low (no --low)")
+    low_options, record = _resolve(low, cage, dict(faces=faces, ratio=ratio, order=order, uv_method=uv_method,
+                                                   texels_per_unit=texels_per_unit, chart_padding=chart_padding,
+                                                   uv_timeout=uv_timeout), kw)
+    _run_bake(high, low, outdir, low_options=low_options, cage=cage, quality_record=record, **kw)
+
+
+def _resolve(low, cage, low_kw, kw):
+    """Check the low options against --low / --cage and fill --quality's knobs (kw and low_kw
+    updated in place): (LowOptions, the preset's record or None)."""
+    from bakery.config import LowOptions, Order
+    from bakery.errors import OptionError
+
+    if low is not None:
+        ctx = click.get_current_context()
+        for k in ("faces", "ratio", "order"):
+            if low_kw[k] is not None and ctx.get_parameter_source(k) is click.core.ParameterSource.COMMANDLINE:
+                raise click.UsageError("--faces, --ratio and --order apply only when bakery makes the low (no --low)")
+            low_kw[k] = None  # a settings file's [low] table is for a generated low
     if cage is not None and low is None:
         raise click.UsageError("--cage needs --low: a cage is the low with its vertices moved")
-    low_kw = {"ratio": ratio, "order": order, "faces": faces, "makes_low": low is None}
-    record = _apply_quality(kw["quality"], kw, low_kw) if kw["quality"] else None
-    ratio, order = low_kw["ratio"], low_kw["order"]
+    q = {"ratio": low_kw["ratio"], "order": low_kw["order"], "faces": low_kw["faces"], "makes_low": low is None}
+    record = _apply_quality(kw["quality"], kw, q) if kw["quality"] else None
+    low_kw.update(ratio=q["ratio"], order=q["order"])
     try:
-        low_options = LowOptions(faces=faces, ratio=ratio, order=Order(order or "simplify-first"), uv=uv_method,
-                                 texels_per_unit=texels_per_unit, chart_padding=chart_padding, uv_timeout=uv_timeout)
+        low_options = LowOptions(faces=low_kw["faces"], ratio=low_kw["ratio"],
+                                 order=Order(low_kw["order"] or "simplify-first"), uv=low_kw["uv_method"],
+                                 texels_per_unit=low_kw["texels_per_unit"], chart_padding=low_kw["chart_padding"],
+                                 uv_timeout=low_kw["uv_timeout"])
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
-    _run_bake(high, low, outdir, low_options=low_options, cage=cage, quality_record=record, **kw)
+    return low_options, record
+
+
+@cli.command("config")
+@click.option("--print", "do_print", is_flag=True, help="Write the resolved settings to standard output as TOML.")
+@click.option("--low", type=click.Path(dir_okay=False), help="As for bake.")
+@click.option("--cage", type=click.Path(dir_okay=False), help="As for bake.")
+@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), help="As for bake.")
+@low_options
+@bake_options
+def config_command(do_print, low, cage, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding,
+                   uv_timeout, **kw):
+    """The full resolved settings of a `bakery bake` command line (defaults, --config file,
+    --quality preset and flags, in that order of precedence) as TOML, to keep beside an asset and
+    bake with: `bakery config --print --quality production --res 2048 > asset.toml`, then
+    `bakery bake HIGH --config asset.toml`."""
+    from .settings import dump
+
+    if not do_print:
+        raise click.UsageError("say what to do: bakery config --print [OPTIONS] writes the resolved settings")
+    low_kw = dict(faces=faces, ratio=ratio, order=order, uv_method=uv_method, texels_per_unit=texels_per_unit,
+                  chart_padding=chart_padding, uv_timeout=uv_timeout)
+    quality = kw["quality"]
+    _, record = _resolve(low, cage, low_kw, kw)
+    if low is None:  # the generated low's resolved defaults
+        low_kw["order"] = low_kw["order"] or "simplify-first"
+        if low_kw["faces"] is None and low_kw["ratio"] is None:
+            low_kw["ratio"] = 0.02
+    try:
+        from bakery.errors import OptionError
+
+        _bake_options(**{k: v for k, v in kw.items() if k not in ("overwrite", "quiet", "as_json", "quality",
+                                                                   "config")})
+    except OptionError as exc:
+        raise click.UsageError(str(exc)) from None
+    values = dict(kw, **low_kw, low=low, cage=cage, outdir=outdir)
+    values.pop("quality")
+    header = "# bakery settings: bakery bake HIGH --config THIS.toml (flags given override them)"
+    if quality:
+        header += f"\n# resolved with --quality {quality}: " + (
+            ", ".join(f"{k} = {v}" for k, v in record["set"].items()) or "every knob given")
+    click.echo(dump(click.get_current_context().command, values, header=header), nl=False)
+
+
+@cli.command()
+@click.argument("manifest", type=click.Path(dir_okay=False, exists=True))
+@click.option("-j", "--jobs", type=click.IntRange(1, 256), default=os.cpu_count() or 1, show_default=True,
+              help="Worker processes of the local cluster (each bake still uses its threads).")
+@click.option("--scheduler", default=None,
+              help="An existing Dask cluster's scheduler (tcp://HOST:PORT, from `dask scheduler`) instead of a "
+                   "local one; its workers must see the same paths.")
+@click.option("--keep-going/--stop-on-error", default=True, show_default=True,
+              help="After an asset fails, bake the rest (default), or start no new asset.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress lines or summary.")
+def batch(manifest, jobs, scheduler, keep_going, quiet):
+    """Bake every asset of MANIFEST.toml, each one task on Dask distributed; skip the assets
+    whose outputs are up to date. Writes batch.json beside the manifest; exit 1 if any failed."""
+    from bakery import batch as batch_mod
+
+    from . import manifest as manifest_mod
+
+    try:
+        assets = manifest_mod.load(manifest, bake)
+    except click.BadParameter as exc:
+        raise click.UsageError(exc.format_message()) from None
+    echo = (lambda line: None) if quiet or not sys.stderr.isatty() else (lambda line: click.echo(line, err=True))
+    bad = {a.name: manifest_mod.check(a, bake) for a in assets}
+    runnable = [a for a in assets if bad[a.name] is None]
+    t0 = __import__("time").perf_counter()
+    results = _simple_run(lambda: batch_mod.run(runnable, jobs=jobs, scheduler=scheduler, keep_going=keep_going,
+                                                echo=echo))
+    by_name = {r["name"]: r for r in results}
+    for a in assets:
+        if bad[a.name] is not None:
+            by_name[a.name] = {"name": a.name, "status": "failed", "seconds": 0.0, "warnings": [],
+                               "error": f"bad settings: {bad[a.name]}"}
+    rows = [by_name[a.name] for a in assets]
+    summary = {"manifest": os.path.abspath(manifest), "scheduler": scheduler or f"local, {jobs} workers",
+               "seconds": round(__import__("time").perf_counter() - t0, 3),
+               "counts": {s: sum(r["status"] == s for r in rows) for s in ("baked", "up to date", "failed",
+                                                                           "not started")},
+               "assets": rows}
+    from bakery.outputs import write_json
+
+    write_json(os.path.join(os.path.dirname(os.path.abspath(manifest)), "batch.json"), summary)
+    if not quiet:
+        click.echo("| asset | status | seconds | warnings | error |")
+        click.echo("|---|---|---|---|---|")
+        for r in rows:
+            click.echo(f"| {r['name']} | {r['status']} | {r['seconds']:.1f} | {len(r['warnings'])} | {r['error'] or ''} |")
+        c = summary["counts"]
+        click.echo(f"{c['baked']} baked, {c['up to date']} up to date, {c['failed']} failed"
+                   + (f", {c['not started']} not started" if c["not started"] else "")
+                   + f" in {summary['seconds']:.1f} s; batch.json beside the manifest", err=True)
+    if summary["counts"]["failed"] or summary["counts"]["not started"]:
+        sys.exit(1)
 
 
 @cli.command()
