@@ -177,6 +177,10 @@ def test_a_broken_asset_fails_alone_and_reruns_bake_only_what_changed(tmp_path):
     n = decode_normal(read_image(tmp_path / "out" / "plain" / "normal.png")[0])
     truth, _ = HeightField().texel_truth(48, 48)
     assert angle_deg(n / np.linalg.norm(n, axis=-1, keepdims=True), truth).mean() < 0.5
+    # again, still broken: nothing bakes (the others are up to date), the broken one fails again
+    r, again = _batch(manifest, check=False)
+    assert r.returncode == 1
+    assert [a["status"] for a in again["assets"]] == ["up to date", "failed", "up to date"]
     # mended: only it bakes; then nothing; then touching one input rebakes only that asset
     from bakery.scenes import write_plane_scene
 
