@@ -239,7 +239,8 @@ def test_preview_cli_image_aov_compare_and_turntable(tmp_path):
     stats = json.loads((tmp_path / "c.json").read_text())
     assert stats["angle_deg"]["max"] < 1e-3 and stats["pixels"] > 0 and "flat" in stats
     sheet, _ = read_image(tmp_path / "c.png")
-    assert sheet.shape == (96, 128, 3)
+    # four 64x48 panels, each under a title strip, and a footer with the colour bar and statistics
+    assert sheet.shape[1] == 128 and sheet.shape[0] > 96 and sheet.shape[2] == 3
     r = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "t.png"), "--size", "32x32", "--turntable", "4"])
     assert r.exit_code == 0 and all((tmp_path / f"t_{i:03d}.png").exists() for i in range(4))
     again = CliRunner().invoke(cli, ["preview", str(low), "-o", str(tmp_path / "p.png")])
@@ -285,3 +286,25 @@ def test_cube_map_faces_follow_the_largest_component():
     away = np.abs(d[:, 1]) > 0.05  # off the sharp horizon line
     err = np.abs(cube_lookup(sky_cube(128), d) - sky(d))[away]
     assert np.median(err) < 0.01
+
+
+def test_compare_sheet_is_titled_with_a_colour_bar_and_the_numbers():
+    from bakery.preview.render import heat, labelled_sheet
+
+    H, W = 120, 160
+    panels = [np.full((H, W, 3), v, np.float32) for v in (0.2, 0.3, 0.4, 0.5)]
+    stats = {"heat_scale_deg": 10.0, "angle_deg": {"mean": 1.0, "p95": 3.0},
+             "flat": {"angle_deg": {"mean": 5.0, "p95": 9.0}}, "miss_pixels": 7}
+    sheet = labelled_sheet(panels, stats, (0.05, 0.05, 0.05))
+    assert sheet.shape[1] == 2 * W and sheet.shape[0] > 2 * H
+    rows = np.flatnonzero(np.all(np.isclose(sheet[:, W // 2], 0.2), axis=1))
+    top = rows[0]
+    assert top > 0 and np.isclose(sheet[top:top + H, :W], 0.2).all()  # the panel is whole, under its title
+    title = sheet[:top, :W]
+    assert (title.max(axis=2) > 0.8).sum() > 20  # white text on the strip
+    footer = sheet[2 * (H + top):]
+    ramp = heat(np.linspace(0, 10, 50), 10.0)
+    red = np.isclose(footer[..., None, :], ramp[None, None, 20:30], atol=0.02).all(axis=-1).any(axis=-1)
+    assert red.sum() > 10  # the colour bar
+    magenta = (footer[..., 0] > 0.6) & (footer[..., 1] < 0.2) & (footer[..., 2] > 0.6)
+    assert magenta.sum() > 5  # the misses' line, in their colour

@@ -321,7 +321,55 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
         stats["miss_pixels"] = int(marked.sum())
         mapped = np.where(marked[..., None], MISS_MARK, mapped)
         hm = np.where(marked[..., None], MISS_MARK, hm)
-    top = np.concatenate([fh.image, ff.image], axis=1)
-    bottom = np.concatenate([mapped, hm], axis=1)
-    return np.concatenate([top, bottom], axis=0), stats
+    return labelled_sheet([fh.image, ff.image, mapped, hm], stats, options.background), stats
+
+
+TITLES = ("high", "low, no maps", "low with its maps", "normal error, high vs low with maps")
+
+
+def _text(buf, x: int, y: int, text: str, size: int, color=(1.0, 1.0, 1.0)) -> None:
+    """Draw text with OpenImageIO's built-in font, baseline at y."""
+    import OpenImageIO as oiio
+
+    oiio.ImageBufAlgo.render_text(buf, int(x), int(y), text, int(size), "", tuple(float(c) for c in color))
+
+
+def labelled_sheet(panels: list, stats: dict, background, titles=TITLES) -> np.ndarray:
+    """The compare sheet a user can read: the four panels (2 x 2) each under its title, and under
+    the heat map a colour bar in degrees with the mean and p95 of the error (and of a flat map),
+    and the miss marks' count when there are any. panels : four (H, W, 3) sRGB images."""
+    import OpenImageIO as oiio
+
+    H, W = panels[0].shape[:2]
+    size = int(np.clip(H // 18, 11, 28))  # text height, pixels
+    bar_h = max(6, size // 2)
+    strip = size + size // 2  # above each panel: its title
+    foot = 2 * strip + bar_h + size  # under the sheet: bar, ticks, statistics
+    out = np.empty((2 * (H + strip) + foot, 2 * W, 3), np.float32)
+    out[:] = np.asarray(background, np.float32) * 0.6
+    for k, img in enumerate(panels):
+        r, c = divmod(k, 2)
+        y0 = r * (H + strip) + strip
+        out[y0:y0 + H, c * W:(c + 1) * W] = img
+    scale = stats["heat_scale_deg"]
+    # the colour bar under the heat map, 0 .. scale degrees
+    y_bar = 2 * (H + strip) + size // 2
+    x0, x1 = W + size, 2 * W - size
+    ramp = heat(np.linspace(0.0, scale, max(1, x1 - x0)), scale)
+    out[y_bar:y_bar + bar_h, x0:x1] = ramp[None]
+    buf = oiio.ImageBuf(np.ascontiguousarray(out))
+    for k in range(4):
+        r, c = divmod(k, 2)
+        _text(buf, c * W + size // 2, r * (H + strip) + size, titles[k], size)
+    for frac in (0.0, 0.5, 1.0):
+        label = f"{scale * frac:g}" + (" deg" if frac == 1.0 else "")
+        x = x0 + frac * (x1 - x0) - (len(label) * size * 0.5 if frac == 1.0 else len(label) * size * 0.25 * frac * 2)
+        _text(buf, max(W, x), y_bar + bar_h + size, label, size * 0.8)
+    a, f = stats["angle_deg"], stats["flat"]["angle_deg"]
+    line = f"error mean {a['mean']:.2f} deg, p95 {a['p95']:.2f} deg (flat map: mean {f['mean']:.2f}, p95 {f['p95']:.2f})"
+    _text(buf, size // 2, y_bar + bar_h + 2 * size + size // 2, line, size * 0.85)
+    if stats.get("miss_pixels"):
+        _text(buf, size // 2, y_bar + bar_h + size, f"magenta: {stats['miss_pixels']} pixels show texels no ray hit",
+              size * 0.8, MISS_MARK)
+    return np.clip(buf.get_pixels(oiio.FLOAT).reshape(out.shape), 0.0, 1.0)
 
