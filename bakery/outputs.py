@@ -182,8 +182,16 @@ def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> Non
     low = result.low
     cam = orbit(low.vertices[np.unique(low.faces)], 30.0, 20.0)
     maps = Maps(normal=result.normal, color=None if result.color is None else linear_to_srgb(result.color))
+    mapped = None
+    if result.report["rays"]["source"] == "smooth normals":
+        # the mapped low displaced by its own height map, along the rays that measured it: the
+        # silhouettes agree, and the heat map shows the map's error, not parallax
+        from .preview.displace import auto_segments, displace
+
+        n = auto_segments(low, result.height.shape, max_triangles=300_000)  # enough for a 640x480 sheet
+        mapped, _ = displace(low, result.height, segments=n)
     sheet, stats = compare_sheet(high, low, maps, cam, RenderOptions(width=640, height=480, supersample=2),
-                                 misses=result.coverage & ~result.hit)
+                                 misses=result.coverage & ~result.hit, mapped=mapped)
     write_image(paths["preview"], sheet, bits=8, linear=False, dither=True)
     write_json(paths["preview_json"], stats)
     result.report["preview"] = stats

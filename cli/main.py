@@ -544,6 +544,14 @@ def _triple(text):
 @click.option("--aov", type=click.Choice(["normal", "depth", "uv", "mip-level"]),
               help="Write this per-pixel quantity as float EXR instead of the image (alpha = coverage).")
 @click.option("--compare", is_flag=True, help="A sheet: high, low, low with maps, and the normal-angle heat map, plus OUT.json.")
+@click.option("--displace", "displace_map", type=click.Path(dir_okay=False),
+              help="Height map (height.exr, mesh units; or a bump PNG): tessellate the mesh and move it along its "
+                   "smooth normals by the height, so its silhouette is the high's (--compare then shows the map's "
+                   "own error, not parallax).")
+@click.option("--tessellate", default="auto", show_default=True,
+              help="With --displace: segments per triangle edge (N: N^2 triangles each), or auto (edges of about a "
+                   "texel of the height map, at most 4M triangles).")
+@click.option("--displace-scale", type=float, default=1.0, show_default=True, help="With --displace: height factor.")
 @click.option("--env", help="Reflections from a cube map: 'sky' (procedural) or a folder with px nx py ny pz nz images.")
 @click.option("--reflect", type=click.FloatRange(0, 1), default=0.3, show_default=True, help="Weight of the reflection with --env.")
 @click.option("--cull", is_flag=True, help="Skip back-facing triangles.")
@@ -553,7 +561,8 @@ def _triple(text):
 @click.option("--quiet", "-q", is_flag=True, help="No summary.")
 def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, light_map, high, size, supersample, filt,
             eye, target, up, fov,
-            view, turntable, lights, aov, compare, env, reflect, cull, unlit, convention, overwrite, quiet):
+            view, turntable, lights, aov, compare, displace_map, tessellate, displace_scale, env, reflect, cull, unlit,
+            convention, overwrite, quiet):
     """Render MESH with its maps with bakery's own software rasterizer."""
     from bakery.config import parse_resolution
     from bakery.conventions import Convention
@@ -578,6 +587,16 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
         except (ValueError, AssertionError):
             raise click.UsageError(f"--light is X,Y,Z[,INTENSITY], got {spec!r}") from None
         light_list.append(Light(tuple(vals[:3]), vals[3] if len(vals) == 4 else 1.0))
+    if tessellate == "auto":
+        tess = "auto"
+    else:
+        try:
+            tess = int(tessellate)
+            assert 1 <= tess <= 256
+        except (ValueError, AssertionError):
+            raise click.UsageError(f"--tessellate is N (1..256) or auto, got {tessellate!r}") from None
+    if displace_map is None and (tessellate != "auto" or displace_scale != 1.0):
+        raise click.UsageError("--tessellate and --displace-scale go with --displace")
     view_t = None
     if view is not None:
         try:
@@ -608,7 +627,8 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
                          ao=ao_map, light=light_map)
         cam = dict(eye=_triple(eye), target=_triple(target), up=_triple(up), fov=fov, view=view_t)
         return preview_files(mesh, out, maps=maps, high_path=high, options=opts, camera_args=cam, aov=aov,
-                             compare=compare, turntable=turntable, overwrite=overwrite)
+                             compare=compare, turntable=turntable, overwrite=overwrite, displace=displace_map,
+                             tessellate=tess, displace_scale=displace_scale)
 
     try:
         summary = run()

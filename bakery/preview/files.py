@@ -57,10 +57,25 @@ def make_camera(mesh: Mesh, *, eye=None, target=None, up=None, fov=35.0, view=No
     return orbit(mesh.vertices[np.unique(mesh.faces)], az, el, fov=fov)
 
 
+def load_height(path: str) -> np.ndarray:
+    """A height map in mesh units: height.exr as the bake writes it, or a bump PNG decoded with
+    the offset and scale in its metadata."""
+    img, attrs = _read(path, "height map")
+    h = img[:, :, 0].astype(np.float64)
+    if "bakery:height_scale" in attrs:
+        h = float(attrs.get("bakery:height_offset", 0.0)) + float(attrs["bakery:height_scale"]) * h
+    return h
+
+
 def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None = None, options: RenderOptions,
                   camera_args: dict, aov: str | None = None, compare: bool = False, turntable: int = 0,
-                  overwrite: bool = False) -> dict:
-    """Render and write. Returns a summary (outputs, and the compare statistics)."""
+                  overwrite: bool = False, displace: str | None = None, tessellate: int | str = "auto",
+                  displace_scale: float = 1.0) -> dict:
+    """Render and write. Returns a summary (outputs, the compare statistics, the displacement).
+
+    displace : a height map (mesh units): the mesh is tessellated (`tessellate` segments per
+    edge, or "auto": about a texel of the height map) and moved by it (preview/displace.py), and
+    the compare sheet's mapped low is the displaced one."""
     if aov is not None and aov not in AOVS:
         raise OptionError(f"--aov is one of {', '.join(AOVS)}")
     if aov is not None and not out.lower().endswith(".exr"):
@@ -73,11 +88,23 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
     camera = make_camera(mesh, **camera_args)
     outputs = []
     summary: dict = {"outputs": outputs}
+    shown = mesh
+    if displace is not None:
+        from .displace import auto_segments
+        from .displace import displace as displaced
+
+        if mesh.uv is None:
+            raise InputError(f"{mesh_path}: has no UVs to displace it with")
+        height = load_height(displace)
+        n = auto_segments(mesh, height.shape) if tessellate == "auto" else int(tessellate)
+        shown, summary["displacement"] = displaced(mesh, height, segments=n, scale=displace_scale)
     if compare:
         high = load_mesh(high_path, what="high mesh", texture=False)
         stats_path = os.path.splitext(out)[0] + ".json"
         _refuse([out, stats_path], overwrite)
-        sheet, stats = compare_sheet(high, mesh, maps, camera, options)
+        sheet, stats = compare_sheet(high, mesh, maps, camera, options, mapped=shown if displace else None)
+        if displace is not None:
+            stats["displacement"] = summary["displacement"]
         write_image(out, sheet, bits=8, linear=False, dither=True)
         write_json(stats_path, stats)
         outputs += [out, stats_path]
@@ -92,7 +119,7 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
                       fov=camera_args.get("fov", 35.0)) for i in range(turntable)]
         paths = [f"{stem}_{i:03d}{ext}" for i in range(turntable)]
     _refuse(paths, overwrite)
-    prep = prepare(mesh, maps, options.filter)  # once for every frame
+    prep = prepare(shown, maps, options.filter)  # once for every frame
     for cam, path in zip(cams, paths):
         frame = render(prep, cam, options=options)
         if aov is None:

@@ -293,17 +293,19 @@ MISS_MARK = np.array([1.0, 0.0, 1.0], np.float32)  # magenta: no ramp colour of 
 
 
 def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: RenderOptions,
-                  misses: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+                  misses: np.ndarray | None = None, mapped: Mesh | None = None) -> tuple[np.ndarray, dict]:
     """Four panels from one camera: high, low without maps, low with its maps, and a heat map of
     the angle between the high's and the mapped low's shading normals. Returns (image
     (2H, 2W, 3) sRGB, stats for the baked maps and, under "flat", for a flat map).
 
     misses : (h, w) bool texels of the maps that were filled because no ray hit there; pixels of
     the mapped low that show them are marked magenta in both lower panels (stats: miss_pixels).
+    mapped : the mesh of the mapped panel when it is not the low itself (the low displaced by its
+    height map: the silhouettes then agree, and the error is the map's own, not parallax).
     """
     fh = render(prepare(high, Maps(), options.filter), camera, options=options)
     ff = render(prepare(low, Maps(color=maps.color), options.filter), camera, options=options)
-    fm = render(prepare(low, maps, options.filter), camera, options=options)
+    fm = render(prepare(low if mapped is None else mapped, maps, options.filter), camera, options=options)
     both = fh.mask & fm.mask
     stats = angle_stats(fh.normal, fm.normal, both)
     stats["flat"] = angle_stats(fh.normal, ff.normal, fh.mask & ff.mask)
@@ -313,18 +315,20 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     scale = max(5.0, float(np.ceil(stats["flat"]["angle_deg"]["p99"])))
     stats["heat_scale_deg"] = scale
     hm = np.where(both[..., None], heat(ang, scale), np.asarray(options.background, np.float32))
-    mapped = fm.image
+    mapped_img = fm.image
     if misses is not None:
         # the texel each pixel shows, as the renderer's nearest lookup finds it
         shown = sample_nearest(misses[:, :, None].astype(np.float32), fm.uv.reshape(-1, 2)).reshape(fm.mask.shape)
         marked = fm.mask & (shown > 0.5)
         stats["miss_pixels"] = int(marked.sum())
-        mapped = np.where(marked[..., None], MISS_MARK, mapped)
+        mapped_img = np.where(marked[..., None], MISS_MARK, mapped_img)
         hm = np.where(marked[..., None], MISS_MARK, hm)
-    return labelled_sheet([fh.image, ff.image, mapped, hm], stats, options.background), stats
+    titles = TITLES if mapped is None else TITLES_DISPLACED
+    return labelled_sheet([fh.image, ff.image, mapped_img, hm], stats, options.background, titles), stats
 
 
 TITLES = ("high", "low, no maps", "low with its maps", "normal error, high vs low with maps")
+TITLES_DISPLACED = ("high", "low, no maps", "low displaced, with its maps", "normal error, high vs displaced low")
 
 
 def _text(buf, x: int, y: int, text: str, size: int, color=(1.0, 1.0, 1.0)) -> None:
