@@ -590,8 +590,9 @@ def save_ply(path: str | os.PathLike, mesh: Mesh) -> None:
 
 
 def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, material: str | None = None) -> None:
-    """Write an OBJ with v / vt / vn (as present), one index per vertex for all three, atomically.
-    A mesh with named parts gets an `o` statement before each run of its faces in one part."""
+    """Write an OBJ with v / vt / vn (as present; vertex colours as `v x y z r g b`), one index
+    per vertex for all three, atomically. A mesh with named parts gets an `o` statement before
+    each run of its faces in one part."""
     path = os.fspath(path)
     head = "# written by bakery\n"
     if mtllib:
@@ -607,7 +608,12 @@ def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, 
         np.savetxt(buf, arr, fmt=prefix + " " + " ".join(["%.9g"] * arr.shape[1]))
         return buf.getvalue()
 
-    parts.append(block("v", mesh.vertices))
+    if mesh.colors is not None:  # the common `v x y z r g b` extension, colours in sRGB 0..1
+        from .mips import linear_to_srgb
+
+        parts.append(block("v", np.concatenate([mesh.vertices, linear_to_srgb(mesh.colors)], axis=1)))
+    else:
+        parts.append(block("v", mesh.vertices))
     if mesh.uv is not None:
         parts.append(block("vt", mesh.uv))
     if mesh.normals is not None:

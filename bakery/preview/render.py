@@ -102,7 +102,8 @@ class Prepared:
     filter: str
     tangent: np.ndarray | None = None
     sign: np.ndarray | None = None
-    corners: np.ndarray | None = None  # (F, 3, k) P | N | UV | T | sign, interpolated in one pass
+    corners: np.ndarray | None = None  # (F, 3, k) P | N | UV (| T | sign) (| RGB), interpolated in one pass
+    color_col: int | None = None  # where the vertex colours start in `corners`, when they are used
     normal_tex: MappedTexture | None = None
     bump_tex: MappedTexture | None = None
     color_tex: MappedTexture | None = None
@@ -146,6 +147,9 @@ def _corners(p: Prepared) -> np.ndarray:
         parts.append(m.uv[m.faces] if m.uv is not None else np.zeros((m.n_faces, 3, 2)))
         if p.tangent is not None:
             parts += [p.tangent, p.sign[:, :, None]]
+        if p.color_tex is None and m.colors is not None:  # vertex colours (linear light), when no colour map
+            p.color_col = sum(x.shape[2] for x in parts)
+            parts.append(m.colors[m.faces])
         p.corners = np.ascontiguousarray(np.concatenate(parts, axis=2))
     return p.corners
 
@@ -204,6 +208,8 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
         n = bump_normal(n, Pu[f], Pv[f], hu, hv)
     if prep.color_tex is not None:
         color = prep.color_tex.sample(uv, lod_for(prep.color_tex))
+    elif prep.color_col is not None:
+        color = attrs[:, prep.color_col:prep.color_col + 3]
     else:
         color = np.tile(np.asarray(srgb_to_linear(np.array(options.material.albedo))), (len(on), 1))
     # two-sided: a triangle seen from behind is shaded on the side the viewer sees
