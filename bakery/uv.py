@@ -12,7 +12,6 @@ import dataclasses
 import enum
 import logging
 import multiprocessing as mp
-import os
 import time
 
 import numpy as np

@@ -277,9 +277,6 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, ca
 @bake_options
 def bake(high, low, cage, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
     """Bake normal and height maps of HIGH onto the UVs of --low, or onto a low bakery makes."""
-    from bakery.config import LowOptions, Order
-    from bakery.errors import OptionError
-
     low_options, record = _resolve(low, cage, dict(faces=faces, ratio=ratio, order=order, uv_method=uv_method,
                                                    texels_per_unit=texels_per_unit, chart_padding=chart_padding,
                                                    uv_timeout=uv_timeout), kw)
@@ -427,17 +424,9 @@ def envmap(scene, outdir, at, size, exclude, lights, supersample, overwrite, qui
     from bakery.mesh import load_mesh
     from bakery.preview.envmap import FACE_NAMES
     from bakery.preview.envmap import envmap as make_envmap
-    from bakery.preview.shade import Light
 
     at_t = _triple(at) if at else None
-    light_list = []
-    for spec in lights:
-        try:
-            vals = [float(x) for x in spec.split(",")]
-            assert len(vals) in (3, 4)
-        except (ValueError, AssertionError):
-            raise click.UsageError(f"--light is X,Y,Z[,INTENSITY], got {spec!r}") from None
-        light_list.append(Light(tuple(vals[:3]), vals[3] if len(vals) == 4 else 1.0))
+    light_list = _point_lights(lights)
 
     def run():
         from bakery.errors import OutputError
@@ -557,6 +546,21 @@ def height2normal(height_path, out, kernel, strength, world_size, wrap, conventi
                                               overwrite=overwrite))
 
 
+def _point_lights(specs) -> list:
+    """--light X,Y,Z[,INTENSITY] options of the preview commands as shade.Light."""
+    from bakery.preview.shade import Light
+
+    out = []
+    for spec in specs:
+        try:
+            vals = [float(x) for x in spec.split(",")]
+            assert len(vals) in (3, 4)
+        except (ValueError, AssertionError):
+            raise click.UsageError(f"--light is X,Y,Z[,INTENSITY], got {spec!r}") from None
+        out.append(Light(tuple(vals[:3]), vals[3] if len(vals) == 4 else 1.0))
+    return out
+
+
 def _triple(text):
     if text is None:
         return None
@@ -620,7 +624,7 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
     from bakery.errors import OptionError
     from bakery.preview.files import load_maps, preview_files
     from bakery.preview.render import RenderOptions
-    from bakery.preview.shade import Light, Material
+    from bakery.preview.shade import Material
 
     try:
         w, h = parse_resolution(size)
@@ -630,14 +634,7 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
         raise click.UsageError("--target and --up go with --eye")
     if eye is not None and view is not None:
         raise click.UsageError("give --eye/--target/--up or --view, not both")
-    light_list = []
-    for spec in lights:
-        try:
-            vals = [float(x) for x in spec.split(",")]
-            assert len(vals) in (3, 4)
-        except (ValueError, AssertionError):
-            raise click.UsageError(f"--light is X,Y,Z[,INTENSITY], got {spec!r}") from None
-        light_list.append(Light(tuple(vals[:3]), vals[3] if len(vals) == 4 else 1.0))
+    light_list = _point_lights(lights)
     if tessellate == "auto":
         tess = "auto"
     else:

@@ -24,7 +24,7 @@ import re
 
 import click
 
-from .settings import flags_of, from_table
+from .settings import flags_of, from_table, read_toml
 
 ASSET_KEYS = ("name", "high", "out", "prefix")
 
@@ -32,17 +32,9 @@ ASSET_KEYS = ("name", "high", "out", "prefix")
 def load(path: str, bake_command: click.Command):
     """The manifest's assets (bakery.batch.Asset, in order). Raises click.BadParameter naming
     the file, the asset and the key for anything wrong in it."""
-    import tomllib
-
     from bakery.batch import Asset
 
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise click.BadParameter(f"cannot read {path}: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise click.BadParameter(f"{path} is not valid TOML: {exc}") from None
+    data = read_toml(path)
     folder = os.path.dirname(os.path.abspath(path))
     unknown = set(data) - {"defaults", "asset"}
     if unknown:

@@ -46,21 +46,26 @@ def flags_of(command: click.Command) -> dict[str, click.Option]:
             if isinstance(p, click.Option) and long_flag(p) and p.name not in NOT_SETTINGS}
 
 
+def read_toml(path: str) -> dict:
+    """A TOML file's tables; click.BadParameter naming the file when it cannot be read or parsed."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot read {path}: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise click.BadParameter(f"{path} is not valid TOML: {exc}") from None
+
+
 def load(path: str, command: click.Command, *, base: dict | None = None) -> dict:
     """A settings file as a click default_map {parameter name: value} for `command`.
 
     base : settings under the file's (a manifest's [defaults]), same form. Raises
     click.BadParameter naming the file and the key for anything the command does not take.
     """
-    import tomllib
-
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise click.BadParameter(f"cannot read {path}: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise click.BadParameter(f"{path} is not valid TOML: {exc}") from None
+    data = read_toml(path)
     out = dict(base or {})
     for table, entries in data.items():
         if table not in ("bake", "low") or not isinstance(entries, dict):

@@ -175,7 +175,6 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     nl = np.linalg.norm(Nraw, axis=1)
     fn = prep.face_normals
     n = np.where((nl > 1e-12)[:, None], Nraw / np.where(nl > 1e-12, nl, 1.0)[:, None], fn[f])
-    has_uv = mesh.uv is not None
     uv = attrs[:, 6:8]
     uv_img = np.zeros((H * W, 2))
     uv_img[on] = uv
