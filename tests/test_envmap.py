@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-import pytest
 from click.testing import CliRunner
 
 from bakery.imageio import read_image
