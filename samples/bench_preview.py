@@ -55,6 +55,44 @@ def main() -> None:
     for lon, lat, w, h, k in rows:
         tris, tp, dt = frame(lon, lat, w, h, k)
         print(f"| {tris:,} | {w}x{h} | {'1x' if k == 1 else f'{k}x{k}'} | {tp:.2f} | {dt:.2f} |", flush=True)
+    os.environ["BAKERY_NO_JIT"] = "1"
+    tris, tp, dt = frame(320, 160, 1024, 1024, 1)
+    del os.environ["BAKERY_NO_JIT"]
+    print(f"| {tris:,} | 1024x1024 | 1x, numpy inner loops (BAKERY_NO_JIT=1) | {tp:.2f} | {dt:.2f} |", flush=True)
+    cli_table(n, color)
+
+
+def cli_table(normal, color) -> None:
+    """`bakery preview` all-in from the command line (both cores), with an empty numba cache
+    (the first run compiles the inner loops) and then with the cache written."""
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    from bakery.imageio import write_image
+    from bakery.mesh import save_obj
+    from bakery.scenes import uv_sphere
+
+    tmp = tempfile.mkdtemp(prefix="bakery-preview-bench-")
+    try:
+        save_obj(os.path.join(tmp, "m.obj"), uv_sphere(320, 160))
+        write_image(os.path.join(tmp, "n.png"), (normal * 0.5 + 0.5).astype(np.float32), bits=8)
+        write_image(os.path.join(tmp, "c.png"), color, bits=8, linear=False)
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba-cache"))
+        env.pop("BAKERY_NO_JIT", None)
+        cmd = [sys.executable, "-m", "cli.main", "preview", os.path.join(tmp, "m.obj"), "--normal",
+               os.path.join(tmp, "n.png"), "--color", os.path.join(tmp, "c.png"), "--size", "1024x1024",
+               "--overwrite", "-q", "-o", os.path.join(tmp, "out.png")]
+        print()
+        print("| `bakery preview`, 101,760 triangles, 1024^2, normal + colour maps | all-in s |")
+        print("|---|---|")
+        for label in ("first run (empty numba cache: compiles)", "cache written", "cache written, again"):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, env=env, preexec_fn=lambda: os.sched_setaffinity(0, range(os.cpu_count())))
+            print(f"| {label} | {time.perf_counter() - t0:.2f} |", flush=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

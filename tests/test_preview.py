@@ -308,3 +308,33 @@ def test_compare_sheet_is_titled_with_a_colour_bar_and_the_numbers():
     assert red.sum() > 10  # the colour bar
     magenta = (footer[..., 0] > 0.6) & (footer[..., 1] < 0.2) & (footer[..., 2] > 0.6)
     assert magenta.sum() > 5  # the misses' line, in their colour
+
+
+@pytest.mark.parametrize("filt", ["trilinear", "bilinear", "nearest"])
+def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
+    """The numba scanline/z-buffer and texture lookups against the numpy ones: the same frame,
+    to the byte, with maps, supersampling and a displaced mesh's many small triangles."""
+    from bakery.preview import jit
+    from bakery.preview.camera import orbit
+    from bakery.preview.render import Maps, RenderOptions, prepare, render
+    from bakery.scenes import displaced_sphere, uv_sphere
+
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(5)
+    n = rng.normal(size=(64, 64, 3)).astype(np.float32) * 0.2
+    n[..., 2] = 1
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    maps = Maps(normal=n, color=rng.random((64, 64, 3)).astype(np.float32))
+    for mesh, K in ((uv_sphere(48, 24), 2), (displaced_sphere(4), 1)):
+        if mesh.uv is None:
+            mesh = dataclasses.replace(mesh, uv=mesh.vertices[:, :2] * 0.5 + 0.5)
+        cam = orbit(mesh.vertices, 40, 25)
+        prep = prepare(mesh, maps, filt)
+        opts = RenderOptions(width=96, height=80, supersample=K, filter=filt)
+        fast = render(prep, cam, options=opts)
+        monkeypatch.setenv("BAKERY_NO_JIT", "1")
+        slow = render(prep, cam, options=opts)
+        monkeypatch.delenv("BAKERY_NO_JIT")
+        for name in ("image", "normal", "depth", "uv", "mip_level", "mask"):
+            assert np.array_equal(getattr(fast, name), getattr(slow, name)), name

@@ -6,10 +6,12 @@ perspective-correct barycentrics (screen barycentrics divided by w, renormalized
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 
 from ..texels import TriangleScanner
+from . import jit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +106,14 @@ def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: i
         usable &= area < 0  # counter-clockwise in NDC is clockwise with y down
     scanner = TriangleScanner(np.nan_to_num(pix), H, W, usable)
     z = ndc[..., 2]
+    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+        drawn = np.zeros(len(scanner.pix), bool)
+        drawn[scanner.tris] = True
+        face, bary, depth = jit.scan_zbuffer(scanner.pix, scanner.area, drawn, scanner.jmin, scanner.jmax,
+                                             scanner.imin, scanner.imax, np.ascontiguousarray(z),
+                                             np.ascontiguousarray(w), np.ascontiguousarray(pbary),
+                                             np.ascontiguousarray(parent, dtype=np.int64), H, W)
+        return Fragments(H, W, face, bary, depth)
     face = np.full(H * W, -1, np.int64)
     bary = np.zeros((H * W, 3))
     depth = np.full(H * W, np.inf)

@@ -1,0 +1,151 @@
+"""The rasterizer's inner loops compiled with numba (cached on disk after the first run).
+
+`scan_zbuffer` is raster.rasterize's scanline loop and z-buffer as one pass over the triangles:
+the same spans from the same edge functions (texels._spans, evaluated per triangle and row in
+the same order of operations), the same barycentrics along a run (first + offset * step,
+clamped, renormalized), the nearest fragment winning with ties to the lower triangle, and the
+same perspective correction; so its fragments equal the numpy path's (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is a dependency; without it (an odd platform) the numpy path runs
+    from numba import njit
+except ImportError:  # pragma: no cover
+    njit = None
+
+EDGE_EPS = 1e-9  # texels._EDGE_EPS
+
+
+def available() -> bool:
+    return njit is not None
+
+
+def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent, H, W):
+    n_tri = pix.shape[0]
+    face = np.full(H * W, -1, np.int64)
+    win = np.full(H * W, np.iinfo(np.int64).max, np.int64)
+    depth = np.full(H * W, np.inf)
+    bary = np.zeros((H * W, 3))
+    for t in range(n_tri):
+        if not usable[t] or jmax[t] < jmin[t] or imax[t] < imin[t] or not (abs(area[t]) > 0):
+            continue
+        p0x, p0y = pix[t, 0, 0], pix[t, 0, 1]
+        e1x, e1y = pix[t, 1, 0] - p0x, pix[t, 1, 1] - p0y
+        e2x, e2y = pix[t, 2, 0] - p0x, pix[t, 2, 1] - p0y
+        A = area[t]
+        s1 = e2y / A
+        s2 = -e1y / A
+        sl0, sl1, sl2 = -(s1 + s2), s1, s2
+        for I in range(imin[t], imax[t] + 1):
+            dy = (I + 0.5) - p0y
+            b1 = -dy * e2x / A
+            b2 = dy * e1x / A
+            ba0, ba1, ba2 = 1.0 - b1 - b2, b1, b2
+            lo, hi = -np.inf, np.inf
+            for c in range(3):
+                a = sl0 if c == 0 else (sl1 if c == 1 else sl2)
+                b = ba0 if c == 0 else (ba1 if c == 1 else ba2)
+                if a > 0:
+                    bound = (-EDGE_EPS - b) / a
+                    lo = bound if (bound > lo or math.isnan(bound)) else lo
+                elif a < 0:
+                    bound = (-EDGE_EPS - b) / a
+                    hi = bound if (bound < hi or math.isnan(bound)) else hi
+                elif b < -EDGE_EPS:
+                    hi = -np.inf
+            x = p0x + lo - 0.5
+            m = jmin[t] - 1.0
+            j0f = np.ceil(x if x > m else m) if not math.isnan(x) else math.nan
+            x = p0x + hi - 0.5
+            m = jmax[t] + 1.0
+            j1f = np.floor(x if x < m else m) if not math.isnan(x) else math.nan
+            if math.isnan(j0f) or j0f == np.inf:
+                j0f = 1.0
+            elif j0f == -np.inf:
+                j0f = 0.0
+            if math.isnan(j1f) or j1f == np.inf:
+                j1f = 0.0
+            elif j1f == -np.inf:
+                j1f = -1.0
+            j0 = max(int(j0f), jmin[t])
+            j1 = min(int(j1f), jmax[t])
+            if j1 < j0:
+                continue
+            dx = (j0 + 0.5) - p0x
+            f0, f1, f2 = ba0 + sl0 * dx, ba1 + sl1 * dx, ba2 + sl2 * dx
+            row = I * W
+            for k in range(j1 - j0 + 1):
+                q0 = min(max(f0 + k * sl0, 0.0), 1.0)
+                q1 = min(max(f1 + k * sl1, 0.0), 1.0)
+                q2 = min(max(f2 + k * sl2, 0.0), 1.0)
+                s = q0 + q1 + q2
+                q0, q1, q2 = q0 / s, q1 / s, q2 / s
+                zf = q0 * z[t, 0] + q1 * z[t, 1] + q2 * z[t, 2]
+                px = row + j0 + k
+                if zf < depth[px] or (zf == depth[px] and t < win[px]):
+                    depth[px] = zf
+                    win[px] = t
+                    r0, r1, r2 = q0 / w[t, 0], q1 / w[t, 1], q2 / w[t, 2]
+                    s = r0 + r1 + r2
+                    r0, r1, r2 = r0 / s, r1 / s, r2 / s
+                    face[px] = parent[t]
+                    for j in range(3):
+                        bary[px, j] = r0 * pbary[t, 0, j] + r1 * pbary[t, 1, j] + r2 * pbary[t, 2, j]
+    return face, bary, depth
+
+
+scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer) if njit is not None else None
+
+
+def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
+    """sampling.sample_trilinear on a MipAtlas, per lookup, in the same arithmetic: coordinates
+    in float32, bilinear weights and texels in float32, the levels mixed in float64."""
+    n = uv.shape[0]
+    C = flat.shape[1]
+    out = np.empty((n, C))
+    one = np.float32(1.0)
+    for i in range(n):
+        if use_lod:
+            d = min(max(lod[i], 0.0), n_levels - 1.0)
+            lo = int(np.floor(d))
+            hi = min(lo + 1, n_levels - 1)
+            frac = d - lo
+        else:
+            lo, hi, frac = 0, 0, 0.0
+        u = uv[i, 0] - np.floor(uv[i, 0])
+        v = 1.0 - uv[i, 1]
+        v = v - np.floor(v)
+        for side in range(2):
+            lvl = lo if side == 0 else hi
+            if side == 1 and not frac > 0:
+                break
+            H, W, off = h[lvl], w[lvl], offset[lvl]
+            x = np.float32(u * W - 0.5)
+            y = np.float32(v * H - 0.5)
+            x0 = np.floor(x)
+            y0 = np.floor(y)
+            fx = np.float32(x - x0)
+            fy = np.float32(y - y0)
+            ix, iy = int(x0), int(y0)
+            c0 = W - 1 if ix < 0 else ix
+            c1 = 0 if ix + 1 >= W else ix + 1
+            ya = H - 1 if iy < 0 else iy
+            yb = 0 if iy + 1 >= H else iy + 1
+            r0, r1 = off + ya * W, off + yb * W
+            for c in range(C):
+                top = flat[r0 + c0, c] * (one - fx) + flat[r0 + c1, c] * fx
+                bot = flat[r1 + c0, c] * (one - fx) + flat[r1 + c1, c] * fx
+                val = top * (one - fy) + bot * fy
+                if side == 0:
+                    out[i, c] = val
+                else:
+                    out[i, c] = out[i, c] * (1 - frac) + val * frac
+    return out
+
+
+trilinear = njit(cache=True, nogil=True)(_trilinear) if njit is not None else None
