@@ -338,3 +338,26 @@ def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
         monkeypatch.delenv("BAKERY_NO_JIT")
         for name in ("image", "normal", "depth", "uv", "mip_level", "mask"):
             assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+
+
+def test_compiled_shading_matches_without_maps_unlit_and_with_lights(monkeypatch):
+    from bakery.preview.camera import orbit
+    from bakery.preview.render import Maps, RenderOptions, prepare, render
+    from bakery.preview.shade import Light
+    from bakery.scenes import uv_sphere
+
+    mesh = uv_sphere(40, 20)
+    cam = orbit(mesh.vertices, 10, 30)
+    rng = np.random.default_rng(2)
+    cases = [(Maps(), RenderOptions(width=80, height=64)),
+             (Maps(color=rng.random((32, 32, 3)).astype(np.float32)), RenderOptions(width=80, height=64, lit=False)),
+             (Maps(), RenderOptions(width=80, height=64, cull_backfaces=True,
+                                    lights=(Light((2.0, 1.0, 3.0), 5.0), Light((-3.0, 0.5, 1.0), 2.0))))]
+    for maps, opts in cases:
+        prep = prepare(mesh, maps, opts.filter)
+        fast = render(prep, cam, options=opts)
+        monkeypatch.setenv("BAKERY_NO_JIT", "1")
+        slow = render(prep, cam, options=opts)
+        monkeypatch.delenv("BAKERY_NO_JIT")
+        for name in ("image", "normal", "depth", "uv", "mip_level", "mask"):
+            assert np.array_equal(getattr(fast, name), getattr(slow, name)), name

@@ -149,3 +149,85 @@ def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
 
 
 trilinear = njit(cache=True, nogil=True)(_trilinear) if njit is not None else None
+
+
+def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
+           diffuse, specular, shininess, face_normals, lit):
+    """One pass per fragment of render's shading for the common case (normal and colour from
+    maps or constants, point lights, no bump, AO, light map or reflection): interpolate the
+    corner attributes (P | N | UV | T | sign ...), normalize N, decode the normal map sample with
+    the per-pixel frame, face the viewer, Phong. Returns (rgb (n, 3) linear, n (n, 3))."""
+    n_px = face.shape[0]
+    k = corners.shape[2]
+    rgb = np.empty((n_px, 3))
+    nrm = np.empty((n_px, 3))
+    depth = np.empty(n_px)
+    a = np.empty(k)
+    for i in range(n_px):
+        f = face[i]
+        for c in range(k):
+            a[c] = bary[i, 0] * corners[f, 0, c] + bary[i, 1] * corners[f, 1, c] + bary[i, 2] * corners[f, 2, c]
+        px, py, pz = a[0], a[1], a[2]
+        dx, dy, dz = px - eye[0], py - eye[1], pz - eye[2]
+        depth[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        Nx, Ny, Nz = a[3], a[4], a[5]
+        nl = math.sqrt(Nx * Nx + Ny * Ny + Nz * Nz)
+        if nl > 1e-12:
+            nx, ny, nz = Nx / nl, Ny / nl, Nz / nl
+        else:
+            nx, ny, nz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
+        if has_tex_normal:
+            # bake.decode: B = sign cross(N, T); v = c.x T + c.y B + c.z N (N, T unnormalized)
+            Tx, Ty, Tz = a[8], a[9], a[10]
+            s = 1.0 if a[11] >= 0 else -1.0
+            Bx = s * (Ny * Tz - Nz * Ty)
+            By = s * (Nz * Tx - Nx * Tz)
+            Bz = s * (Nx * Ty - Ny * Tx)
+            c0, c1, c2 = tex_normal[i, 0], tex_normal[i, 1], tex_normal[i, 2]
+            vx = c0 * Tx + c1 * Bx + c2 * Nx
+            vy = c0 * Ty + c1 * By + c2 * Ny
+            vz = c0 * Tz + c1 * Bz + c2 * Nz
+            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if not ln > 0:
+                ln = 1.0
+            nx, ny, nz = vx / ln, vy / ln, vz / ln
+        # two-sided: seen from behind, shade the side the viewer sees
+        fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
+        if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
+            nx, ny, nz = -nx, -ny, -nz
+        nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
+        cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
+        if not lit:
+            rgb[i, 0], rgb[i, 1], rgb[i, 2] = cr, cg, cb
+            continue
+        vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
+        vl = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-300)
+        vx, vy, vz = vx / vl, vy / vl, vz / vl
+        if color32:
+            fa, fd = np.float32(ambient), np.float32(diffuse)
+            o0 = np.float64(fa * np.float32(cr))
+            o1 = np.float64(fa * np.float32(cg))
+            o2 = np.float64(fa * np.float32(cb))
+            dr = np.float64(fd * np.float32(cr))
+            dg = np.float64(fd * np.float32(cg))
+            db = np.float64(fd * np.float32(cb))
+        else:
+            o0, o1, o2 = ambient * cr, ambient * cg, ambient * cb
+            dr, dg, db = diffuse * cr, diffuse * cg, diffuse * cb
+        for j in range(light_pos.shape[0]):
+            Lx, Ly, Lz = light_pos[j, 0] - px, light_pos[j, 1] - py, light_pos[j, 2] - pz
+            s2 = max(Lx * Lx + Ly * Ly + Lz * Lz, 1e-300)
+            sq = math.sqrt(s2)
+            Lx, Ly, Lz = Lx / sq, Ly / sq, Lz / sq
+            ndl = max(nx * Lx + ny * Ly + nz * Lz, 0.0)
+            rx, ry, rz = 2 * ndl * nx - Lx, 2 * ndl * ny - Ly, 2 * ndl * nz - Lz
+            spec = max(vx * rx + vy * ry + vz * rz, 0.0) ** shininess if ndl > 0 else 0.0
+            w = light_int[j] / s2
+            o0 = o0 + w * (dr * ndl + specular * spec)
+            o1 = o1 + w * (dg * ndl + specular * spec)
+            o2 = o2 + w * (db * ndl + specular * spec)
+        rgb[i, 0], rgb[i, 1], rgb[i, 2] = o0, o1, o2
+    return rgb, nrm, depth
+
+
+shade = njit(cache=True, nogil=True)(_shade) if njit is not None else None

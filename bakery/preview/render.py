@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 
@@ -170,6 +171,8 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     frag = rasterize(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
     on = np.flatnonzero(frag.mask)
     f, b = frag.face[on], frag.bary[on]
+    if _compiled_shading(prep, options):
+        return _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K)
     attrs = interpolate(_corners(prep), f, b)  # (n, 8 or 12): P, N, UV (, T, sign)
     P, Nraw = attrs[:, 0:3], attrs[:, 3:6]
     nl = np.linalg.norm(Nraw, axis=1)
@@ -227,6 +230,63 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
             rgb = rgb * (1 - options.material.reflect) + options.material.reflect * cube_lookup(faces, r)
     else:
         rgb = color
+    return _finish(options, rgb, n, np.linalg.norm(P - eye, axis=1), on, uv_img, mip_level, frag, H, W, K)
+
+
+def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
+    """Whether the frame can take the compiled shading pass (jit.shade): everything but bump
+    maps, AO and light maps, reflections and vertex colours, which take the numpy passes."""
+    from . import jit
+
+    _corners(prep)
+    return (jit.available() and not os.environ.get("BAKERY_NO_JIT") and prep.bump_tex is None
+            and prep.ao_tex is None and prep.light_tex is None and prep.color_col is None
+            and not (options.env is not None and options.material.reflect > 0))
+
+
+def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Frame:
+    """render() from the fragments on, with the shading in one compiled pass (the same
+    arithmetic as the numpy passes: tested to give the same frames)."""
+    from . import jit
+
+    mesh, corners = prep.mesh, prep.corners
+    uv = interpolate(corners[:, :, 6:8], f, b)
+    uv_img = np.zeros((H * W, 2))
+    uv_img[on] = uv
+    face_img = frag.face.reshape(H, W)
+    lod_cache = {}
+
+    def lod_for(tex: MappedTexture):
+        key = (tex.height, tex.width)
+        if key not in lod_cache:
+            lod_cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
+        return lod_cache[key]
+
+    mip_level = np.zeros(len(on))
+    ref = prep.color_tex or prep.normal_tex
+    if ref is not None:
+        mip_level = lod_for(ref)
+    has_n = prep.normal_tex is not None
+    c = prep.normal_tex.sample(uv, lod_for(prep.normal_tex)).astype(np.float64) if has_n else np.zeros((1, 3))
+    if prep.color_tex is not None:
+        color = prep.color_tex.sample(uv, lod_for(prep.color_tex))
+    else:
+        color = np.tile(np.asarray(srgb_to_linear(np.array(options.material.albedo))), (len(on), 1))
+    color32 = color.dtype == np.float32
+    lights = (options.lights or default_lights(camera)) if options.lit else ()
+    pos = np.array([lt.position for lt in lights], dtype=np.float64).reshape(-1, 3)
+    inten = np.array([lt.intensity for lt in lights], dtype=np.float64)
+    m = options.material
+    rgb, n, depth = jit.shade(corners, f, b, has_n, np.ascontiguousarray(c),
+                              np.ascontiguousarray(color, dtype=np.float64), color32, eye, pos,
+                              inten, float(m.ambient), float(m.diffuse), float(m.specular), float(m.shininess),
+                              prep.face_normals, bool(options.lit))
+    return _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K)
+
+
+def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Frame:
+    """The frame from the shaded samples: background, K x K box filter in linear light, sRGB,
+    and the AOVs at the centre sample of each pixel."""
     img = np.empty((H * W, 3))
     img[:] = srgb_to_linear(np.asarray(options.background))
     img[on] = rgb
@@ -239,7 +299,7 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     normal_a = np.zeros((H * W, 3))
     normal_a[on] = n
     depth_a = np.zeros(H * W)
-    depth_a[on] = np.linalg.norm(P - eye, axis=1)
+    depth_a[on] = depth
     mip_a = np.zeros(H * W)
     mip_a[on] = mip_level
     mask = frag.mask
