@@ -14,15 +14,46 @@ import math
 import numpy as np
 
 try:  # numba is a dependency; without it (an odd platform) the numpy path runs
-    from numba import njit
+    from numba import njit, prange
 except ImportError:  # pragma: no cover
     njit = None
+    prange = range
+
+_BLOCK = 4096  # fragments per parallel block
 
 EDGE_EPS = 1e-9  # texels._EDGE_EPS
 
 
 def available() -> bool:
     return njit is not None
+
+
+def _box(lo, hi, n):
+    """texels.TriangleScanner's sample range of [lo, hi] on an n-sample axis: J from
+    ceil(lo - 0.5) to floor(hi - 0.5), clipped (NaN: empty)."""
+    a = np.ceil(lo - 0.5)
+    b = np.floor(hi - 0.5)
+    a = float(n) if math.isnan(a) else a
+    b = -1.0 if math.isnan(b) else b
+    return int(min(max(a, 0.0), float(n))), int(min(max(b, -1.0), float(n - 1)))
+
+
+def _scan_zbuffer_all(pix, usable, z, w, pbary, parent, H, W):
+    """scan_zbuffer with the triangles' sample boxes and areas found here too (as
+    texels.TriangleScanner finds them)."""
+    n_tri = pix.shape[0]
+    area = np.empty(n_tri)
+    jmin = np.empty(n_tri, np.int64)
+    jmax = np.empty(n_tri, np.int64)
+    imin = np.empty(n_tri, np.int64)
+    imax = np.empty(n_tri, np.int64)
+    for t in range(n_tri):
+        x0, x1, x2 = pix[t, 0, 0], pix[t, 1, 0], pix[t, 2, 0]
+        y0, y1, y2 = pix[t, 0, 1], pix[t, 1, 1], pix[t, 2, 1]
+        jmin[t], jmax[t] = _box(min(x0, min(x1, x2)), max(x0, max(x1, x2)), W)
+        imin[t], imax[t] = _box(min(y0, min(y1, y2)), max(y0, max(y1, y2)), H)
+        area[t] = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    return _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent, H, W)
 
 
 def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent, H, W):
@@ -99,7 +130,11 @@ def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent
     return face, bary, depth
 
 
-scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer) if njit is not None else None
+if njit is not None:
+    _box = njit(cache=True, nogil=True, inline="always")(_box)
+    _scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer)
+scan_zbuffer = _scan_zbuffer if njit is not None else None
+scan_zbuffer_all = njit(cache=True, nogil=True)(_scan_zbuffer_all) if njit is not None else None
 
 
 def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
@@ -109,7 +144,7 @@ def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
     C = flat.shape[1]
     out = np.empty((n, C))
     one = np.float32(1.0)
-    for i in range(n):
+    for i in prange(n):
         if use_lod:
             d = min(max(lod[i], 0.0), n_levels - 1.0)
             lo = int(np.floor(d))
@@ -148,7 +183,7 @@ def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
     return out
 
 
-trilinear = njit(cache=True, nogil=True)(_trilinear) if njit is not None else None
+trilinear = njit(cache=True, nogil=True, parallel=True)(_trilinear) if njit is not None else None
 
 
 def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
@@ -162,72 +197,214 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
     rgb = np.empty((n_px, 3))
     nrm = np.empty((n_px, 3))
     depth = np.empty(n_px)
-    a = np.empty(k)
-    for i in range(n_px):
-        f = face[i]
-        for c in range(k):
-            a[c] = bary[i, 0] * corners[f, 0, c] + bary[i, 1] * corners[f, 1, c] + bary[i, 2] * corners[f, 2, c]
-        px, py, pz = a[0], a[1], a[2]
-        dx, dy, dz = px - eye[0], py - eye[1], pz - eye[2]
-        depth[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
-        Nx, Ny, Nz = a[3], a[4], a[5]
-        nl = math.sqrt(Nx * Nx + Ny * Ny + Nz * Nz)
-        if nl > 1e-12:
-            nx, ny, nz = Nx / nl, Ny / nl, Nz / nl
-        else:
-            nx, ny, nz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
-        if has_tex_normal:
-            # bake.decode: B = sign cross(N, T); v = c.x T + c.y B + c.z N (N, T unnormalized)
-            Tx, Ty, Tz = a[8], a[9], a[10]
-            s = 1.0 if a[11] >= 0 else -1.0
-            Bx = s * (Ny * Tz - Nz * Ty)
-            By = s * (Nz * Tx - Nx * Tz)
-            Bz = s * (Nx * Ty - Ny * Tx)
-            c0, c1, c2 = tex_normal[i, 0], tex_normal[i, 1], tex_normal[i, 2]
-            vx = c0 * Tx + c1 * Bx + c2 * Nx
-            vy = c0 * Ty + c1 * By + c2 * Ny
-            vz = c0 * Tz + c1 * Bz + c2 * Nz
-            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if not ln > 0:
-                ln = 1.0
-            nx, ny, nz = vx / ln, vy / ln, vz / ln
-        # two-sided: seen from behind, shade the side the viewer sees
-        fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
-        if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
-            nx, ny, nz = -nx, -ny, -nz
-        nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
-        cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
-        if not lit:
-            rgb[i, 0], rgb[i, 1], rgb[i, 2] = cr, cg, cb
-            continue
-        vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
-        vl = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-300)
-        vx, vy, vz = vx / vl, vy / vl, vz / vl
-        if color32:
-            fa, fd = np.float32(ambient), np.float32(diffuse)
-            o0 = np.float64(fa * np.float32(cr))
-            o1 = np.float64(fa * np.float32(cg))
-            o2 = np.float64(fa * np.float32(cb))
-            dr = np.float64(fd * np.float32(cr))
-            dg = np.float64(fd * np.float32(cg))
-            db = np.float64(fd * np.float32(cb))
-        else:
-            o0, o1, o2 = ambient * cr, ambient * cg, ambient * cb
-            dr, dg, db = diffuse * cr, diffuse * cg, diffuse * cb
-        for j in range(light_pos.shape[0]):
-            Lx, Ly, Lz = light_pos[j, 0] - px, light_pos[j, 1] - py, light_pos[j, 2] - pz
-            s2 = max(Lx * Lx + Ly * Ly + Lz * Lz, 1e-300)
-            sq = math.sqrt(s2)
-            Lx, Ly, Lz = Lx / sq, Ly / sq, Lz / sq
-            ndl = max(nx * Lx + ny * Ly + nz * Lz, 0.0)
-            rx, ry, rz = 2 * ndl * nx - Lx, 2 * ndl * ny - Ly, 2 * ndl * nz - Lz
-            spec = max(vx * rx + vy * ry + vz * rz, 0.0) ** shininess if ndl > 0 else 0.0
-            w = light_int[j] / s2
-            o0 = o0 + w * (dr * ndl + specular * spec)
-            o1 = o1 + w * (dg * ndl + specular * spec)
-            o2 = o2 + w * (db * ndl + specular * spec)
-        rgb[i, 0], rgb[i, 1], rgb[i, 2] = o0, o1, o2
+    for blk in prange((n_px + _BLOCK - 1) // _BLOCK):
+        a = np.empty(k)
+        for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
+            _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth)
     return rgb, nrm, depth
 
 
-shade = njit(cache=True, nogil=True)(_shade) if njit is not None else None
+def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
+               ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth):
+    k = corners.shape[2]
+    f = face[i]
+    for c in range(k):
+        a[c] = bary[i, 0] * corners[f, 0, c] + bary[i, 1] * corners[f, 1, c] + bary[i, 2] * corners[f, 2, c]
+    px, py, pz = a[0], a[1], a[2]
+    dx, dy, dz = px - eye[0], py - eye[1], pz - eye[2]
+    depth[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    Nx, Ny, Nz = a[3], a[4], a[5]
+    nl = math.sqrt(Nx * Nx + Ny * Ny + Nz * Nz)
+    if nl > 1e-12:
+        nx, ny, nz = Nx / nl, Ny / nl, Nz / nl
+    else:
+        nx, ny, nz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
+    if has_tex_normal:
+        # bake.decode: B = sign cross(N, T); v = c.x T + c.y B + c.z N (N, T unnormalized)
+        Tx, Ty, Tz = a[8], a[9], a[10]
+        s = 1.0 if a[11] >= 0 else -1.0
+        Bx = s * (Ny * Tz - Nz * Ty)
+        By = s * (Nz * Tx - Nx * Tz)
+        Bz = s * (Nx * Ty - Ny * Tx)
+        c0, c1, c2 = tex_normal[i, 0], tex_normal[i, 1], tex_normal[i, 2]
+        vx = c0 * Tx + c1 * Bx + c2 * Nx
+        vy = c0 * Ty + c1 * By + c2 * Ny
+        vz = c0 * Tz + c1 * Bz + c2 * Nz
+        ln = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if not ln > 0:
+            ln = 1.0
+        nx, ny, nz = vx / ln, vy / ln, vz / ln
+    # two-sided: seen from behind, shade the side the viewer sees
+    fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
+    if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
+        nx, ny, nz = -nx, -ny, -nz
+    nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
+    cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
+    if not lit:
+        rgb[i, 0], rgb[i, 1], rgb[i, 2] = cr, cg, cb
+        return
+    vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
+    vl = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-300)
+    vx, vy, vz = vx / vl, vy / vl, vz / vl
+    if color32:
+        fa, fd = np.float32(ambient), np.float32(diffuse)
+        o0 = np.float64(fa * np.float32(cr))
+        o1 = np.float64(fa * np.float32(cg))
+        o2 = np.float64(fa * np.float32(cb))
+        dr = np.float64(fd * np.float32(cr))
+        dg = np.float64(fd * np.float32(cg))
+        db = np.float64(fd * np.float32(cb))
+    else:
+        o0, o1, o2 = ambient * cr, ambient * cg, ambient * cb
+        dr, dg, db = diffuse * cr, diffuse * cg, diffuse * cb
+    for j in range(light_pos.shape[0]):
+        Lx, Ly, Lz = light_pos[j, 0] - px, light_pos[j, 1] - py, light_pos[j, 2] - pz
+        s2 = max(Lx * Lx + Ly * Ly + Lz * Lz, 1e-300)
+        sq = math.sqrt(s2)
+        Lx, Ly, Lz = Lx / sq, Ly / sq, Lz / sq
+        ndl = max(nx * Lx + ny * Ly + nz * Lz, 0.0)
+        rx, ry, rz = 2 * ndl * nx - Lx, 2 * ndl * ny - Ly, 2 * ndl * nz - Lz
+        spec = max(vx * rx + vy * ry + vz * rz, 0.0) ** shininess if ndl > 0 else 0.0
+        w = light_int[j] / s2
+        o0 = o0 + w * (dr * ndl + specular * spec)
+        o1 = o1 + w * (dg * ndl + specular * spec)
+        o2 = o2 + w * (db * ndl + specular * spec)
+    rgb[i, 0], rgb[i, 1], rgb[i, 2] = o0, o1, o2
+
+
+if njit is not None:
+    _shade_one = njit(cache=True, nogil=True, inline="always")(_shade_one)
+shade = njit(cache=True, nogil=True, parallel=True)(_shade) if njit is not None else None
+
+
+def _lod(uv, face, tex_h, tex_w):
+    """shade.lod_from_uv, pixel by pixel in the same arithmetic: (H, W) float64 mip levels."""
+    H, W = face.shape
+    sw, sh = float(tex_w), float(tex_h)
+    sx = np.zeros((H, W))
+    sy = np.zeros((H, W))
+    kx = np.zeros((H, W), np.bool_)
+    ky = np.zeros((H, W), np.bool_)
+    for i in prange(H):  # along rows: forward to j + 1 on the same triangle, else backward
+        for j in range(W - 1):
+            if face[i, j] >= 0 and face[i, j + 1] == face[i, j]:
+                a = (uv[i, j + 1, 0] - uv[i, j, 0]) * sw
+                b = (uv[i, j + 1, 1] - uv[i, j, 1]) * sh
+                d = math.sqrt(a * a + b * b)
+                sx[i, j] = d
+                kx[i, j] = True
+                if not kx[i, j + 1]:
+                    sx[i, j + 1] = d
+                    kx[i, j + 1] = True
+    for j in prange(W):  # along columns
+        for i in range(H - 1):
+            if face[i, j] >= 0 and face[i + 1, j] == face[i, j]:
+                a = (uv[i + 1, j, 0] - uv[i, j, 0]) * sw
+                b = (uv[i + 1, j, 1] - uv[i, j, 1]) * sh
+                d = math.sqrt(a * a + b * b)
+                sy[i, j] = d
+                ky[i, j] = True
+                if not ky[i + 1, j]:
+                    sy[i + 1, j] = d
+                    ky[i + 1, j] = True
+    rho = np.zeros(H * W)
+    known = np.zeros(H * W, np.bool_)
+    for i in range(H):
+        for j in range(W):
+            p = i * W + j
+            if kx[i, j] and ky[i, j]:
+                rho[p] = max(sx[i, j], sy[i, j])
+            elif kx[i, j]:
+                rho[p] = sx[i, j]
+            else:
+                rho[p] = sy[i, j]
+            known[p] = kx[i, j] or ky[i, j]
+    missing = np.flatnonzero((face.ravel() >= 0) & ~known)
+    for _ in range(2):  # spread from the neighbours, twice (all candidates before any fill)
+        if missing.size == 0:
+            break
+        cand = np.full(missing.size, np.inf)
+        for m in range(missing.size):
+            i, j = missing[m] // W, missing[m] % W
+            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                ii, jj = i + di, j + dj
+                if 0 <= ii < H and 0 <= jj < W:
+                    q = ii * W + jj
+                    if known[q] and rho[q] < cand[m]:
+                        cand[m] = rho[q]
+        left = np.zeros(missing.size, np.bool_)
+        for m in range(missing.size):
+            if np.isfinite(cand[m]):
+                rho[missing[m]] = cand[m]
+                known[missing[m]] = True
+            else:
+                left[m] = True
+        missing = missing[left]
+    out = np.zeros((H, W))
+    for i in range(H):
+        for j in range(W):
+            p = i * W + j
+            if face[i, j] >= 0:
+                out[i, j] = np.log2(max(rho[p] if known[p] else 1.0, 1.0))
+    return out
+
+
+lod = njit(cache=True, nogil=True, parallel=True)(_lod) if njit is not None else None
+
+
+def _to_srgb(img):
+    """mips.linear_to_srgb on an (..., 3) float64 image, as float32: clip to [0, 1], then the sRGB
+    curve (12.92 c up to 0.0031308, else 1.055 c^(1/2.4) - 0.055)."""
+    flat = img.reshape(-1)
+    out = np.empty(flat.size, np.float32)
+    for i in prange(flat.size):
+        c = min(max(flat[i], 0.0), 1.0)
+        out[i] = np.float32(c * 12.92 if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055)
+    return out.reshape(img.shape)
+
+
+to_srgb = njit(cache=True, nogil=True, parallel=True)(_to_srgb) if njit is not None else None
+
+
+def _frame1(rgb, nrm, depth, mip, on, background, H, W):
+    """render's frame at one sample per pixel: the sRGB image (background where nothing was
+    drawn) and the normal, depth and mip-level AOVs, as float32, straight from the shaded
+    fragments (what _finish gives with K = 1)."""
+    image = np.empty((H * W, 3), np.float32)
+    normal = np.zeros((H * W, 3), np.float32)
+    dep = np.zeros(H * W, np.float32)
+    lvl = np.zeros(H * W, np.float32)
+    bg = np.empty(3, np.float32)
+    for c in range(3):
+        v = min(max(background[c], 0.0), 1.0)
+        bg[c] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
+    for p in prange(H * W):
+        image[p, 0], image[p, 1], image[p, 2] = bg[0], bg[1], bg[2]
+    for i in prange(on.size):
+        p = on[i]
+        for c in range(3):
+            v = min(max(rgb[i, c], 0.0), 1.0)
+            image[p, c] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
+            normal[p, c] = np.float32(nrm[i, c])
+        dep[p] = np.float32(depth[i])
+        lvl[p] = np.float32(mip[i])
+    return image.reshape(H, W, 3), normal.reshape(H, W, 3), dep.reshape(H, W), lvl.reshape(H, W)
+
+
+frame1 = njit(cache=True, nogil=True, parallel=True)(_frame1) if njit is not None else None
+
+
+def _uv_of(corners, face, bary):
+    """texels.interpolate of the UV columns (6, 7) of render's corner table only."""
+    n = face.shape[0]
+    out = np.empty((n, 2))
+    for i in prange(n):
+        f = face[i]
+        for c in range(2):
+            out[i, c] = bary[i, 0] * corners[f, 0, 6 + c] + bary[i, 1] * corners[f, 1, 6 + c] \
+                + bary[i, 2] * corners[f, 2, 6 + c]
+    return out
+
+
+uv_of = njit(cache=True, nogil=True, parallel=True)(_uv_of) if njit is not None else None

@@ -104,16 +104,14 @@ def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: i
         x, y = pix[..., 0], pix[..., 1]
         area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
         usable &= area < 0  # counter-clockwise in NDC is clockwise with y down
-    scanner = TriangleScanner(np.nan_to_num(pix), H, W, usable)
     z = ndc[..., 2]
     if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
-        drawn = np.zeros(len(scanner.pix), bool)
-        drawn[scanner.tris] = True
-        face, bary, depth = jit.scan_zbuffer(scanner.pix, scanner.area, drawn, scanner.jmin, scanner.jmax,
-                                             scanner.imin, scanner.imax, np.ascontiguousarray(z),
-                                             np.ascontiguousarray(w), np.ascontiguousarray(pbary),
-                                             np.ascontiguousarray(parent, dtype=np.int64), H, W)
+        face, bary, depth = jit.scan_zbuffer_all(np.ascontiguousarray(np.nan_to_num(pix)), usable,
+                                                 np.ascontiguousarray(z), np.ascontiguousarray(w),
+                                                 np.ascontiguousarray(pbary),
+                                                 np.ascontiguousarray(parent, dtype=np.int64), H, W)
         return Fragments(H, W, face, bary, depth)
+    scanner = TriangleScanner(np.nan_to_num(pix), H, W, usable)
     face = np.full(H * W, -1, np.int64)
     bary = np.zeros((H * W, 3))
     depth = np.full(H * W, np.inf)

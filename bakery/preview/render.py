@@ -250,7 +250,7 @@ def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Fra
     from . import jit
 
     mesh, corners = prep.mesh, prep.corners
-    uv = interpolate(corners[:, :, 6:8], f, b)
+    uv = jit.uv_of(corners, f, b)
     uv_img = np.zeros((H * W, 2))
     uv_img[on] = uv
     face_img = frag.face.reshape(H, W)
@@ -287,13 +287,27 @@ def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Fra
 def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Frame:
     """The frame from the shaded samples: background, K x K box filter in linear light, sRGB,
     and the AOVs at the centre sample of each pixel."""
+    from . import jit
+
+    if K == 1 and jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+        bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
+        image, normal, depth_img, mip_img = jit.frame1(np.ascontiguousarray(rgb, dtype=np.float64),
+                                                       np.ascontiguousarray(n, dtype=np.float64),
+                                                       np.ascontiguousarray(depth, dtype=np.float64),
+                                                       np.ascontiguousarray(mip_level, dtype=np.float64),
+                                                       on, np.asarray(bg, dtype=np.float64), H, W)
+        return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img.reshape(H, W, 2).astype(np.float32),
+                     mip_level=mip_img, mask=frag.mask.reshape(H, W))
     img = np.empty((H * W, 3))
     img[:] = srgb_to_linear(np.asarray(options.background))
     img[on] = rgb
     img = img.reshape(H, W, 3)
     if K > 1:  # supersampling: box filter in linear light
         img = img.reshape(options.height, K, options.width, K, 3).mean(axis=(1, 3))
-    image = linear_to_srgb(img).astype(np.float32)
+    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+        image = jit.to_srgb(np.ascontiguousarray(img))
+    else:
+        image = linear_to_srgb(img).astype(np.float32)
     # AOVs at one sample per pixel: the centre sample of each K x K block
     pick = _centre_samples(options.height, options.width, K)
     normal_a = np.zeros((H * W, 3))
