@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark `bakery preview`'s rasterizer on one core; prints the README's table. Run by hand:
+"""Benchmark `bakery preview`'s rasterizer (all cores: the compiled loops run in parallel where
+pixels are independent); prints the README's tables. Run by hand:
 
     python samples/bench_preview.py
 
@@ -17,7 +18,6 @@ import numpy as np
 
 
 def main() -> None:
-    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
     from bakery.preview.camera import orbit
     from bakery.preview.render import Maps, RenderOptions, prepare, render
     from bakery.procedural import fbm
@@ -45,11 +45,11 @@ def main() -> None:
             best = min(best, time.perf_counter() - t0)
         return mesh.n_faces, t_prep, best
 
-    print("one core; normal + colour maps (1024^2), trilinear, Phong; best of 3 frames")
+    print(f"{os.cpu_count()} cores; normal + colour maps (1024^2), trilinear, Phong; best of 3 frames")
     print()
     print("| triangles | pixels | supersampling | scene preparation s | seconds per frame |")
     print("|---|---|---|---|---|")
-    rows = [(320, 160, 1024, 1024, 1), (320, 160, 1024, 1024, 2),
+    rows = [(320, 160, 1024, 1024, 1), (320, 160, 1024, 1024, 2), (320, 160, 1024, 1024, 4),
             (160, 80, 1024, 1024, 1), (640, 320, 1024, 1024, 1),
             (320, 160, 512, 512, 1), (320, 160, 2048, 2048, 1)]
     for lon, lat, w, h, k in rows:
@@ -89,7 +89,7 @@ def cli_table(normal, color) -> None:
         print("|---|---|")
         for label in ("first run (empty numba cache: compiles)", "cache written", "cache written, again"):
             t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env=env, preexec_fn=lambda: os.sched_setaffinity(0, range(os.cpu_count())))
+            subprocess.run(cmd, check=True, env=env)
             print(f"| {label} | {time.perf_counter() - t0:.2f} |", flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

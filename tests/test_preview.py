@@ -326,7 +326,7 @@ def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
     n[..., 2] = 1
     n /= np.linalg.norm(n, axis=2, keepdims=True)
     maps = Maps(normal=n, color=rng.random((64, 64, 3)).astype(np.float32))
-    for mesh, K in ((uv_sphere(48, 24), 2), (displaced_sphere(4), 1)):
+    for mesh, K in ((uv_sphere(48, 24), 2), (uv_sphere(48, 24), 3), (displaced_sphere(4), 1)):
         if mesh.uv is None:
             mesh = dataclasses.replace(mesh, uv=mesh.vertices[:, :2] * 0.5 + 0.5)
         cam = orbit(mesh.vertices, 40, 25)
@@ -336,8 +336,12 @@ def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
         monkeypatch.setenv("BAKERY_NO_JIT", "1")
         slow = render(prep, cam, options=opts)
         monkeypatch.delenv("BAKERY_NO_JIT")
-        for name in ("image", "normal", "depth", "uv", "mip_level", "mask"):
+        for name in ("normal", "depth", "uv", "mip_level", "mask"):
             assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+        if K == 1:
+            assert np.array_equal(fast.image, slow.image)
+        else:  # the K x K block means may round apart in the last bit (one 8-bit level at most)
+            assert np.abs(fast.image - slow.image).max() <= 1e-6
 
 
 def test_compiled_shading_matches_without_maps_unlit_and_with_lights(monkeypatch):

@@ -408,3 +408,51 @@ def _uv_of(corners, face, bary):
 
 
 uv_of = njit(cache=True, nogil=True, parallel=True)(_uv_of) if njit is not None else None
+
+
+def _frame_k(rgb, nrm, depth, mip, on, background, H, W, K):
+    """render's frame with K x K samples per pixel: the samples (H x W, the K-times grid) box
+    filtered in linear light (background where nothing was drawn), to sRGB float32, and the AOVs
+    of each pixel's centre sample (render._centre_samples). The block sums run in their own
+    order: the image is within float rounding of the numpy path's (one 8-bit level at most)."""
+    h, w = H // K, W // K
+    idx = np.full(H * W, -1, np.int64)  # the fragment of every sample
+    for i in prange(on.size):
+        idx[on[i]] = i
+    image = np.empty((h * w, 3), np.float32)
+    normal = np.zeros((h * w, 3), np.float32)
+    dep = np.zeros(h * w, np.float32)
+    lvl = np.zeros(h * w, np.float32)
+    uvpick = np.empty(h * w, np.int64)
+    inv = 1.0 / (K * K)
+    c0 = K // 2
+    for q in prange(h * w):
+        r, c = q // w, q % w
+        s0 = s1 = s2 = 0.0
+        for a in range(K):
+            base = (r * K + a) * W + c * K
+            for b in range(K):
+                i = idx[base + b]
+                if i >= 0:
+                    s0 += rgb[i, 0]
+                    s1 += rgb[i, 1]
+                    s2 += rgb[i, 2]
+                else:
+                    s0 += background[0]
+                    s1 += background[1]
+                    s2 += background[2]
+        for ch, v in enumerate((s0 * inv, s1 * inv, s2 * inv)):
+            v = min(max(v, 0.0), 1.0)
+            image[q, ch] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
+        centre = (r * K + c0) * W + c * K + c0
+        uvpick[q] = centre
+        i = idx[centre]
+        if i >= 0:
+            for ch in range(3):
+                normal[q, ch] = np.float32(nrm[i, ch])
+            dep[q] = np.float32(depth[i])
+            lvl[q] = np.float32(mip[i])
+    return image.reshape(h, w, 3), normal.reshape(h, w, 3), dep.reshape(h, w), lvl.reshape(h, w), uvpick
+
+
+frame_k = njit(cache=True, nogil=True, parallel=True)(_frame_k) if njit is not None else None

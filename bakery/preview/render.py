@@ -249,7 +249,7 @@ def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Fra
     arithmetic as the numpy passes: tested to give the same frames)."""
     from . import jit
 
-    mesh, corners = prep.mesh, prep.corners
+    corners = prep.corners
     uv = jit.uv_of(corners, f, b)
     uv_img = np.zeros((H * W, 2))
     uv_img[on] = uv
@@ -298,6 +298,15 @@ def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Fra
                                                        on, np.asarray(bg, dtype=np.float64), H, W)
         return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img.reshape(H, W, 2).astype(np.float32),
                      mip_level=mip_img, mask=frag.mask.reshape(H, W))
+    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):  # K x K: within one 8-bit level
+        bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
+        image, normal, depth_img, mip_img, pick = jit.frame_k(
+            np.ascontiguousarray(rgb, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64),
+            np.ascontiguousarray(depth, dtype=np.float64), np.ascontiguousarray(mip_level, dtype=np.float64), on,
+            np.asarray(bg, dtype=np.float64), H, W, K)
+        h, w = options.height, options.width
+        return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img[pick].reshape(h, w, 2).astype(np.float32),
+                     mip_level=mip_img, mask=frag.mask[pick].reshape(h, w))
     img = np.empty((H * W, 3))
     img[:] = srgb_to_linear(np.asarray(options.background))
     img[on] = rgb
