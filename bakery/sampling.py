@@ -3,7 +3,6 @@ and trilinear between the levels of a mip chain."""
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 
@@ -75,7 +74,7 @@ def sample_trilinear(levels, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
     atlas = levels if isinstance(levels, MipAtlas) else MipAtlas(levels)
     from .preview import jit
 
-    if jit.available() and not os.environ.get("BAKERY_NO_JIT") and len(uv):
+    if jit.enabled() and len(uv):
         lod64 = np.ascontiguousarray(lod, dtype=np.float64)
         mixed = bool((np.clip(lod64, 0.0, atlas.n - 1) > 0).any())
         out = jit.trilinear(atlas.flat, atlas.h, atlas.w, atlas.offset, atlas.n,

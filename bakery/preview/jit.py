@@ -28,6 +28,14 @@ def available() -> bool:
     return njit is not None
 
 
+def enabled() -> bool:
+    """Whether the compiled loops run: numba is there and BAKERY_NO_JIT is not set (which runs
+    the numpy code they replace, their reference)."""
+    import os
+
+    return njit is not None and not os.environ.get("BAKERY_NO_JIT")
+
+
 def _box(lo, hi, n):
     """texels.TriangleScanner's sample range of [lo, hi] on an n-sample axis: J from
     ceil(lo - 0.5) to floor(hi - 0.5), clipped (NaN: empty)."""

@@ -6,7 +6,6 @@ perspective-correct barycentrics (screen barycentrics divided by w, renormalized
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 
@@ -105,7 +104,7 @@ def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: i
         area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
         usable &= area < 0  # counter-clockwise in NDC is clockwise with y down
     z = ndc[..., 2]
-    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+    if jit.enabled():
         face, bary, depth = jit.scan_zbuffer_all(np.ascontiguousarray(np.nan_to_num(pix)), usable,
                                                  np.ascontiguousarray(z), np.ascontiguousarray(w),
                                                  np.ascontiguousarray(pbary),

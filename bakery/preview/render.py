@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 
@@ -239,7 +238,7 @@ def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
     from . import jit
 
     _corners(prep)
-    return (jit.available() and not os.environ.get("BAKERY_NO_JIT") and prep.bump_tex is None
+    return (jit.enabled() and prep.bump_tex is None
             and prep.ao_tex is None and prep.light_tex is None and prep.color_col is None
             and not (options.env is not None and options.material.reflect > 0))
 
@@ -289,7 +288,7 @@ def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Fra
     and the AOVs at the centre sample of each pixel."""
     from . import jit
 
-    if K == 1 and jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+    if K == 1 and jit.enabled():
         bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
         image, normal, depth_img, mip_img = jit.frame1(np.ascontiguousarray(rgb, dtype=np.float64),
                                                        np.ascontiguousarray(n, dtype=np.float64),
@@ -298,7 +297,7 @@ def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Fra
                                                        on, np.asarray(bg, dtype=np.float64), H, W)
         return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img.reshape(H, W, 2).astype(np.float32),
                      mip_level=mip_img, mask=frag.mask.reshape(H, W))
-    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):  # K x K: within one 8-bit level
+    if jit.enabled():  # K x K: within one 8-bit level
         bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
         image, normal, depth_img, mip_img, pick = jit.frame_k(
             np.ascontiguousarray(rgb, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64),
@@ -313,7 +312,7 @@ def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Fra
     img = img.reshape(H, W, 3)
     if K > 1:  # supersampling: box filter in linear light
         img = img.reshape(options.height, K, options.width, K, 3).mean(axis=(1, 3))
-    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+    if jit.enabled():
         image = jit.to_srgb(np.ascontiguousarray(img))
     else:
         image = linear_to_srgb(img).astype(np.float32)

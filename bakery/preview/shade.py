@@ -56,11 +56,9 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     smallest footprint of its neighbours that have one: a difference to another triangle may
     cross a UV seam, where the UVs jump across the atlas. Where none is known at all, level 0.
     """
-    import os
-
     from . import jit
 
-    if jit.available() and not os.environ.get("BAKERY_NO_JIT"):
+    if jit.enabled():
         return jit.lod(np.ascontiguousarray(uv_img, dtype=np.float64), np.ascontiguousarray(face_img), tex_h, tex_w)
     scale = np.array([tex_w, tex_h], dtype=np.float64)
     drawn = face_img >= 0
