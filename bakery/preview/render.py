@@ -178,21 +178,7 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     fn = prep.face_normals
     n = np.where((nl > 1e-12)[:, None], Nraw / np.where(nl > 1e-12, nl, 1.0)[:, None], fn[f])
     uv = attrs[:, 6:8]
-    uv_img = np.zeros((H * W, 2))
-    uv_img[on] = uv
-    face_img = frag.face.reshape(H, W)
-    lod_cache = {}
-
-    def lod_for(tex: MappedTexture):
-        key = (tex.height, tex.width)
-        if key not in lod_cache:
-            lod_cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
-        return lod_cache[key]
-
-    mip_level = np.zeros(len(on))
-    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
-    if ref is not None:
-        mip_level = lod_for(ref)
+    uv_img, lod_for, mip_level = _mip_levels(prep, uv, on, frag, H, W)
     if prep.normal_tex is not None:
         c = prep.normal_tex.sample(uv, lod_for(prep.normal_tex))
         Tp = attrs[:, 8:11]
@@ -232,6 +218,25 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     return _finish(options, rgb, n, np.linalg.norm(P - eye, axis=1), on, uv_img, mip_level, frag, H, W, K)
 
 
+def _mip_levels(prep: Prepared, uv: np.ndarray, on: np.ndarray, frag, H: int, W: int):
+    """The fragments' UVs as an image (H*W, 2), a lookup of each fragment's mip level in a
+    texture of a given size (computed once per size), and the mip-level AOV (the level in the
+    first map there is, colour first; 0 without maps)."""
+    uv_img = np.zeros((H * W, 2))
+    uv_img[on] = uv
+    face_img = frag.face.reshape(H, W)
+    cache = {}
+
+    def lod_for(tex: MappedTexture):
+        key = (tex.height, tex.width)
+        if key not in cache:
+            cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
+        return cache[key]
+
+    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
+    return uv_img, lod_for, (lod_for(ref) if ref is not None else np.zeros(len(on)))
+
+
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
     """Whether the frame can take the compiled shading pass (jit.shade): everything but bump
     maps, AO and light maps, reflections and vertex colours, which take the numpy passes."""
@@ -250,21 +255,7 @@ def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Fra
 
     corners = prep.corners
     uv = jit.uv_of(corners, f, b)
-    uv_img = np.zeros((H * W, 2))
-    uv_img[on] = uv
-    face_img = frag.face.reshape(H, W)
-    lod_cache = {}
-
-    def lod_for(tex: MappedTexture):
-        key = (tex.height, tex.width)
-        if key not in lod_cache:
-            lod_cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
-        return lod_cache[key]
-
-    mip_level = np.zeros(len(on))
-    ref = prep.color_tex or prep.normal_tex
-    if ref is not None:
-        mip_level = lod_for(ref)
+    uv_img, lod_for, mip_level = _mip_levels(prep, uv, on, frag, H, W)
     has_n = prep.normal_tex is not None
     c = prep.normal_tex.sample(uv, lod_for(prep.normal_tex)).astype(np.float64) if has_n else np.zeros((1, 3))
     if prep.color_tex is not None:
