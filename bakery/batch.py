@@ -98,11 +98,9 @@ def run_asset(name: str, args: list, report: str, key: str) -> dict:
         with open(report) as fh:
             data = json.load(fh)
         data[KEY_FIELD] = {"key": key, "name": name}
-        tmp = report + ".tmp-batch"
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, report)
+        from .outputs import write_json
+
+        write_json(report, data)  # as the bake wrote it: atomically
         out["warnings"] = data.get("warnings", [])
     except (OSError, ValueError) as exc:
         out.update(status="failed", error=f"baked, but its report could not be read: {exc}")

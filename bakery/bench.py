@@ -313,12 +313,15 @@ def run(folder: str, *, quick: bool = False, echo=print) -> list[dict]:
 
 
 def _atomic_csv(path: str, rows: list[dict]) -> None:
-    tmp = path + ".tmp-bench"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FIELDS)
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
+    import io
+
+    from .mesh import _atomic_write
+
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=FIELDS)
+    w.writeheader()
+    w.writerows(rows)
+    _atomic_write(path, [buf.getvalue().encode()])
 
 
 def table(rows: list[dict]) -> str:

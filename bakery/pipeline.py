@@ -288,8 +288,7 @@ def _search_distances(high, low, options, source, scenes, matching, diag, caged)
             for g in range(matching.groups):
                 faces = np.flatnonzero(matching.group == g)
                 d_g = high.diagonal(matching.high_faces[g])
-                cast = lambda o, d, f, r, g=g: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g))  # noqa: E731
-                dev = measure_deviation(low, source, cast, search=0.1 * d_g, faces=faces)
+                dev = measure_deviation(low, source, _group_cast(scenes, g), search=0.1 * d_g, faces=faces)
                 per.append(dev | {"low": matching.names[g]})
                 auto.append(_auto_distance(dev, d_g))
             auto = np.asarray(auto)
@@ -304,6 +303,11 @@ def _search_distances(high, low, options, source, scenes, matching, diag, caged)
     front = resolve_distance(options.front, diag) if options.front is not None else auto if not caged else 0.0
     rear = resolve_distance(options.rear, diag) if options.rear is not None else auto
     return front, rear, deviation
+
+
+def _group_cast(scenes, g: int):
+    """(origins, dirs, front, rear) -> Hits against part group g's scene alone."""
+    return lambda o, d, f, r: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g))
 
 
 def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear, caged) -> str | None:
@@ -336,8 +340,7 @@ def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear
     outward, inward = [], []
     for g in range(matching.groups if matching.group is not None else 1):
         faces = None if matching.group is None else np.flatnonzero(matching.group == g)
-        cast = (scenes.closest_hits if matching.group is None else
-                lambda o, d, f, r, g=g: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g)))  # noqa: E731
+        cast = scenes.closest_hits if matching.group is None else _group_cast(scenes, g)
         out, inn = measure_reach(low, source, cast, search=search, faces=faces)
         outward += [] if out is None else [out]
         inward += [] if inn is None else [inn]

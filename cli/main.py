@@ -6,6 +6,7 @@ import json
 import logging
 import os
 import sys
+import time
 import traceback
 
 import click
@@ -375,7 +376,7 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
     echo = (lambda line: None) if quiet or not sys.stderr.isatty() else (lambda line: click.echo(line, err=True))
     bad = {a.name: manifest_mod.check(a, bake) for a in assets}
     runnable = [a for a in assets if bad[a.name] is None]
-    t0 = __import__("time").perf_counter()
+    t0 = time.perf_counter()
     results = _simple_run(lambda: batch_mod.run(runnable, jobs=jobs, scheduler=scheduler, keep_going=keep_going,
                                                 echo=echo))
     by_name = {r["name"]: r for r in results}
@@ -385,7 +386,7 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
                                "error": f"bad settings: {bad[a.name]}"}
     rows = [by_name[a.name] for a in assets]
     summary = {"manifest": os.path.abspath(manifest), "scheduler": scheduler or f"local, {jobs} workers",
-               "seconds": round(__import__("time").perf_counter() - t0, 3),
+               "seconds": round(time.perf_counter() - t0, 3),
                "counts": {s: sum(r["status"] == s for r in rows) for s in ("baked", "up to date", "failed",
                                                                            "not started")},
                "assets": rows}
