@@ -72,14 +72,6 @@ def sample_trilinear(levels, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
 
     levels : a MipAtlas, or a list of (h, w, C) levels."""
     atlas = levels if isinstance(levels, MipAtlas) else MipAtlas(levels)
-    from .preview import jit
-
-    if jit.enabled() and len(uv):
-        lod64 = np.ascontiguousarray(lod, dtype=np.float64)
-        mixed = bool((np.clip(lod64, 0.0, atlas.n - 1) > 0).any())
-        out = jit.trilinear(atlas.flat, atlas.h, atlas.w, atlas.offset, atlas.n,
-                            np.ascontiguousarray(uv, dtype=np.float64), lod64, mixed)
-        return out if mixed else out.astype(np.float32)  # one level: float32, as the numpy path gives
     lod = np.clip(lod, 0.0, atlas.n - 1)
     lo = np.floor(lod).astype(np.int64)
     hi = np.minimum(lo + 1, atlas.n - 1)

@@ -44,6 +44,15 @@ class MappedTexture:
             return sample_nearest(self.levels[0], uv)
         if self.mode == "bilinear":
             return sample_bilinear(self.levels[0], uv)
+        from . import jit
+
+        if jit.enabled() and len(uv):  # the same lookups compiled (jit.trilinear)
+            at = self.atlas
+            lod64 = np.ascontiguousarray(lod, dtype=np.float64)
+            mixed = bool((np.clip(lod64, 0.0, at.n - 1) > 0).any())
+            out = jit.trilinear(at.flat, at.h, at.w, at.offset, at.n, np.ascontiguousarray(uv, dtype=np.float64),
+                                lod64, mixed)
+            return out if mixed else out.astype(np.float32)  # one level: float32, as sample_trilinear gives
         return sample_trilinear(self.atlas, uv, lod)
 
 
