@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 try:  # numba is a dependency; without it (an odd platform) the numpy path runs
-    from numba import njit, prange
+    from numba import get_num_threads, njit, prange
 except ImportError:  # pragma: no cover
     njit = None
     prange = range
@@ -22,6 +22,11 @@ except ImportError:  # pragma: no cover
 _BLOCK = 4096  # fragments per parallel block
 
 EDGE_EPS = 1e-9  # texels._EDGE_EPS
+
+
+def threads() -> int:
+    """The compiled loops' thread count (numba's), for the kernels that deal out work in turn."""
+    return get_num_threads()
 
 
 def available() -> bool:
@@ -46,9 +51,9 @@ def _box(lo, hi, n):
     return int(min(max(a, 0.0), float(n))), int(min(max(b, -1.0), float(n - 1)))
 
 
-def _scan_zbuffer_all(pix, usable, z, w, pbary, parent, H, W):
-    """scan_zbuffer with the triangles' sample boxes and areas found here too (as
-    texels.TriangleScanner finds them)."""
+def _tri_boxes(pix, H, W):
+    """Each triangle's sample box (rows imin..imax, columns jmin..jmax) and doubled signed
+    area, as texels.TriangleScanner finds them."""
     n_tri = pix.shape[0]
     area = np.empty(n_tri)
     jmin = np.empty(n_tri, np.int64)
@@ -61,88 +66,255 @@ def _scan_zbuffer_all(pix, usable, z, w, pbary, parent, H, W):
         jmin[t], jmax[t] = _box(min(x0, min(x1, x2)), max(x0, max(x1, x2)), W)
         imin[t], imax[t] = _box(min(y0, min(y1, y2)), max(y0, max(y1, y2)), H)
         area[t] = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    return _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent, H, W)
+    return area, jmin, jmax, imin, imax
 
 
-def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, parent, H, W):
-    n_tri = pix.shape[0]
+def _scan_zbuffer_all(pix, usable, z, w, pbary, n_whole, parent, H, W):
+    """scan_zbuffer with the triangles' sample boxes and areas found here too."""
+    area, jmin, jmax, imin, imax = _tri_boxes(pix, H, W)
+    return _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, n_whole, parent, H, W)
+
+
+def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, n_whole, parent, H, W):
     face = np.full(H * W, -1, np.int64)
-    win = np.full(H * W, np.iinfo(np.int64).max, np.int64)
     depth = np.full(H * W, np.inf)
     bary = np.zeros((H * W, 3))
-    for t in range(n_tri):
+    for t in range(pix.shape[0]):
         if not usable[t] or jmax[t] < jmin[t] or imax[t] < imin[t] or not (abs(area[t]) > 0):
             continue
-        p0x, p0y = pix[t, 0, 0], pix[t, 0, 1]
-        e1x, e1y = pix[t, 1, 0] - p0x, pix[t, 1, 1] - p0y
-        e2x, e2y = pix[t, 2, 0] - p0x, pix[t, 2, 1] - p0y
-        A = area[t]
-        s1 = e2y / A
-        s2 = -e1y / A
-        sl0, sl1, sl2 = -(s1 + s2), s1, s2
         for I in range(imin[t], imax[t] + 1):
-            dy = (I + 0.5) - p0y
-            b1 = -dy * e2x / A
-            b2 = dy * e1x / A
-            ba0, ba1, ba2 = 1.0 - b1 - b2, b1, b2
-            lo, hi = -np.inf, np.inf
-            for c in range(3):
-                a = sl0 if c == 0 else (sl1 if c == 1 else sl2)
-                b = ba0 if c == 0 else (ba1 if c == 1 else ba2)
-                if a > 0:
-                    bound = (-EDGE_EPS - b) / a
-                    lo = bound if (bound > lo or math.isnan(bound)) else lo
-                elif a < 0:
-                    bound = (-EDGE_EPS - b) / a
-                    hi = bound if (bound < hi or math.isnan(bound)) else hi
-                elif b < -EDGE_EPS:
-                    hi = -np.inf
-            x = p0x + lo - 0.5
-            m = jmin[t] - 1.0
-            j0f = np.ceil(x if x > m else m) if not math.isnan(x) else math.nan
-            x = p0x + hi - 0.5
-            m = jmax[t] + 1.0
-            j1f = np.floor(x if x < m else m) if not math.isnan(x) else math.nan
-            if math.isnan(j0f) or j0f == np.inf:
-                j0f = 1.0
-            elif j0f == -np.inf:
-                j0f = 0.0
-            if math.isnan(j1f) or j1f == np.inf:
-                j1f = 0.0
-            elif j1f == -np.inf:
-                j1f = -1.0
-            j0 = max(int(j0f), jmin[t])
-            j1 = min(int(j1f), jmax[t])
-            if j1 < j0:
-                continue
-            dx = (j0 + 0.5) - p0x
-            f0, f1, f2 = ba0 + sl0 * dx, ba1 + sl1 * dx, ba2 + sl2 * dx
-            row = I * W
-            for k in range(j1 - j0 + 1):
-                q0 = min(max(f0 + k * sl0, 0.0), 1.0)
-                q1 = min(max(f1 + k * sl1, 0.0), 1.0)
-                q2 = min(max(f2 + k * sl2, 0.0), 1.0)
-                s = q0 + q1 + q2
-                q0, q1, q2 = q0 / s, q1 / s, q2 / s
-                zf = q0 * z[t, 0] + q1 * z[t, 1] + q2 * z[t, 2]
-                px = row + j0 + k
-                if zf < depth[px] or (zf == depth[px] and t < win[px]):
-                    depth[px] = zf
-                    win[px] = t
-                    r0, r1, r2 = q0 / w[t, 0], q1 / w[t, 1], q2 / w[t, 2]
-                    s = r0 + r1 + r2
-                    r0, r1, r2 = r0 / s, r1 / s, r2 / s
-                    face[px] = parent[t]
-                    for j in range(3):
-                        bary[px, j] = r0 * pbary[t, 0, j] + r1 * pbary[t, 1, j] + r2 * pbary[t, 2, j]
+            _scan_row(t, I, I * W, pix, area[t], jmin[t], jmax[t], z, w, pbary, n_whole, parent, face, depth, bary)
     return face, bary, depth
+
+
+def _scan_row(t, I, row, pix, A, jmin, jmax, z, w, pbary, n_whole, parent, face, depth, bary):
+    """Triangle t's span on sample row I into the z-buffer (pixel index row + column): the
+    span from the edge functions (texels._spans), barycentrics along it (first + offset *
+    step, clamped, renormalized), the nearest fragment winning with ties to the lower
+    triangle, then the perspective-correct barycentrics in the parent triangle."""
+    p0x, p0y = pix[t, 0, 0], pix[t, 0, 1]
+    e1x, e1y = pix[t, 1, 0] - p0x, pix[t, 1, 1] - p0y
+    e2x, e2y = pix[t, 2, 0] - p0x, pix[t, 2, 1] - p0y
+    s1 = e2y / A
+    s2 = -e1y / A
+    sl0, sl1, sl2 = -(s1 + s2), s1, s2
+    dy = (I + 0.5) - p0y
+    b1 = -dy * e2x / A
+    b2 = dy * e1x / A
+    ba0, ba1, ba2 = 1.0 - b1 - b2, b1, b2
+    lo, hi = -np.inf, np.inf
+    for c in range(3):
+        a = sl0 if c == 0 else (sl1 if c == 1 else sl2)
+        b = ba0 if c == 0 else (ba1 if c == 1 else ba2)
+        if a > 0:
+            bound = (-EDGE_EPS - b) / a
+            lo = bound if (bound > lo or math.isnan(bound)) else lo
+        elif a < 0:
+            bound = (-EDGE_EPS - b) / a
+            hi = bound if (bound < hi or math.isnan(bound)) else hi
+        elif b < -EDGE_EPS:
+            hi = -np.inf
+    x = p0x + lo - 0.5
+    m = jmin - 1.0
+    j0f = np.ceil(x if x > m else m) if not math.isnan(x) else math.nan
+    x = p0x + hi - 0.5
+    m = jmax + 1.0
+    j1f = np.floor(x if x < m else m) if not math.isnan(x) else math.nan
+    if math.isnan(j0f) or j0f == np.inf:
+        j0f = 1.0
+    elif j0f == -np.inf:
+        j0f = 0.0
+    if math.isnan(j1f) or j1f == np.inf:
+        j1f = 0.0
+    elif j1f == -np.inf:
+        j1f = -1.0
+    j0 = max(int(j0f), jmin)
+    j1 = min(int(j1f), jmax)
+    if j1 < j0:
+        return
+    dx = (j0 + 0.5) - p0x
+    f0, f1, f2 = ba0 + sl0 * dx, ba1 + sl1 * dx, ba2 + sl2 * dx
+    for k in range(j1 - j0 + 1):
+        q0 = min(max(f0 + k * sl0, 0.0), 1.0)
+        q1 = min(max(f1 + k * sl1, 0.0), 1.0)
+        q2 = min(max(f2 + k * sl2, 0.0), 1.0)
+        s = q0 + q1 + q2
+        q0, q1, q2 = q0 / s, q1 / s, q2 / s
+        zf = q0 * z[t, 0] + q1 * z[t, 1] + q2 * z[t, 2]
+        px = row + j0 + k
+        # ties to the lower triangle: the triangles come in ascending order, so a tie with a
+        # drawn pixel keeps it (and an empty pixel takes a fragment at depth inf)
+        if zf < depth[px] or (zf == depth[px] and face[px] < 0):
+            depth[px] = zf
+            r0, r1, r2 = q0 / w[t, 0], q1 / w[t, 1], q2 / w[t, 2]
+            s = r0 + r1 + r2
+            r0, r1, r2 = r0 / s, r1 / s, r2 / s
+            face[px] = parent[t]
+            if t < n_whole:  # an unclipped triangle: its corners are its parent's (pbary the identity)
+                bary[px, 0], bary[px, 1], bary[px, 2] = r0, r1, r2
+            else:
+                u = t - n_whole
+                for j in range(3):
+                    bary[px, j] = r0 * pbary[u, 0, j] + r1 * pbary[u, 1, j] + r2 * pbary[u, 2, j]
+
+
+_ROWS_PER_TASK = 8  # scan_rows: sample rows per parallel task
+
+
+def _scan_rows(pix, area, jmin, jmax, imin, imax, sel, z, w, pbary, n_whole, parent, r0, r1, W, face, depth, bary,
+               corners, uv, nthr):
+    """scan_zbuffer on sample rows r0..r1-1 only, of the triangles sel (ascending: the usable
+    ones that reach these rows), into the given buffers (reset here; pixel (I, j) at
+    (I - r0) * W + j); and the UV image of those rows into uv (render's uv_img: the UV columns
+    of the corner table interpolated, 0 where nothing was drawn). The rows are cut into tasks of
+    _ROWS_PER_TASK, each with the list of the triangles that reach it (in ascending order), and
+    the tasks run in parallel: rows are independent, so these are scan_zbuffer's fragments."""
+    R = _ROWS_PER_TASK
+    n_task = (r1 - r0 + R - 1) // R
+    count = np.zeros(n_task + 1, np.int64)
+    for k in range(sel.size):
+        t = sel[k]
+        lo, hi = max(imin[t], r0), min(imax[t], r1 - 1)
+        if hi >= lo:
+            for task in range((lo - r0) // R, (hi - r0) // R + 1):
+                count[task + 1] += 1
+    for task in range(n_task):
+        count[task + 1] += count[task]
+    fill = count[:-1].copy()
+    lists = np.empty(count[n_task], np.int64)
+    for k in range(sel.size):
+        t = sel[k]
+        lo, hi = max(imin[t], r0), min(imax[t], r1 - 1)
+        if hi >= lo:
+            for task in range((lo - r0) // R, (hi - r0) // R + 1):
+                lists[fill[task]] = t
+                fill[task] += 1
+    for th in prange(nthr):  # nthr: numba.get_num_threads(); tasks dealt out in turn, so each thread gets empty and full rows alike
+        for task in range(th, n_task, nthr):
+            a = r0 + task * R
+            b = min(r1, a + R)
+            for p in range((a - r0) * W, (b - r0) * W):
+                face[p] = -1
+                depth[p] = np.inf  # (bary is read only where a fragment was drawn)
+            for k in range(count[task], count[task + 1]):
+                t = lists[k]
+                for I in range(max(imin[t], a), min(imax[t], b - 1) + 1):
+                    _scan_row(t, I, (I - r0) * W, pix, area[t], jmin[t], jmax[t], z, w, pbary, n_whole, parent, face,
+                              depth, bary)
+            for p in range((a - r0) * W, (b - r0) * W):  # the UV image (render's uv_img): 0 where empty
+                f = face[p]
+                for c in range(2):
+                    uv[p, c] = 0.0 if f < 0 else (bary[p, 0] * corners[f, 0, 6 + c] + bary[p, 1] * corners[f, 1, 6 + c]
+                                                  + bary[p, 2] * corners[f, 2, 6 + c])
+
+
+_BIG = np.finfo(np.float64).max
+
+
+def _unnan(x):
+    """np.nan_to_num of one value: NaN 0, +-inf the largest finite float64."""
+    if math.isnan(x):
+        return 0.0
+    if x == np.inf:
+        return _BIG
+    if x == -np.inf:
+        return -_BIG
+    return x
+
+
+def _screen_inside(clip, faces, W, H, cull, eps):
+    """raster.to_screen for the triangles wholly in front of the near plane (clip_near's
+    `keep`: every corner z + w >= 0 and w > eps), in face order: their pixel coordinates
+    (NaN and inf as np.nan_to_num makes them), usable, NDC depth, clip w and parent; and the
+    faces that need clipping. The same operations as the numpy code's, value by value."""
+    F = faces.shape[0]
+    keep = np.empty(F, np.bool_)
+    for i in prange(F):
+        ok = True
+        for c in range(3):
+            v = faces[i, c]
+            if not (clip[v, 2] + clip[v, 3] >= 0 and clip[v, 3] > eps):
+                ok = False
+        keep[i] = ok
+    n = 0
+    for i in range(F):
+        n += keep[i]
+    parent = np.empty(n, np.int64)
+    k = 0
+    for i in range(F):
+        if keep[i]:
+            parent[k] = i
+            k += 1
+    pix = np.empty((n, 3, 2))
+    z = np.empty((n, 3))
+    w = np.empty((n, 3))
+    usable = np.empty(n, np.bool_)
+    for t in prange(n):
+        ok = True
+        for c in range(3):
+            v = faces[parent[t], c]
+            wc = clip[v, 3]
+            x = ((clip[v, 0] / wc) + 1) * 0.5 * W
+            y = (1 - (clip[v, 1] / wc)) * 0.5 * H
+            ok = ok and np.isfinite(x) and np.isfinite(y)
+            pix[t, c, 0], pix[t, c, 1] = x, y
+            z[t, c] = clip[v, 2] / wc
+            w[t, c] = wc
+        if cull:
+            x0, x1, x2 = pix[t, 0, 0], pix[t, 1, 0], pix[t, 2, 0]
+            y0, y1, y2 = pix[t, 0, 1], pix[t, 1, 1], pix[t, 2, 1]
+            ok = ok and ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) < 0
+        usable[t] = ok
+        for c in range(3):
+            pix[t, c, 0], pix[t, c, 1] = _unnan(pix[t, c, 0]), _unnan(pix[t, c, 1])
+    rest = np.flatnonzero(~keep)
+    return pix, usable, z, w, parent, rest
+
+
+def _compact(face, bary, uv, s0, s1):
+    """The drawn samples among s0..s1-1 of a band: their indices (from s0), triangles,
+    barycentrics and UVs, in order (np.flatnonzero and fancy indexing, in parallel blocks)."""
+    n = s1 - s0
+    n_blk = (n + _BLOCK - 1) // _BLOCK
+    count = np.zeros(n_blk + 1, np.int64)
+    for blk in prange(n_blk):
+        c = 0
+        for i in range(s0 + blk * _BLOCK, s0 + min(n, (blk + 1) * _BLOCK)):
+            if face[i] >= 0:
+                c += 1
+        count[blk + 1] = c
+    for blk in range(n_blk):
+        count[blk + 1] += count[blk]
+    m = count[n_blk]
+    on = np.empty(m, np.int64)
+    f = np.empty(m, np.int64)
+    b = np.empty((m, 3))
+    u = np.empty((m, 2))
+    for blk in prange(n_blk):
+        k = count[blk]
+        for i in range(s0 + blk * _BLOCK, s0 + min(n, (blk + 1) * _BLOCK)):
+            if face[i] >= 0:
+                on[k] = i - s0
+                f[k] = face[i]
+                b[k, 0], b[k, 1], b[k, 2] = bary[i, 0], bary[i, 1], bary[i, 2]
+                u[k, 0], u[k, 1] = uv[i, 0], uv[i, 1]
+                k += 1
+    return on, f, b, u
 
 
 if njit is not None:
     _box = njit(cache=True, nogil=True, inline="always")(_box)
+    _scan_row = njit(cache=True, nogil=True, inline="always")(_scan_row)
+    _tri_boxes = njit(cache=True, nogil=True)(_tri_boxes)
     _scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer)
 scan_zbuffer = _scan_zbuffer if njit is not None else None
 scan_zbuffer_all = njit(cache=True, nogil=True)(_scan_zbuffer_all) if njit is not None else None
+tri_boxes = _tri_boxes if njit is not None else None
+scan_rows = njit(cache=True, nogil=True, parallel=True)(_scan_rows) if njit is not None else None
+compact = njit(cache=True, nogil=True, parallel=True)(_compact) if njit is not None else None
+if njit is not None:
+    _unnan = njit(cache=True, nogil=True, inline="always")(_unnan)
+screen_inside = njit(cache=True, nogil=True, parallel=True)(_screen_inside) if njit is not None else None
 
 
 def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
@@ -286,49 +458,59 @@ if njit is not None:
 shade = njit(cache=True, nogil=True, parallel=True)(_shade) if njit is not None else None
 
 
-def _lod(uv, face, tex_h, tex_w):
-    """shade.lod_from_uv, pixel by pixel in the same arithmetic: (H, W) float64 mip levels."""
-    H, W = face.shape
+def _footprint(uv, face, H, W, tex_h, tex_w, nthr):
+    """shade.lod_from_uv's texel footprint per sample of an H x W image (flat uv (H*W, 2), face
+    (H*W,)), in the same arithmetic: the UV step to the next sample on the same triangle along
+    the row (forward, else backward) and along the column, the larger of the two known; then
+    the smallest known footprint of the neighbours where neither is (twice: all candidates
+    before any fill). Returns (rho, known), both (H*W,)."""
     sw, sh = float(tex_w), float(tex_h)
-    sx = np.zeros((H, W))
-    sy = np.zeros((H, W))
-    kx = np.zeros((H, W), np.bool_)
-    ky = np.zeros((H, W), np.bool_)
-    for i in prange(H):  # along rows: forward to j + 1 on the same triangle, else backward
-        for j in range(W - 1):
-            if face[i, j] >= 0 and face[i, j + 1] == face[i, j]:
-                a = (uv[i, j + 1, 0] - uv[i, j, 0]) * sw
-                b = (uv[i, j + 1, 1] - uv[i, j, 1]) * sh
-                d = math.sqrt(a * a + b * b)
-                sx[i, j] = d
-                kx[i, j] = True
-                if not kx[i, j + 1]:
-                    sx[i, j + 1] = d
-                    kx[i, j + 1] = True
-    for j in prange(W):  # along columns
-        for i in range(H - 1):
-            if face[i, j] >= 0 and face[i + 1, j] == face[i, j]:
-                a = (uv[i + 1, j, 0] - uv[i, j, 0]) * sw
-                b = (uv[i + 1, j, 1] - uv[i, j, 1]) * sh
-                d = math.sqrt(a * a + b * b)
-                sy[i, j] = d
-                ky[i, j] = True
-                if not ky[i + 1, j]:
-                    sy[i + 1, j] = d
-                    ky[i + 1, j] = True
     rho = np.zeros(H * W)
     known = np.zeros(H * W, np.bool_)
-    for i in range(H):
-        for j in range(W):
-            p = i * W + j
-            if kx[i, j] and ky[i, j]:
-                rho[p] = max(sx[i, j], sy[i, j])
-            elif kx[i, j]:
-                rho[p] = sx[i, j]
-            else:
-                rho[p] = sy[i, j]
-            known[p] = kx[i, j] or ky[i, j]
-    missing = np.flatnonzero((face.ravel() >= 0) & ~known)
+    for th in prange(nthr):  # nthr: numba.get_num_threads(); rows dealt out in turn: empty and full rows alike to each thread
+        for i in range(th, H, nthr):
+            for j in range(W):
+                p = i * W + j
+                f = face[p]
+                if f < 0:
+                    continue
+                kx = ky = False
+                sx = sy = 0.0
+                q = -1
+                if j + 1 < W and face[p + 1] == f:
+                    q, r = p, p + 1
+                elif j > 0 and face[p - 1] == f:
+                    q, r = p - 1, p
+                if q >= 0:
+                    a = (uv[r, 0] - uv[q, 0]) * sw
+                    b = (uv[r, 1] - uv[q, 1]) * sh
+                    sx, kx = math.sqrt(a * a + b * b), True
+                q = -1
+                if i + 1 < H and face[p + W] == f:
+                    q, r = p, p + W
+                elif i > 0 and face[p - W] == f:
+                    q, r = p - W, p
+                if q >= 0:
+                    a = (uv[r, 0] - uv[q, 0]) * sw
+                    b = (uv[r, 1] - uv[q, 1]) * sh
+                    sy, ky = math.sqrt(a * a + b * b), True
+                if kx and ky:
+                    rho[p] = max(sx, sy)
+                elif kx:
+                    rho[p] = sx
+                else:
+                    rho[p] = sy
+                known[p] = kx or ky
+    n_miss = 0
+    for p in range(H * W):
+        if face[p] >= 0 and not known[p]:
+            n_miss += 1
+    missing = np.empty(n_miss, np.int64)
+    n_miss = 0
+    for p in range(H * W):
+        if face[p] >= 0 and not known[p]:
+            missing[n_miss] = p
+            n_miss += 1
     for _ in range(2):  # spread from the neighbours, twice (all candidates before any fill)
         if missing.size == 0:
             break
@@ -349,16 +531,35 @@ def _lod(uv, face, tex_h, tex_w):
             else:
                 left[m] = True
         missing = missing[left]
-    out = np.zeros((H, W))
-    for i in range(H):
-        for j in range(W):
-            p = i * W + j
-            if face[i, j] >= 0:
-                out[i, j] = np.log2(max(rho[p] if known[p] else 1.0, 1.0))
+    return rho, known
+
+
+def _lod(uv, face, tex_h, tex_w, nthr):
+    """shade.lod_from_uv, pixel by pixel in the same arithmetic: (H, W) float64 mip levels."""
+    H, W = face.shape
+    rho, known = _footprint(uv.reshape(H * W, 2), face.reshape(H * W), H, W, tex_h, tex_w, nthr)
+    ff = face.reshape(H * W)
+    out = np.zeros(H * W)
+    for p in prange(H * W):
+        if ff[p] >= 0:
+            out[p] = np.log2(max(rho[p] if known[p] else 1.0, 1.0))
+    return out.reshape(H, W)
+
+
+def _lod_at(uv, face, H, W, tex_h, tex_w, s0, on, nthr):
+    """_lod of an H x W window of samples (flat uv, face), at the samples s0 + on only."""
+    rho, known = _footprint(uv, face, H, W, tex_h, tex_w, nthr)
+    out = np.empty(on.size)
+    for k in prange(on.size):
+        p = s0 + on[k]
+        out[k] = np.log2(max(rho[p] if known[p] else 1.0, 1.0))
     return out
 
 
+if njit is not None:
+    _footprint = njit(cache=True, nogil=True, parallel=True)(_footprint)
 lod = njit(cache=True, nogil=True, parallel=True)(_lod) if njit is not None else None
+lod_at = njit(cache=True, nogil=True, parallel=True)(_lod_at) if njit is not None else None
 
 
 def _to_srgb(img):

@@ -82,18 +82,54 @@ def clip_near(clip: np.ndarray, faces: np.ndarray, eps: float = 1e-9):
     return np.concatenate(out_c), np.concatenate(out_p), np.concatenate(out_b)
 
 
-def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: int, height: int, *,
-              cull_backfaces: bool = False, budget: int = 1 << 20) -> Fragments:
-    """Draw triangles into a z-buffer.
+@dataclasses.dataclass(frozen=True)
+class Screen:
+    """Triangles on the screen, ready to scan: clipped at the near plane, in pixels.
 
-    vertices : (V, 3) world positions; faces : (F, 3); mvp : (4, 4) world -> clip.
-    Front faces are counter-clockwise seen from the camera; with cull_backfaces the others
-    are skipped.
+    pix : (T, 3, 2) pixel coordinates (x right, y down); usable : (T,) finite and not culled;
+    z, w : (T, 3) NDC depth and clip w of each corner; parent : (T,) mesh triangle;
+    pbary : (T - n_whole, 3, 3) each corner's barycentrics in its parent, for the triangles
+    after the first n_whole (those are whole mesh triangles: their pbary is the identity).
     """
+
+    pix: np.ndarray
+    usable: np.ndarray
+    z: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+    pbary: np.ndarray
+    n_whole: int = 0
+
+    def all_pbary(self) -> np.ndarray:
+        """(T, 3, 3) pbary of every triangle."""
+        if not self.n_whole:
+            return self.pbary
+        return np.concatenate([np.broadcast_to(np.eye(3), (self.n_whole, 3, 3)), self.pbary])
+
+
+def to_screen(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: int, height: int, *,
+              cull_backfaces: bool = False) -> Screen:
+    """Model-view-projection, near-plane clipping, viewport (and back-face culling when asked)."""
     H, W = int(height), int(width)
     v = np.asarray(vertices, dtype=np.float64)
     clip = np.concatenate([v, np.ones((len(v), 1))], axis=1) @ np.asarray(mvp, dtype=np.float64).T
-    cc, parent, pbary = clip_near(clip, np.asarray(faces, dtype=np.int64))
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    if jit.enabled():  # the triangles wholly in front compiled, the few the near plane cuts as below
+        pix, usable, z, w, parent, rest = jit.screen_inside(clip, faces, W, H, cull_backfaces, 1e-9)
+        n_whole, pbary = len(parent), np.zeros((0, 3, 3))
+        if len(rest):
+            cut = _screen_numpy(clip, faces[rest], W, H, cull_backfaces)
+            pix, usable = np.concatenate([pix, cut.pix]), np.concatenate([usable, cut.usable])
+            z, w = np.concatenate([z, cut.z]), np.concatenate([w, cut.w])
+            parent = np.concatenate([parent, rest[cut.parent]])
+            pbary = cut.pbary
+        return Screen(pix=pix, usable=usable, z=z, w=w, parent=parent, pbary=np.ascontiguousarray(pbary),
+                      n_whole=n_whole)
+    return _screen_numpy(clip, faces, W, H, cull_backfaces)
+
+
+def _screen_numpy(clip: np.ndarray, faces: np.ndarray, W: int, H: int, cull_backfaces: bool) -> Screen:
+    cc, parent, pbary = clip_near(clip, faces)
     w = cc[..., 3]
     ndc = cc[..., :3] / w[..., None]
     # viewport: NDC x right, y up -> pixels x right, y down
@@ -103,14 +139,27 @@ def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: i
         x, y = pix[..., 0], pix[..., 1]
         area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
         usable &= area < 0  # counter-clockwise in NDC is clockwise with y down
-    z = ndc[..., 2]
+    return Screen(pix=np.ascontiguousarray(np.nan_to_num(pix)), usable=usable, z=np.ascontiguousarray(ndc[..., 2]),
+                  w=np.ascontiguousarray(w), parent=np.ascontiguousarray(parent, dtype=np.int64),
+                  pbary=np.ascontiguousarray(pbary))
+
+
+def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: int, height: int, *,
+              cull_backfaces: bool = False, budget: int = 1 << 20) -> Fragments:
+    """Draw triangles into a z-buffer.
+
+    vertices : (V, 3) world positions; faces : (F, 3); mvp : (4, 4) world -> clip.
+    Front faces are counter-clockwise seen from the camera; with cull_backfaces the others
+    are skipped.
+    """
+    H, W = int(height), int(width)
+    s = to_screen(vertices, faces, mvp, W, H, cull_backfaces=cull_backfaces)
+    pix, usable, z, w, parent = s.pix, s.usable, s.z, s.w, s.parent
     if jit.enabled():
-        face, bary, depth = jit.scan_zbuffer_all(np.ascontiguousarray(np.nan_to_num(pix)), usable,
-                                                 np.ascontiguousarray(z), np.ascontiguousarray(w),
-                                                 np.ascontiguousarray(pbary),
-                                                 np.ascontiguousarray(parent, dtype=np.int64), H, W)
+        face, bary, depth = jit.scan_zbuffer_all(pix, usable, z, w, s.pbary, s.n_whole, parent, H, W)
         return Fragments(H, W, face, bary, depth)
-    scanner = TriangleScanner(np.nan_to_num(pix), H, W, usable)
+    pbary = s.all_pbary()
+    scanner = TriangleScanner(pix, H, W, usable)
     face = np.full(H * W, -1, np.int64)
     bary = np.zeros((H * W, 3))
     depth = np.full(H * W, np.inf)

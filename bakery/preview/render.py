@@ -11,7 +11,7 @@ from ..mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
 from ..sampling import sample_nearest
 from ..texels import interpolate
 from .camera import Camera
-from .raster import rasterize
+from .raster import rasterize, to_screen
 from .shade import (Light, MappedTexture, Material, bump_normal, cube_lookup, decode_normal_map, lod_from_uv, phong,
                     sky_cube)
 
@@ -167,11 +167,12 @@ def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: 
     near = camera.near or max(1e-4 * (dist + radius), dist - radius * 1.5, 1e-6 * max(radius, 1e-30))
     far = camera.far or (dist + radius * 1.5)
     mvp = camera.projection(W / H, near, far) @ camera.view()
+    if _compiled_shading(prep, options):
+        screen = to_screen(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
+        return _render_bands(prep, camera, options, screen, eye, H, W, K)
     frag = rasterize(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
     on = np.flatnonzero(frag.mask)
     f, b = frag.face[on], frag.bary[on]
-    if _compiled_shading(prep, options):
-        return _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K)
     attrs = interpolate(_corners(prep), f, b)  # (n, 8 or 12): P, N, UV (, T, sign)
     P, Nraw = attrs[:, 0:3], attrs[:, 3:6]
     nl = np.linalg.norm(Nraw, axis=1)
@@ -248,30 +249,112 @@ def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
             and not (options.env is not None and options.material.reflect > 0))
 
 
-def _render_compiled(prep, camera, options, frag, on, f, b, eye, H, W, K) -> Frame:
-    """render() from the fragments on, with the shading in one compiled pass (the same
-    arithmetic as the numpy passes: tested to give the same frames)."""
+BAND_SAMPLES = 1 << 19  # samples per band of the compiled path (its buffers are this size, reused)
+LOD_MARGIN = 4  # rows of context a band's mip levels need on each side (lod_from_uv looks 3 away)
+
+
+def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
+    """render() on the compiled path, in bands of sample rows: each band scanned (its rows in
+    parallel), shaded in one compiled pass and filtered into the frame, with buffers of one
+    band's size reused, so a 4x4-supersampled frame never holds all its samples. Every step
+    is the numpy path's arithmetic (tested to give the same frames): a band's mip levels see
+    LOD_MARGIN rows beyond it, all that lod_from_uv's differences and fills reach; and colour
+    is shaded in float64 in every band once any band's colour lookups mix two levels, as one
+    lookup of the whole frame would (the bands shaded before are shaded again)."""
     from . import jit
 
-    corners = prep.corners
-    uv = jit.uv_of(corners, f, b)
-    uv_img, lod_for, mip_level = _mip_levels(prep, uv, on, frag, H, W)
-    has_n = prep.normal_tex is not None
-    c = prep.normal_tex.sample(uv, lod_for(prep.normal_tex)).astype(np.float64) if has_n else np.zeros((1, 3))
-    if prep.color_tex is not None:
-        color = prep.color_tex.sample(uv, lod_for(prep.color_tex))
-    else:
-        color = np.tile(np.asarray(srgb_to_linear(np.array(options.material.albedo))), (len(on), 1))
-    color32 = color.dtype == np.float32
+    h, w = options.height, options.width
+    rows = max(K, BAND_SAMPLES // max(W, 1) // K * K)
+    m = LOD_MARGIN
+    area, jmin, jmax, imin, imax = jit.tri_boxes(screen.pix, H, W)
+    drawable = np.flatnonzero(screen.usable & (jmax >= jmin) & (imax >= imin) & (np.abs(area) > 0))
+    d_lo, d_hi = imin[drawable], imax[drawable]
+    n_buf = min(H, rows + 2 * m) * W
+    buf = (np.empty(n_buf, np.int64), np.empty(n_buf), np.empty((n_buf, 3)), np.empty((n_buf, 2)))
+    out = Frame(image=np.empty((h, w, 3), np.float32), normal=np.empty((h, w, 3), np.float32),
+                depth=np.empty((h, w), np.float32), uv=np.empty((h, w, 2), np.float32),
+                mip_level=np.empty((h, w), np.float32), mask=np.empty((h, w), bool))
     lights = (options.lights or default_lights(camera)) if options.lit else ()
-    pos = np.array([lt.position for lt in lights], dtype=np.float64).reshape(-1, 3)
-    inten = np.array([lt.intensity for lt in lights], dtype=np.float64)
+    shading = dict(pos=np.array([lt.position for lt in lights], dtype=np.float64).reshape(-1, 3),
+                   inten=np.array([lt.intensity for lt in lights], dtype=np.float64),
+                   bg=np.asarray(srgb_to_linear(np.asarray(options.background, dtype=np.float64)), np.float64),
+                   albedo=np.asarray(srgb_to_linear(np.array(options.material.albedo)), np.float64))
+    state = {"color64": False}
+    shaded32 = []  # bands whose colour was shaded in float32 (no lookup mixed levels yet)
+    for r0 in range(0, H, rows):
+        r1 = min(H, r0 + rows)
+        if _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
+                        shading, state, eye, r0, r1, H, W, K):
+            shaded32.append((r0, r1))
+    if state["color64"]:
+        for r0, r1 in shaded32:
+            _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
+                         shading, state, eye, r0, r1, H, W, K)
+    return out
+
+
+def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, shading, state, eye, r0, r1, H, W, K):
+    """Sample rows r0..r1-1 of the frame into `out` (its pixel rows r0 / K .. r1 / K). Returns
+    whether colour was shaded in float32 (see _render_bands)."""
+    from . import jit
+
+    area, jmin, jmax, imin, imax = boxes
+    a0, a1 = max(0, r0 - LOD_MARGIN), min(H, r1 + LOD_MARGIN)
+    sel = drawable[(d_hi >= a0) & (d_lo <= a1 - 1)]
+    n = (a1 - a0) * W
+    face, depth, bary, uv_win = (x[:n] for x in buf)
+    jit.scan_rows(screen.pix, area, jmin, jmax, imin, imax, sel, screen.z, screen.w, screen.pbary,
+                  screen.n_whole, screen.parent,
+                  a0, a1, W, face, depth, bary, prep.corners, uv_win, jit.threads())
+    s0, s1 = (r0 - a0) * W, (r1 - a0) * W
+    face_in = face[s0:s1]
+    on, f, b, uv = jit.compact(face, bary, uv_win, s0, s1)
+    cache = {}
+
+    def lod_for(tex: MappedTexture):
+        key = (tex.height, tex.width)
+        if key not in cache:
+            cache[key] = jit.lod_at(uv_win, face, a1 - a0, W, tex.height, tex.width, s0, on, jit.threads())
+        return cache[key]
+
+    ref = prep.color_tex or prep.normal_tex
+    mip_level = lod_for(ref) if ref is not None else np.zeros(len(on))
+    def lookup(tex):  # float64, and whether levels were mixed (sample's dtype: float64 if so)
+        if tex.mode == "trilinear" and len(on):
+            return tex.sample64(uv, lod_for(tex))
+        c = tex.sample(uv, lod_for(tex))
+        return c.astype(np.float64), c.dtype != np.float32
+
+    has_n = prep.normal_tex is not None
+    c = lookup(prep.normal_tex)[0] if has_n else np.zeros((1, 3))
+    color32 = False
+    if prep.color_tex is not None:
+        color, mixed = lookup(prep.color_tex)
+        state["color64"] |= mixed and len(on) > 0
+        color32 = not state["color64"]
+    else:
+        color = np.ascontiguousarray(np.broadcast_to(shading["albedo"], (len(on), 3)))
     m = options.material
-    rgb, n, depth = jit.shade(corners, f, b, has_n, np.ascontiguousarray(c),
-                              np.ascontiguousarray(color, dtype=np.float64), color32, eye, pos,
-                              inten, float(m.ambient), float(m.diffuse), float(m.specular), float(m.shininess),
-                              prep.face_normals, bool(options.lit))
-    return _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K)
+    rgb, nrm, dep = jit.shade(prep.corners, f, b, has_n, c, color, color32, eye, shading["pos"],
+                              shading["inten"], float(m.ambient), float(m.diffuse), float(m.specular),
+                              float(m.shininess), prep.face_normals, bool(options.lit))
+    mip_level = np.ascontiguousarray(mip_level, dtype=np.float64)
+    p0, p1 = r0 // K, r1 // K
+    if K == 1:
+        image, normal, depth_img, mip_img = jit.frame1(rgb, nrm, dep, mip_level, on, shading["bg"], r1 - r0, W)
+        uv_px, mask = uv_win[s0:s1], face_in >= 0
+    else:
+        image, normal, depth_img, mip_img, pick = jit.frame_k(rgb, nrm, dep, mip_level, on, shading["bg"],
+                                                              r1 - r0, W, K)
+        uv_px, mask = uv_win[s0:s1][pick], face_in[pick] >= 0
+    w = W // K
+    out.image[p0:p1] = image
+    out.normal[p0:p1] = normal
+    out.depth[p0:p1] = depth_img
+    out.mip_level[p0:p1] = mip_img
+    out.uv[p0:p1] = uv_px.reshape(p1 - p0, w, 2)
+    out.mask[p0:p1] = mask.reshape(p1 - p0, w)
+    return color32 and len(on) > 0 and prep.color_tex is not None
 
 
 def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Frame:

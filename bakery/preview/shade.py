@@ -47,13 +47,20 @@ class MappedTexture:
         from . import jit
 
         if jit.enabled() and len(uv):  # the same lookups compiled (jit.trilinear)
-            at = self.atlas
-            lod64 = np.ascontiguousarray(lod, dtype=np.float64)
-            mixed = bool((np.clip(lod64, 0.0, at.n - 1) > 0).any())
-            out = jit.trilinear(at.flat, at.h, at.w, at.offset, at.n, np.ascontiguousarray(uv, dtype=np.float64),
-                                lod64, mixed)
+            out, mixed = self.sample64(uv, lod)
             return out if mixed else out.astype(np.float32)  # one level: float32, as sample_trilinear gives
         return sample_trilinear(self.atlas, uv, lod)
+
+    def sample64(self, uv: np.ndarray, lod: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The trilinear lookups compiled, as float64 (exact float32 values where one level is
+        read), and whether any lookup mixed two levels (sample gives float64 then, else float32)."""
+        from . import jit
+
+        at = self.atlas
+        lod64 = np.ascontiguousarray(lod, dtype=np.float64)
+        mixed = at.n > 1 and bool((lod64 > 0).any())  # (clip(lod, 0, n - 1) > 0).any()
+        return jit.trilinear(at.flat, at.h, at.w, at.offset, at.n, np.ascontiguousarray(uv, dtype=np.float64),
+                             lod64, mixed), mixed
 
 
 def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int) -> np.ndarray:
@@ -68,7 +75,8 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     from . import jit
 
     if jit.enabled():
-        return jit.lod(np.ascontiguousarray(uv_img, dtype=np.float64), np.ascontiguousarray(face_img), tex_h, tex_w)
+        return jit.lod(np.ascontiguousarray(uv_img, dtype=np.float64), np.ascontiguousarray(face_img), tex_h, tex_w,
+                       jit.threads())
     scale = np.array([tex_w, tex_h], dtype=np.float64)
     drawn = face_img >= 0
 
