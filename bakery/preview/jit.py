@@ -381,19 +381,19 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
         a = np.empty(k)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth)
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth, i)
     return rgb, nrm, depth
 
 
 def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
-               ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth):
+               ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth, o):
     k = corners.shape[2]
     f = face[i]
     for c in range(k):
         a[c] = bary[i, 0] * corners[f, 0, c] + bary[i, 1] * corners[f, 1, c] + bary[i, 2] * corners[f, 2, c]
     px, py, pz = a[0], a[1], a[2]
     dx, dy, dz = px - eye[0], py - eye[1], pz - eye[2]
-    depth[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    depth[o] = math.sqrt(dx * dx + dy * dy + dz * dz)
     Nx, Ny, Nz = a[3], a[4], a[5]
     nl = math.sqrt(Nx * Nx + Ny * Ny + Nz * Nz)
     if nl > 1e-12:
@@ -419,10 +419,10 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
     fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
     if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
         nx, ny, nz = -nx, -ny, -nz
-    nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
+    nrm[o, 0], nrm[o, 1], nrm[o, 2] = nx, ny, nz
     cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
     if not lit:
-        rgb[i, 0], rgb[i, 1], rgb[i, 2] = cr, cg, cb
+        rgb[o, 0], rgb[o, 1], rgb[o, 2] = cr, cg, cb
         return
     vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
     vl = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-300)
@@ -450,12 +450,52 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
         o0 = o0 + w * (dr * ndl + specular * spec)
         o1 = o1 + w * (dg * ndl + specular * spec)
         o2 = o2 + w * (db * ndl + specular * spec)
-    rgb[i, 0], rgb[i, 1], rgb[i, 2] = o0, o1, o2
+    rgb[o, 0], rgb[o, 1], rgb[o, 2] = o0, o1, o2
 
 
 if njit is not None:
     _shade_one = njit(cache=True, nogil=True, inline="always")(_shade_one)
 shade = njit(cache=True, nogil=True, parallel=True)(_shade) if njit is not None else None
+
+
+def _srgb32(v):
+    """mips.linear_to_srgb of one value, as float32."""
+    v = min(max(v, 0.0), 1.0)
+    return np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
+
+
+def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
+                  diffuse, specular, shininess, face_normals, lit, on, mip, background, image, normal, dep, lvl):
+    """shade and frame1 in one pass, into a band of the frame's arrays (image (n, 3), normal
+    (n, 3), dep, lvl (n,), float32; the fragments at the band's samples `on`): the background
+    and zero AOVs where nothing was drawn, else each fragment's shading to sRGB, its normal,
+    depth and mip level; the values shade then frame1 give."""
+    n = image.shape[0]
+    bg = np.empty(3, np.float32)
+    for c in range(3):
+        bg[c] = _srgb32(background[c])
+    for p in prange(n):
+        for c in range(3):
+            image[p, c] = bg[c]
+            normal[p, c] = 0.0
+        dep[p] = 0.0
+        lvl[p] = 0.0
+    n_px = face.shape[0]
+    k = corners.shape[2]
+    for blk in prange((n_px + _BLOCK - 1) // _BLOCK):
+        a = np.empty(k)
+        rgb = np.empty((1, 3))
+        nrm = np.empty((1, 3))
+        d = np.empty(1)
+        for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
+            _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, d, 0)
+            p = on[i]
+            for c in range(3):
+                image[p, c] = _srgb32(rgb[0, c])
+                normal[p, c] = np.float32(nrm[0, c])
+            dep[p] = np.float32(d[0])
+            lvl[p] = np.float32(mip[i])
 
 
 def _footprint(uv, face, H, W, tex_h, tex_w, nthr):
@@ -556,6 +596,9 @@ def _lod_at(uv, face, H, W, tex_h, tex_w, s0, on, nthr):
     return out
 
 
+if njit is not None:
+    _srgb32 = njit(cache=True, nogil=True, inline="always")(_srgb32)
+shade_frame1 = njit(cache=True, nogil=True, parallel=True)(_shade_frame1) if njit is not None else None
 if njit is not None:
     _footprint = njit(cache=True, nogil=True, parallel=True)(_footprint)
 lod = njit(cache=True, nogil=True, parallel=True)(_lod) if njit is not None else None

@@ -335,25 +335,25 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
     else:
         color = np.ascontiguousarray(np.broadcast_to(shading["albedo"], (len(on), 3)))
     m = options.material
-    rgb, nrm, dep = jit.shade(prep.corners, f, b, has_n, c, color, color32, eye, shading["pos"],
-                              shading["inten"], float(m.ambient), float(m.diffuse), float(m.specular),
-                              float(m.shininess), prep.face_normals, bool(options.lit))
+    args = (prep.corners, f, b, has_n, c, color, color32, eye, shading["pos"], shading["inten"], float(m.ambient),
+            float(m.diffuse), float(m.specular), float(m.shininess), prep.face_normals, bool(options.lit))
     mip_level = np.ascontiguousarray(mip_level, dtype=np.float64)
     p0, p1 = r0 // K, r1 // K
-    if K == 1:
-        image, normal, depth_img, mip_img = jit.frame1(rgb, nrm, dep, mip_level, on, shading["bg"], r1 - r0, W)
-        uv_px, mask = uv_win[s0:s1], face_in >= 0
-    else:
+    w = W // K
+    if K == 1:  # shaded straight into the frame
+        jit.shade_frame1(*args, on, mip_level, shading["bg"], out.image[p0:p1].reshape(-1, 3),
+                         out.normal[p0:p1].reshape(-1, 3), out.depth[p0:p1].reshape(-1),
+                         out.mip_level[p0:p1].reshape(-1))
+        out.uv[p0:p1] = uv_win[s0:s1].reshape(p1 - p0, w, 2)
+        out.mask[p0:p1] = (face_in >= 0).reshape(p1 - p0, w)
+    else:  # K x K samples box filtered into the frame's pixels
+        rgb, nrm, dep = jit.shade(*args)
         image, normal, depth_img, mip_img, pick = jit.frame_k(rgb, nrm, dep, mip_level, on, shading["bg"],
                                                               r1 - r0, W, K)
-        uv_px, mask = uv_win[s0:s1][pick], face_in[pick] >= 0
-    w = W // K
-    out.image[p0:p1] = image
-    out.normal[p0:p1] = normal
-    out.depth[p0:p1] = depth_img
-    out.mip_level[p0:p1] = mip_img
-    out.uv[p0:p1] = uv_px.reshape(p1 - p0, w, 2)
-    out.mask[p0:p1] = mask.reshape(p1 - p0, w)
+        out.image[p0:p1], out.normal[p0:p1], out.depth[p0:p1], out.mip_level[p0:p1] = (image, normal, depth_img,
+                                                                                      mip_img)
+        out.uv[p0:p1] = uv_win[s0:s1][pick].reshape(p1 - p0, w, 2)
+        out.mask[p0:p1] = (face_in[pick] >= 0).reshape(p1 - p0, w)
     return color32 and len(on) > 0 and prep.color_tex is not None
 
 
