@@ -135,18 +135,29 @@ def weld_labels(vertices: np.ndarray) -> np.ndarray:
     """(V,) int64 dense labels of positions: equal positions, equal labels (-0.0 equals 0.0).
 
     The same grouping as weld_positions' inverse, numbered in the order of each group's first
-    vertex (so an already welded mesh gets 0, 1, 2, ...), found by sorting one 64-bit hash per vertex rather than rows of three coordinates (a tenth
-    of the time on millions of vertices); every group is checked against its first member, and a
-    hash collision falls back to the exact row sort.
-    """
-    v = np.asarray(vertices, dtype=np.float64)
+    vertex (so an already welded mesh gets 0, 1, 2, ...): row_labels of the float64 positions."""
+    return row_labels(np.asarray(vertices, dtype=np.float64))
+
+
+def row_labels(rows: np.ndarray) -> np.ndarray:
+    """(n,) int64 dense labels of the rows of a float32 or float64 array (n, k): bit-equal rows
+    (after -0.0 -> 0.0), equal labels, numbered in the order of each group's first row.
+
+    Found by sorting one 64-bit hash per row rather than the rows themselves (a tenth of the
+    time on millions of rows); every group is checked against its first member, and a hash
+    collision falls back to the exact row sort."""
+    v = np.asarray(rows)
     if len(v) == 0:
         return np.zeros(0, np.int64)
+    word = np.uint64 if v.dtype == np.float64 else np.uint32
     piece = 1 << 16  # rows at a time: small temporaries, no page faults of whole-mesh copies
     h = np.empty(len(v), np.uint64)
     for a in range(0, len(v), piece):
-        bits = (v[a:a + piece] + 0.0).view(np.uint64)  # +0.0 turns -0.0 into 0.0
-        h[a:a + piece] = mix64(mix64(mix64(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2])
+        bits = (v[a:a + piece] + v.dtype.type(0.0)).view(word).astype(np.uint64)  # +0.0: -0.0 -> 0.0
+        acc = mix64(bits[:, 0])
+        for k in range(1, v.shape[1]):
+            acc = mix64(acc ^ bits[:, k])
+        h[a:a + piece] = acc
     order = np.argsort(h)
     sorted_h = h[order]
     start = np.empty(len(h), bool)
@@ -154,16 +165,19 @@ def weld_labels(vertices: np.ndarray) -> np.ndarray:
     np.not_equal(sorted_h[1:], sorted_h[:-1], out=start[1:])
     group = np.empty(len(h), np.int64)
     group[order] = np.cumsum(start) - 1
-    # number the groups in the order of their first vertex, so that faces near each other in
+    # number the groups in the order of their first row, so that faces near each other in
     # the file have labels near each other (smooth_vertex_normals sums them in windows)
     first = np.minimum.reduceat(order, np.flatnonzero(start))
     is_first = np.zeros(len(h), bool)
     is_first[first] = True
     rank = np.cumsum(is_first) - 1
     label = rank[first[group]]
+    zero = v.dtype.type(0.0)
     for a in range(0, len(v), piece):
-        if not np.array_equal(v[first[group[a:a + piece]]] + 0.0, v[a:a + piece] + 0.0):
-            return weld_positions(v)[1]
+        if not np.array_equal(v[first[group[a:a + piece]]] + zero, v[a:a + piece] + zero):
+            exact = np.ascontiguousarray(v + zero)
+            keys = exact.view(np.dtype((np.void, exact.dtype.itemsize * exact.shape[1]))).reshape(-1)
+            return np.unique(keys, return_inverse=True)[1].reshape(-1).astype(np.int64)
     return label
 
 

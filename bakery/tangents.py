@@ -52,14 +52,14 @@ def _unit(a: np.ndarray) -> np.ndarray:
 
 
 def _weld(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray) -> np.ndarray:
-    """Welded vertex index (3F,) of each corner: equal float32 position, normal and UV."""
+    """Welded vertex index (3F,) of each corner: equal float32 position, normal and UV (-0.0
+    equal to 0.0: the C code compares with ==)."""
+    from .mesh import row_labels
+
     key = np.concatenate(
         [positions.reshape(-1, 3), normals.reshape(-1, 3), uvs.reshape(-1, 2)], axis=1
-    ).astype(np.float32) + np.float32(0.0)  # -0.0 -> 0.0: the C code compares with ==
-    key = np.ascontiguousarray(key)
-    rows = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).reshape(-1)
-    _, inverse = np.unique(rows, return_inverse=True)
-    return inverse.reshape(-1).astype(np.int64)
+    ).astype(np.float32)
+    return row_labels(key)
 
 
 def _perpendicular(n: np.ndarray) -> np.ndarray:
@@ -125,18 +125,23 @@ def mikktspace(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray) -> T
     a = idx[good]
     b = np.roll(a, -1, axis=1)  # edge i runs from corner i to corner i+1
     nv = int(idx.max()) + 1
-    key = (a * nv + b).reshape(-1)
-    rkey = (b * nv + a).reshape(-1)
-    order = np.argsort(key, kind="stable")
-    sk = key[order]
-    pos = np.searchsorted(sk, rkey)
-    pos_c = np.minimum(pos, len(sk) - 1)
-    found = sk[pos_c] == rkey
-    # manifold edges only: exactly one edge each way
-    count_fwd = np.searchsorted(sk, key, side="right") - np.searchsorted(sk, key, side="left")
-    count_rev = np.searchsorted(sk, rkey, side="right") - pos
-    found &= (count_fwd == 1) & (count_rev == 1)
-    neighbour_edge = np.where(found, order[pos_c], -1)  # flat edge slot in good-triangle order
+    # manifold edges only: exactly one edge each way. Sorted by the undirected edge and then by
+    # direction (a < b last), such an edge is a run of two: b > a, then a < b.
+    lo, hi = np.minimum(a, b).reshape(-1), np.maximum(a, b).reshape(-1)
+    skey = (lo * nv + hi) * 2 + (a < b).reshape(-1)
+    order = np.argsort(skey)
+    sk = skey[order]
+    und = sk >> 1
+    n_e = len(sk)
+    pair = np.zeros(n_e, bool)  # sorted position i starts a manifold pair (i, i + 1)
+    if n_e > 1:
+        pair[:-1] = (und[1:] == und[:-1]) & ((sk[:-1] & 1) == 0) & ((sk[1:] & 1) == 1)
+        pair[1:-1] &= und[:-2] != und[1:-1]
+        pair[:-2] &= und[2:] != und[:-2]
+    first = np.flatnonzero(pair)
+    neighbour_edge = np.full(n_e, -1, np.int64)  # flat edge slot in good-triangle order
+    neighbour_edge[order[first]] = order[first + 1]
+    neighbour_edge[order[first + 1]] = order[first]
     nb_tri = np.where(neighbour_edge >= 0, good[neighbour_edge // 3], -1).reshape(-1, 3)
     nb_slot = np.where(neighbour_edge >= 0, neighbour_edge % 3, -1).reshape(-1, 3)
 
