@@ -59,6 +59,17 @@ def _box_matrix(n_src: int, n_dst: int):
     return csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dst, n_src))
 
 
+def _box_apply(n_src: int, n_dst: int, x: np.ndarray) -> np.ndarray:
+    """_box_matrix(n_src, n_dst) @ x for x (n_src, m) float64. Halving (the power-of-two
+    chains) and the identity are done directly, in the sparse product's own arithmetic (each
+    row summed from 0 in column order: 0 + 0.5 a + 0.5 b), so the values are the same."""
+    if n_src == n_dst:
+        return x + 0.0
+    if n_src == 2 * n_dst:
+        return (0.0 + 0.5 * x[0::2]) + 0.5 * x[1::2]
+    return _box_matrix(n_src, n_dst) @ x
+
+
 def downsample(values: np.ndarray, weight: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Coverage-weighted box downsampling.
 
@@ -68,12 +79,11 @@ def downsample(values: np.ndarray, weight: np.ndarray, size: tuple[int, int]) ->
     """
     H, W, C = values.shape
     h, w = size
-    Ry, Rx = _box_matrix(H, h), _box_matrix(W, w)
     wv = values.astype(np.float64) * weight[:, :, None]
     # rows, then columns: (h, W*C) then (h, w, C)
-    t = (Ry @ wv.reshape(H, W * C)).reshape(h, W, C)
-    num = (Rx @ t.transpose(1, 0, 2).reshape(W, h * C)).reshape(w, h, C).transpose(1, 0, 2)
-    den = Rx @ (Ry @ weight.astype(np.float64)).T
+    t = _box_apply(H, h, wv.reshape(H, W * C)).reshape(h, W, C)
+    num = _box_apply(W, w, t.transpose(1, 0, 2).reshape(W, h * C)).reshape(w, h, C).transpose(1, 0, 2)
+    den = _box_apply(W, w, _box_apply(H, h, weight.astype(np.float64)).T)
     den = den.T
     out = np.where(den[:, :, None] > 1e-12, num / np.where(den > 1e-12, den, 1.0)[:, :, None], 0.0)
     return out, den
