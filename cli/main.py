@@ -695,7 +695,28 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
 
 
 def main() -> None:
-    cli(prog_name="bakery")
+    """The `bakery` command. A run that ends with only the main thread left ends the process
+    at once, with its streams flushed: every output is already in place (written to a temporary
+    file and renamed), and the interpreter's teardown would only unload the compiled loops, about
+    0.16 s of a preview's two seconds."""
+    try:
+        cli(prog_name="bakery")
+        code = 0
+    except SystemExit as exc:
+        if exc.code is not None and not isinstance(exc.code, int):
+            raise
+        code = exc.code or 0
+    import threading
+
+    if threading.active_count() > 1:  # somebody else's threads (a Dask client): a normal exit
+        sys.exit(code)
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

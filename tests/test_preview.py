@@ -365,3 +365,67 @@ def test_compiled_shading_matches_without_maps_unlit_and_with_lights(monkeypatch
         monkeypatch.delenv("BAKERY_NO_JIT")
         for name in ("image", "normal", "depth", "uv", "mip_level", "mask"):
             assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+
+
+def _ground(n=9, length=8.0):
+    """A long textured ground plane (z = 0), n x n vertices."""
+    g = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(g, g * length)
+    q = np.arange(n * n).reshape(n, n)
+    f = np.r_[np.c_[q[:-1, :-1].ravel(), q[:-1, 1:].ravel(), q[1:, 1:].ravel()],
+              np.c_[q[:-1, :-1].ravel(), q[1:, 1:].ravel(), q[1:, :-1].ravel()]]
+    return Mesh(vertices=np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)], faces=f,
+                uv=np.c_[(X.ravel() + 1) / 2, (Y.ravel() / length + 1) / 2])
+
+
+def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
+    """The compiled path renders in bands of sample rows (scanned row-parallel, mip levels with
+    rows of context, shaded straight into the frame): with bands a few rows high, every band
+    edge among the pixels, the frames equal the numpy renderer's, to the byte at one sample per
+    pixel. Cases: a sphere at 1x, 2x2 and 3x3; a ground plane the near plane cuts; a ground plane
+    whose first bands magnify the colour map (one mip level) and whose later bands minify it
+    (two levels mixed), so the first bands are shaded again in float64 colour, as one lookup of
+    the whole frame does."""
+    from bakery.preview import jit
+    from bakery.preview import render as render_mod
+    from bakery.preview.camera import orbit
+    from bakery.preview.render import prepare
+    from bakery.scenes import uv_sphere
+
+    if not jit.available():
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(7)
+    n = rng.normal(size=(64, 64, 3)).astype(np.float32) * 0.2
+    n[..., 2] = 1
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    maps = Maps(normal=n, color=rng.random((128, 128, 3)).astype(np.float32))
+    sphere = uv_sphere(40, 20)
+    cases = [(sphere, orbit(sphere.vertices, 40, 25), K, Maps(normal=n, color=maps.color)) for K in (1, 2, 3)]
+    ground = _ground()
+    cases.append((ground, Camera(eye=(0.0, -9.0, 0.4), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), fov=50.0,
+                                 near=1.5, far=30.0), 1, Maps(color=maps.color)))
+    upside_down = Camera(eye=(0.0, -8.6, 0.4), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0), fov=50.0)
+    cases.append((ground, upside_down, 1, Maps(color=maps.color[::4, ::4].copy())))  # 32^2: magnified near
+    calls = []
+    band = render_mod._render_band
+    monkeypatch.setattr(render_mod, "_render_band", lambda *a: calls.append(band(*a)) or calls[-1])
+    for mesh, cam, K, m in cases:
+        prep = prepare(mesh, m, "trilinear")
+        opts = RenderOptions(width=60, height=45, supersample=K)
+        monkeypatch.setenv("BAKERY_NO_JIT", "1")
+        slow = render(prep, cam, options=opts)
+        monkeypatch.delenv("BAKERY_NO_JIT")
+        bands = {}
+        for rows in (1, 3, 1000):  # bands of K, 3K sample rows, and one band
+            monkeypatch.setattr(render_mod, "BAND_SAMPLES", 60 * K * rows * K)
+            calls.clear()
+            fast = render(prep, cam, options=opts)
+            bands[rows] = len(calls)
+            for name in ("normal", "depth", "uv", "mip_level", "mask"):
+                assert np.array_equal(getattr(fast, name), getattr(slow, name)), (name, K, rows)
+            if K == 1:
+                assert np.array_equal(fast.image, slow.image), rows
+            else:
+                assert np.abs(fast.image - slow.image).max() <= 1e-6
+        if cam is upside_down:  # the last case shaded its magnified bands again
+            assert bands[3] > 15 and bands[1000] == 1 and slow.mip_level[slow.mask].max() > 1

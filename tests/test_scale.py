@@ -55,3 +55,19 @@ def test_chunked_smooth_normals_equal_the_direct_formula():
     assert np.abs(fast - direct).max() < 1e-12
     # no seam: the duplicated vertices get the same normal as their originals
     assert np.abs(fast[len(v):] - fast[dup]).max() == 0
+
+
+def test_row_labels_of_float32_rows_and_their_collisions(monkeypatch):
+    """MikkTSpace's weld: rows of 8 float32 (position, normal, UV), bit-equal rows one label
+    (-0.0 = 0.0), whatever the hash does."""
+    rng = np.random.default_rng(3)
+    base = rng.normal(size=(400, 8)).astype(np.float32)
+    rows = np.concatenate([base, base[rng.integers(0, 400, 300)], np.zeros((2, 8), np.float32),
+                           -np.zeros((2, 8), np.float32)])
+    rows[-5, 3] = np.nextafter(rows[-5, 3], np.float32(1))  # one bit apart: its own label
+    exact = np.unique((rows + np.float32(0)).view(np.dtype((np.void, 32))).reshape(-1), return_inverse=True)[1]
+    labels = mesh.row_labels(rows)
+    assert _same_partition(labels, exact.reshape(-1))
+    assert labels.max() == len(np.unique(exact)) - 1
+    monkeypatch.setattr(mesh, "mix64", lambda z: z * np.uint64(0))  # everything collides
+    assert _same_partition(mesh.row_labels(rows), exact.reshape(-1))
