@@ -1,10 +1,13 @@
 """The rasterizer's inner loops compiled with numba (cached on disk after the first run).
 
-`scan_zbuffer` is raster.rasterize's scanline loop and z-buffer as one pass over the triangles:
-the same spans from the same edge functions (texels._spans, evaluated per triangle and row in
-the same order of operations), the same barycentrics along a run (first + offset * step,
-clamped, renormalized), the nearest fragment winning with ties to the lower triangle, and the
-same perspective correction; so its fragments equal the numpy path's (tested).
+`scan_zbuffer_all` is raster.rasterize's scanline loop and z-buffer as one pass over the
+triangles: the same spans from the same edge functions (texels._spans, evaluated per triangle
+and row in the same order of operations), the same barycentrics along a run (first + offset *
+step, clamped, renormalized), the nearest fragment winning with ties to the lower triangle, and
+the same perspective correction; so its fragments equal the numpy path's (tested). `scan_rows`
+is the same per row, for a band of rows, in parallel; render's compiled path uses it with
+`screen_inside` (the screen setup), `compact`, `lod_at`, `trilinear` and `shade_frame1` or
+`shade` + `frame_k`, each following the numpy code operation for operation.
 """
 
 from __future__ import annotations
@@ -307,7 +310,6 @@ if njit is not None:
     _scan_row = njit(cache=True, nogil=True, inline="always")(_scan_row)
     _tri_boxes = njit(cache=True, nogil=True)(_tri_boxes)
     _scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer)
-scan_zbuffer = _scan_zbuffer if njit is not None else None
 scan_zbuffer_all = njit(cache=True, nogil=True)(_scan_zbuffer_all) if njit is not None else None
 tri_boxes = _tri_boxes if njit is not None else None
 scan_rows = njit(cache=True, nogil=True, parallel=True)(_scan_rows) if njit is not None else None
@@ -645,21 +647,6 @@ def _frame1(rgb, nrm, depth, mip, on, background, H, W):
 
 
 frame1 = njit(cache=True, nogil=True, parallel=True)(_frame1) if njit is not None else None
-
-
-def _uv_of(corners, face, bary):
-    """texels.interpolate of the UV columns (6, 7) of render's corner table only."""
-    n = face.shape[0]
-    out = np.empty((n, 2))
-    for i in prange(n):
-        f = face[i]
-        for c in range(2):
-            out[i, c] = bary[i, 0] * corners[f, 0, 6 + c] + bary[i, 1] * corners[f, 1, 6 + c] \
-                + bary[i, 2] * corners[f, 2, 6 + c]
-    return out
-
-
-uv_of = njit(cache=True, nogil=True, parallel=True)(_uv_of) if njit is not None else None
 
 
 def _frame_k(rgb, nrm, depth, mip, on, background, H, W, K):
