@@ -87,10 +87,15 @@ def cli_table(normal, color) -> None:
         print()
         print("| `bakery preview`, 101,760 triangles, 1024^2, normal + colour maps | all-in s |")
         print("|---|---|")
-        for label in ("first run (empty numba cache: compiles)", "cache written", "cache written, again"):
+        times = []
+        for run in range(9):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, env=env)
-            print(f"| {label} | {time.perf_counter() - t0:.2f} |", flush=True)
+            times.append(time.perf_counter() - t0)
+            if run == 0:
+                print(f"| first run (empty numba cache: compiles) | {times[0]:.2f} |", flush=True)
+        warm = sorted(times[1:])
+        print(f"| cache written: 8 runs, min / median / max | {warm[0]:.2f} / {np.median(warm):.2f} / {warm[-1]:.2f} |")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
