@@ -96,6 +96,23 @@ def cli_table(normal, color) -> None:
                 print(f"| first run (empty numba cache: compiles) | {times[0]:.2f} |", flush=True)
         warm = sorted(times[1:])
         print(f"| cache written: 8 runs, min / median / max | {warm[0]:.2f} / {np.median(warm):.2f} / {warm[-1]:.2f} |")
+        # the same mesh as bake writes its low: a .glb with MikkTSpace TANGENTs (no tangents to make)
+        from bakery.export import save_glb, split_for_tangents
+        from bakery.mesh import load_mesh, with_normals
+        from bakery.tangents import mesh_tangents
+
+        mesh, _ = with_normals(load_mesh(os.path.join(tmp, "m.obj")))
+        frames = mesh_tangents(mesh)
+        save_glb(os.path.join(tmp, "m.glb"), *split_for_tangents(mesh, frames.tangent, frames.sign), None)
+        cmd[cmd.index(os.path.join(tmp, "m.obj"))] = os.path.join(tmp, "m.glb")
+        times = []
+        for run in range(8):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, env=env)
+            times.append(time.perf_counter() - t0)
+        times.sort()
+        print(f"| the same mesh as a .glb with TANGENTs (as bake writes low.glb): 8 runs | "
+              f"{times[0]:.2f} / {np.median(times):.2f} / {times[-1]:.2f} |")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
