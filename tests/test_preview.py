@@ -310,6 +310,13 @@ def test_compare_sheet_is_titled_with_a_colour_bar_and_the_numbers():
     assert magenta.sum() > 5  # the misses' line, in their colour
 
 
+def _noisy_normals(rng, size: int) -> np.ndarray:
+    """A (size, size, 3) float32 normal map of unit vectors tilted at random about +Z."""
+    n = rng.normal(size=(size, size, 3)).astype(np.float32) * 0.2
+    n[..., 2] = 1
+    return n / np.linalg.norm(n, axis=2, keepdims=True)
+
+
 @pytest.mark.parametrize("filt", ["trilinear", "bilinear", "nearest"])
 def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
     """The numba scanline/z-buffer and texture lookups against the numpy ones: the same frame,
@@ -322,10 +329,7 @@ def test_compiled_inner_loops_give_the_same_bytes(filt, monkeypatch):
     if not jit.available():
         pytest.skip("numba is not installed")
     rng = np.random.default_rng(5)
-    n = rng.normal(size=(64, 64, 3)).astype(np.float32) * 0.2
-    n[..., 2] = 1
-    n /= np.linalg.norm(n, axis=2, keepdims=True)
-    maps = Maps(normal=n, color=rng.random((64, 64, 3)).astype(np.float32))
+    maps = Maps(normal=_noisy_normals(rng, 64), color=rng.random((64, 64, 3)).astype(np.float32))
     for mesh, K in ((uv_sphere(48, 24), 2), (uv_sphere(48, 24), 3), (displaced_sphere(4), 1)):
         if mesh.uv is None:
             mesh = dataclasses.replace(mesh, uv=mesh.vertices[:, :2] * 0.5 + 0.5)
@@ -395,9 +399,7 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     if not jit.available():
         pytest.skip("numba is not installed")
     rng = np.random.default_rng(7)
-    n = rng.normal(size=(64, 64, 3)).astype(np.float32) * 0.2
-    n[..., 2] = 1
-    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    n = _noisy_normals(rng, 64)
     maps = Maps(normal=n, color=rng.random((128, 128, 3)).astype(np.float32))
     sphere = uv_sphere(40, 20)
     cases = [(sphere, orbit(sphere.vertices, 40, 25), K, Maps(normal=n, color=maps.color)) for K in (1, 2, 3)]
