@@ -389,7 +389,9 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     pixel. Cases: a sphere at 1x, 2x2 and 3x3; a ground plane the near plane cuts; a ground plane
     whose first bands magnify the colour map (one mip level) and whose later bands minify it
     (two levels mixed), so the first bands are shaded again in float64 colour, as one lookup of
-    the whole frame does."""
+    the whole frame does; the same with an AO map and a light map; a vertex-coloured sphere with
+    a normal map, an AO map and a light map; and a sphere with 8^2 colour, AO and light maps,
+    magnified everywhere, so shaded with numpy's float32 products throughout."""
     from bakery.preview import jit
     from bakery.preview import render as render_mod
     from bakery.preview.camera import orbit
@@ -407,7 +409,14 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     cases.append((ground, Camera(eye=(0.0, -9.0, 0.4), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), fov=50.0,
                                  near=1.5, far=30.0), 1, Maps(color=maps.color)))
     upside_down = Camera(eye=(0.0, -8.6, 0.4), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0), fov=50.0)
-    cases.append((ground, upside_down, 1, Maps(color=maps.color[::4, ::4].copy())))  # 32^2: magnified near
+    small = maps.color[::4, ::4].copy()  # 32^2: magnified near the camera
+    vertex_coloured = dataclasses.replace(sphere, colors=rng.random((len(sphere.vertices), 3)))
+    ao, light = rng.random((32, 32)), 2 * rng.random((32, 32))
+    cases.append((vertex_coloured, orbit(sphere.vertices, 40, 25), 1, Maps(normal=n, ao=ao, light=light)))
+    tiny = Maps(color=small[::4, ::4].copy(), ao=ao[::4, ::4].copy(), light=light[::4, ::4].copy())
+    cases.append((sphere, orbit(sphere.vertices, 40, 25), 1, tiny))  # 8^2 maps magnified: float32 products
+    cases.append((ground, upside_down, 1, Maps(color=small)))
+    cases.append((ground, upside_down, 1, Maps(color=small, ao=ao, light=light)))
     calls = []
     band = render_mod._render_band
     monkeypatch.setattr(render_mod, "_render_band", lambda *a: calls.append(band(*a)) or calls[-1])
@@ -429,5 +438,5 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
                 assert np.array_equal(fast.image, slow.image), rows
             else:
                 assert np.abs(fast.image - slow.image).max() <= 1e-6
-        if cam is upside_down:  # the last case shaded its magnified bands again
+        if cam is upside_down:  # these cases shaded their magnified bands again
             assert bands[3] > 15 and bands[1000] == 1 and slow.mip_level[slow.mask].max() > 1

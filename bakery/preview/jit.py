@@ -369,11 +369,14 @@ trilinear = njit(cache=True, nogil=True, parallel=True)(_trilinear) if njit is n
 
 
 def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-           diffuse, specular, shininess, face_normals, lit):
-    """One pass per fragment of render's shading for the common case (normal and colour from
-    maps or constants, point lights, no bump, AO, light map or reflection): interpolate the
-    corner attributes (P | N | UV | T | sign ...), normalize N, decode the normal map sample with
-    the per-pixel frame, face the viewer, Phong. Returns (rgb (n, 3) linear, n (n, 3))."""
+           diffuse, specular, shininess, face_normals, lit, scal, sflags):
+    """One pass per fragment of render's shading for everything but bump maps and reflections:
+    interpolate the corner attributes (P | N | UV | T | sign | RGB ...), normalize N, decode the
+    normal map sample with the per-pixel frame, face the viewer, Phong with the colour of a map,
+    a constant or the vertices, the AO map scaling the ambient term and the light map replacing
+    the lights' diffuse term. scal (n, 2): the AO and light-map samples; sflags: has AO, AO
+    sampled in float32, has a light map, it in float32, the vertex colours' column in the corner
+    table (-1: none). Returns (rgb (n, 3) linear, n (n, 3), depth (n,))."""
     n_px = face.shape[0]
     k = corners.shape[2]
     rgb = np.empty((n_px, 3))
@@ -383,12 +386,13 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
         a = np.empty(k)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth, i)
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm,
+                       depth, i)
     return rgb, nrm, depth
 
 
 def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
-               ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, depth, o):
+               ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm, depth, o):
     k = corners.shape[2]
     f = face[i]
     for c in range(k):
@@ -422,23 +426,30 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
     if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
         nx, ny, nz = -nx, -ny, -nz
     nrm[o, 0], nrm[o, 1], nrm[o, 2] = nx, ny, nz
-    cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
+    col = sflags[4]
+    if col >= 0:  # vertex colours, interpolated with the rest
+        cr, cg, cb = a[col], a[col + 1], a[col + 2]
+    else:
+        cr, cg, cb = color[i, 0], color[i, 1], color[i, 2]
     if not lit:
         rgb[o, 0], rgb[o, 1], rgb[o, 2] = cr, cg, cb
         return
     vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
     vl = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-300)
     vx, vy, vz = vx / vl, vy / vl, vz / vl
-    if color32:
-        fa, fd = np.float32(ambient), np.float32(diffuse)
-        o0 = np.float64(fa * np.float32(cr))
-        o1 = np.float64(fa * np.float32(cg))
-        o2 = np.float64(fa * np.float32(cb))
+    has_ao, ao32, has_light, light32 = sflags[0] != 0, sflags[1] != 0, sflags[2] != 0, sflags[3] != 0
+    ao, irr = scal[i, 0], scal[i, 1]
+    o0 = _unlit_terms(cr, color32, ambient, diffuse, has_ao, ao32, ao, has_light, light32, irr)
+    o1 = _unlit_terms(cg, color32, ambient, diffuse, has_ao, ao32, ao, has_light, light32, irr)
+    o2 = _unlit_terms(cb, color32, ambient, diffuse, has_ao, ao32, ao, has_light, light32, irr)
+    if has_light:  # the light map replaces the lights' diffuse term (phong's 0.0 + specular)
+        dr = dg = db = 0.0
+    elif color32:
+        fd = np.float32(diffuse)
         dr = np.float64(fd * np.float32(cr))
         dg = np.float64(fd * np.float32(cg))
         db = np.float64(fd * np.float32(cb))
     else:
-        o0, o1, o2 = ambient * cr, ambient * cg, ambient * cb
         dr, dg, db = diffuse * cr, diffuse * cg, diffuse * cb
     for j in range(light_pos.shape[0]):
         Lx, Ly, Lz = light_pos[j, 0] - px, light_pos[j, 1] - py, light_pos[j, 2] - pz
@@ -449,13 +460,55 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
         rx, ry, rz = 2 * ndl * nx - Lx, 2 * ndl * ny - Ly, 2 * ndl * nz - Lz
         spec = max(vx * rx + vy * ry + vz * rz, 0.0) ** shininess if ndl > 0 else 0.0
         w = light_int[j] / s2
-        o0 = o0 + w * (dr * ndl + specular * spec)
-        o1 = o1 + w * (dg * ndl + specular * spec)
-        o2 = o2 + w * (db * ndl + specular * spec)
+        if has_light:
+            o0 = o0 + w * (0.0 + specular * spec)
+            o1 = o1 + w * (0.0 + specular * spec)
+            o2 = o2 + w * (0.0 + specular * spec)
+        else:
+            o0 = o0 + w * (dr * ndl + specular * spec)
+            o1 = o1 + w * (dg * ndl + specular * spec)
+            o2 = o2 + w * (db * ndl + specular * spec)
     rgb[o, 0], rgb[o, 1], rgb[o, 2] = o0, o1, o2
 
 
+def _unlit_terms(c, color32, ambient, diffuse, has_ao, ao32, ao, has_light, light32, irr):
+    """phong's terms before the lights, for one channel c, in numpy's dtypes: ambient * c (times
+    the AO sample), plus diffuse * c times the light-map sample. With a float32 colour each
+    product stays float32 while its other factor is float32 too (a map sampled at one mip
+    level), as numpy computes float32 arrays; else float64."""
+    if not color32:
+        t = ambient * c
+        if has_ao:
+            t = t * ao
+        if has_light:
+            t = t + diffuse * c * irr
+        return t
+    amb32 = np.float32(ambient) * np.float32(c)
+    amb64 = np.float64(amb32)
+    amb_is32 = True
+    if has_ao:
+        if ao32:
+            amb32 = amb32 * np.float32(ao)
+            amb64 = np.float64(amb32)
+        else:
+            amb64 = amb64 * ao
+            amb_is32 = False
+    if not has_light:
+        return amb64
+    d32 = np.float32(diffuse) * np.float32(c)
+    d64 = np.float64(d32)
+    if light32:
+        d32 = d32 * np.float32(irr)
+        d64 = np.float64(d32)
+        if amb_is32:
+            return np.float64(amb32 + d32)
+    else:
+        d64 = d64 * irr
+    return amb64 + d64
+
+
 if njit is not None:
+    _unlit_terms = njit(cache=True, nogil=True, inline="always")(_unlit_terms)
     _shade_one = njit(cache=True, nogil=True, inline="always")(_shade_one)
 shade = njit(cache=True, nogil=True, parallel=True)(_shade) if njit is not None else None
 
@@ -467,7 +520,8 @@ def _srgb32(v):
 
 
 def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-                  diffuse, specular, shininess, face_normals, lit, on, mip, background, image, normal, dep, lvl):
+                  diffuse, specular, shininess, face_normals, lit, scal, sflags, on, mip, background, image, normal,
+                  dep, lvl):
     """shade and frame1 in one pass, into a band of the frame's arrays (image (n, 3), normal
     (n, 3), dep, lvl (n,), float32; the fragments at the band's samples `on`): the background
     and zero AOVs where nothing was drawn, else each fragment's shading to sRGB, its normal,
@@ -491,7 +545,8 @@ def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color3
         d = np.empty(1)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, rgb, nrm, d, 0)
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm, d,
+                       0)
             p = on[i]
             for c in range(3):
                 image[p, c] = _srgb32(rgb[0, c])

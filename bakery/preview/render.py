@@ -239,14 +239,12 @@ def _mip_levels(prep: Prepared, uv: np.ndarray, on: np.ndarray, frag, H: int, W:
 
 
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
-    """Whether the frame can take the compiled shading pass (jit.shade): everything but bump
-    maps, AO and light maps, reflections and vertex colours, which take the numpy passes."""
+    """Whether the frame can take the compiled path (render in bands, jit.shade): everything but
+    bump maps and reflections, which take the numpy passes."""
     from . import jit
 
     _corners(prep)
-    return (jit.enabled() and prep.bump_tex is None
-            and prep.ao_tex is None and prep.light_tex is None and prep.color_col is None
-            and not (options.env is not None and options.material.reflect > 0))
+    return jit.enabled() and prep.bump_tex is None and not (options.env is not None and options.material.reflect > 0)
 
 
 BAND_SAMPLES = 1 << 19  # samples per band of the compiled path (its buffers are this size, reused)
@@ -258,9 +256,10 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
     parallel), shaded in one compiled pass and filtered into the frame, with buffers of one
     band's size reused, so a 4x4-supersampled frame never holds all its samples. Every step
     is the numpy path's arithmetic (tested to give the same frames): a band's mip levels see
-    LOD_MARGIN rows beyond it, all that lod_from_uv's differences and fills reach; and colour
-    is shaded in float64 in every band once any band's colour lookups mix two levels, as one
-    lookup of the whole frame would (the bands shaded before are shaded again)."""
+    LOD_MARGIN rows beyond it, all that lod_from_uv's differences and fills reach; and a map
+    (colour, AO, light) is shaded in float64 in every band once any band's lookups in it mix two
+    mip levels, as one lookup of the whole frame would (the bands shaded before with it in
+    float32 are shaded again)."""
     from . import jit
 
     h, w = options.height, options.width
@@ -279,23 +278,24 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
                    inten=np.array([lt.intensity for lt in lights], dtype=np.float64),
                    bg=np.asarray(srgb_to_linear(np.asarray(options.background, dtype=np.float64)), np.float64),
                    albedo=np.asarray(srgb_to_linear(np.array(options.material.albedo)), np.float64))
-    state = {"color64": False}
-    shaded32 = []  # bands whose colour was shaded in float32 (no lookup mixed levels yet)
+    mixed = set()  # the maps whose lookups mixed two mip levels in some band: float64 from then on
+    shaded32 = []  # (band, the maps it shaded in float32)
     for r0 in range(0, H, rows):
         r1 = min(H, r0 + rows)
-        if _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
-                        shading, state, eye, r0, r1, H, W, K):
-            shaded32.append((r0, r1))
-    if state["color64"]:
-        for r0, r1 in shaded32:
+        as32 = _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
+                            shading, mixed, eye, r0, r1, H, W, K)
+        shaded32.append(((r0, r1), as32))
+    for (r0, r1), as32 in shaded32:
+        if as32 & mixed:
             _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
-                         shading, state, eye, r0, r1, H, W, K)
+                         shading, mixed, eye, r0, r1, H, W, K)
     return out
 
 
-def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, shading, state, eye, r0, r1, H, W, K):
-    """Sample rows r0..r1-1 of the frame into `out` (its pixel rows r0 / K .. r1 / K). Returns
-    whether colour was shaded in float32 (see _render_bands)."""
+def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, shading, mixed, eye, r0, r1, H, W, K):
+    """Sample rows r0..r1-1 of the frame into `out` (its pixel rows r0 / K .. r1 / K). Adds to
+    `mixed` the maps whose lookups here mixed mip levels; returns the set of maps it shaded in
+    float32 (see _render_bands)."""
     from . import jit
 
     area, jmin, jmax, imin, imax = boxes
@@ -317,26 +317,43 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
             cache[key] = jit.lod_at(uv_win, face, a1 - a0, W, tex.height, tex.width, s0, on, jit.threads())
         return cache[key]
 
-    ref = prep.color_tex or prep.normal_tex
+    ref = prep.color_tex or prep.normal_tex or prep.ao_tex or prep.light_tex
     mip_level = lod_for(ref) if ref is not None else np.zeros(len(on))
-    def lookup(tex):  # float64, and whether levels were mixed (sample's dtype: float64 if so)
+    as32 = set()
+
+    def lookup(tex, name=None):
+        """The samples as float64; a named map (colour, AO, light) is also noted as float32
+        (shaded so while no band mixed its levels) or as mixed (sample's dtype: float64)."""
         if tex.mode == "trilinear" and len(on):
-            return tex.sample64(uv, lod_for(tex))
-        c = tex.sample(uv, lod_for(tex))
-        return c.astype(np.float64), c.dtype != np.float32
+            values, mix = tex.sample64(uv, lod_for(tex))
+        else:
+            values = tex.sample(uv, lod_for(tex))
+            values, mix = values.astype(np.float64), values.dtype != np.float32
+        if name is not None and len(on):
+            if mix:
+                mixed.add(name)
+            if name not in mixed:
+                as32.add(name)
+        return values
 
     has_n = prep.normal_tex is not None
-    c = lookup(prep.normal_tex)[0] if has_n else np.zeros((1, 3))
-    color32 = False
+    c = lookup(prep.normal_tex) if has_n else np.zeros((1, 3))
     if prep.color_tex is not None:
-        color, mixed = lookup(prep.color_tex)
-        state["color64"] |= mixed and len(on) > 0
-        color32 = not state["color64"]
+        color = lookup(prep.color_tex, "color")
+    elif prep.color_col is not None:  # vertex colours: interpolated in the shading pass
+        color = np.zeros((1, 3))
     else:
         color = np.ascontiguousarray(np.broadcast_to(shading["albedo"], (len(on), 3)))
+    scal = np.zeros((len(on), 2))
+    for k, (name, tex) in enumerate((("ao", prep.ao_tex), ("light", prep.light_tex))):
+        if tex is not None and options.lit:
+            scal[:, k] = lookup(tex, name)[:, 0]
+    sflags = np.array([prep.ao_tex is not None, "ao" in as32, prep.light_tex is not None, "light" in as32,
+                       -1 if prep.color_col is None else prep.color_col], np.int64)
     m = options.material
-    args = (prep.corners, f, b, has_n, c, color, color32, eye, shading["pos"], shading["inten"], float(m.ambient),
-            float(m.diffuse), float(m.specular), float(m.shininess), prep.face_normals, bool(options.lit))
+    args = (prep.corners, f, b, has_n, c, color, "color" in as32, eye, shading["pos"], shading["inten"],
+            float(m.ambient), float(m.diffuse), float(m.specular), float(m.shininess), prep.face_normals,
+            bool(options.lit), scal, sflags)
     mip_level = np.ascontiguousarray(mip_level, dtype=np.float64)
     p0, p1 = r0 // K, r1 // K
     w = W // K
@@ -354,7 +371,7 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
                                                                                       mip_img)
         out.uv[p0:p1] = uv_win[s0:s1][pick].reshape(p1 - p0, w, 2)
         out.mask[p0:p1] = (face_in[pick] >= 0).reshape(p1 - p0, w)
-    return color32 and len(on) > 0 and prep.color_tex is not None
+    return as32
 
 
 def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Frame:
