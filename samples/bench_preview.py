@@ -86,6 +86,9 @@ def cli_table(normal, color) -> None:
         write_image(os.path.join(tmp, "c.png"), color, bits=8, linear=False)
         env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba-cache"))
         env.pop("BAKERY_NO_JIT", None)
+        # Python's own bytecode cached, as `pip install .` leaves it (an environment that sets
+        # PYTHONDONTWRITEBYTECODE recompiles bakery's modules on every run: about 0.1 s)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
         cmd = [sys.executable, "-m", "cli.main", "preview", os.path.join(tmp, "m.obj"), "--normal",
                os.path.join(tmp, "n.png"), "--color", os.path.join(tmp, "c.png"), "--size", "1024x1024",
                "--overwrite", "-q", "-o", os.path.join(tmp, "out.png")]
