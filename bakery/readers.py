@@ -244,12 +244,13 @@ def _tokens(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(start), np.flatnonzero(t == 10)
 
 
-def _parse(text: bytes, expected: int) -> np.ndarray | None:
-    """The whitespace-separated numbers of `text`, when there are exactly `expected` of them."""
+def _parse(text: bytes, expected: int, dtype=np.float64) -> np.ndarray | None:
+    """The whitespace-separated numbers of `text`, when there are exactly `expected` of them
+    (as integers with dtype int64: a token that is not one stops the parse short, so None)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         try:
-            values = np.fromstring(text.decode("ascii"), sep=" ")
+            values = np.fromstring(text.decode("ascii"), dtype=dtype, sep=" ")
         except (ValueError, UnicodeDecodeError):
             return None
     return values if values.size == expected else None
@@ -288,11 +289,11 @@ def _faces(text: bytes | None):
     if key not in _OBJ_LAYOUTS or (per_token != key[0]).any() or (doubles != doubles[0]).any() or doubles[0] > 1:
         return None
     k = _OBJ_LAYOUTS[key]
-    values = _parse(text.replace(b"/", b" "), n * k)
-    if values is None or not (values == np.round(values)).all():
+    values = _parse(text.replace(b"/", b" "), n * k, np.int64)  # a non-integer index: None
+    if values is None:
         return None
     layout = {(0, False): "v", (1, False): "v/vt", (2, True): "v//vn", (2, False): "v/vt/vn"}[key]
-    return values.reshape(n, k).astype(np.int64), layout, corners
+    return values.reshape(n, k), layout, corners
 
 
 # -- glTF 2.0 -------------------------------------------------------------------------------
