@@ -129,7 +129,6 @@ def test_supersampling_reduces_edge_aliasing():
     m = Mesh(vertices=np.array([[-1, -0.8, 0], [0.9, -0.6, 0], [-0.3, 0.95, 0]], float), faces=np.array([[0, 1, 2]]),
              normals=np.tile([0.0, 0, 1], (3, 1)))
     cam = Camera(eye=(0, 0, 3.2), target=(0, 0, 0))
-    opts = dict(width=64, height=64, lit=False, background=(0.0, 0.0, 0.0), material=None)
 
     def img(k):
         o = RenderOptions(width=64, height=64, supersample=k, lit=False, background=(0.0, 0.0, 0.0))

@@ -192,7 +192,9 @@ def _scan_rows(pix, area, jmin, jmax, imin, imax, sel, z, w, pbary, n_whole, par
             for task in range((lo - r0) // R, (hi - r0) // R + 1):
                 lists[fill[task]] = t
                 fill[task] += 1
-    for th in prange(nthr):  # nthr: numba.get_num_threads(); tasks dealt out in turn, so each thread gets empty and full rows alike
+    # nthr: numba.get_num_threads(); the tasks are dealt out in turn, so that each thread gets
+    # empty and full rows alike
+    for th in prange(nthr):
         for task in range(th, n_task, nthr):
             a = r0 + task * R
             b = min(r1, a + R)
@@ -564,7 +566,9 @@ def _footprint(uv, face, H, W, tex_h, tex_w, nthr):
     sw, sh = float(tex_w), float(tex_h)
     rho = np.zeros(H * W)
     known = np.zeros(H * W, np.bool_)
-    for th in prange(nthr):  # nthr: numba.get_num_threads(); rows dealt out in turn: empty and full rows alike to each thread
+    # nthr: numba.get_num_threads(); the rows are dealt out in turn, so that each thread gets
+    # empty and full rows alike
+    for th in prange(nthr):
         for i in range(th, H, nthr):
             for j in range(W):
                 p = i * W + j
