@@ -388,9 +388,10 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     pixel. Cases: a sphere at 1x, 2x2 and 3x3; a ground plane the near plane cuts; a ground plane
     whose first bands magnify the colour map (one mip level) and whose later bands minify it
     (two levels mixed), so the first bands are shaded again in float64 colour, as one lookup of
-    the whole frame does; the same with an AO map and a light map; a vertex-coloured sphere with
-    a normal map, an AO map and a light map; and a sphere with 8^2 colour, AO and light maps,
-    magnified everywhere, so shaded with numpy's float32 products throughout."""
+    the whole frame does; the same with AO, light and bump maps; a vertex-coloured sphere with a
+    normal map, an AO map and a light map; a sphere with normal, bump and colour maps at 2x2; and
+    a sphere with 8^2 colour, AO, light and bump maps, magnified everywhere, so shaded with
+    numpy's float32 products and differences throughout."""
     from bakery.preview import jit
     from bakery.preview import render as render_mod
     from bakery.preview.camera import orbit
@@ -412,10 +413,13 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     vertex_coloured = dataclasses.replace(sphere, colors=rng.random((len(sphere.vertices), 3)))
     ao, light = rng.random((32, 32)), 2 * rng.random((32, 32))
     cases.append((vertex_coloured, orbit(sphere.vertices, 40, 25), 1, Maps(normal=n, ao=ao, light=light)))
-    tiny = Maps(color=small[::4, ::4].copy(), ao=ao[::4, ::4].copy(), light=light[::4, ::4].copy())
+    bump = 0.02 * rng.random((32, 32))
+    cases.append((sphere, orbit(sphere.vertices, 40, 25), 2, Maps(normal=n, bump=bump, color=maps.color)))
+    tiny = Maps(color=small[::4, ::4].copy(), ao=ao[::4, ::4].copy(), light=light[::4, ::4].copy(),
+                bump=bump[::4, ::4].copy())
     cases.append((sphere, orbit(sphere.vertices, 40, 25), 1, tiny))  # 8^2 maps magnified: float32 products
     cases.append((ground, upside_down, 1, Maps(color=small)))
-    cases.append((ground, upside_down, 1, Maps(color=small, ao=ao, light=light)))
+    cases.append((ground, upside_down, 1, Maps(color=small, ao=ao, light=light, bump=bump)))
     calls = []
     band = render_mod._render_band
     monkeypatch.setattr(render_mod, "_render_band", lambda *a: calls.append(band(*a)) or calls[-1])

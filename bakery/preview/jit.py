@@ -371,14 +371,16 @@ trilinear = njit(cache=True, nogil=True, parallel=True)(_trilinear) if njit is n
 
 
 def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-           diffuse, specular, shininess, face_normals, lit, scal, sflags):
-    """One pass per fragment of render's shading for everything but bump maps and reflections:
-    interpolate the corner attributes (P | N | UV | T | sign | RGB ...), normalize N, decode the
-    normal map sample with the per-pixel frame, face the viewer, Phong with the colour of a map,
-    a constant or the vertices, the AO map scaling the ambient term and the light map replacing
-    the lights' diffuse term. scal (n, 2): the AO and light-map samples; sflags: has AO, AO
-    sampled in float32, has a light map, it in float32, the vertex colours' column in the corner
-    table (-1: none). Returns (rgb (n, 3) linear, n (n, 3), depth (n,))."""
+           diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags):
+    """One pass per fragment of render's shading for everything but reflections: interpolate the
+    corner attributes (P | N | UV | T | sign | RGB ...), normalize N, decode the normal map
+    sample with the per-pixel frame, tilt it by the bump map, face the viewer, Phong with the
+    colour of a map, a constant or the vertices, the AO map scaling the ambient term and the
+    light map replacing the lights' diffuse term. scal (n, 4): the AO and light-map samples and
+    the height's UV derivatives hu, hv; deriv (F, 2, 3): each triangle's dP/du and dP/dv;
+    sflags: has AO, AO sampled in float32, has a light map, it in float32, the vertex colours'
+    column in the corner table (-1: none), has a bump map. Returns (rgb (n, 3) linear, n (n, 3),
+    depth (n,))."""
     n_px = face.shape[0]
     k = corners.shape[2]
     rgb = np.empty((n_px, 3))
@@ -388,13 +390,13 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
         a = np.empty(k)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm,
                        depth, i)
     return rgb, nrm, depth
 
 
 def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
-               ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm, depth, o):
+               ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm, depth, o):
     k = corners.shape[2]
     f = face[i]
     for c in range(k):
@@ -423,6 +425,21 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
         if not ln > 0:
             ln = 1.0
         nx, ny, nz = vx / ln, vy / ln, vz / ln
+    if sflags[5]:  # a bump map: shade.bump_normal with the height's UV derivatives scal[i, 2:4]
+        pux, puy, puz = deriv[f, 0, 0], deriv[f, 0, 1], deriv[f, 0, 2]
+        pvx, pvy, pvz = deriv[f, 1, 0], deriv[f, 1, 1], deriv[f, 1, 2]
+        cx, cy, cz = puy * pvz - puz * pvy, puz * pvx - pux * pvz, pux * pvy - puy * pvx
+        area = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if not area > 0:
+            area = 1.0
+        hu, hv = scal[i, 2], scal[i, 3]
+        ax, ay, az = ny * pvz - nz * pvy, nz * pvx - nx * pvz, nx * pvy - ny * pvx  # n x Pv
+        bx, by, bz = puy * nz - puz * ny, puz * nx - pux * nz, pux * ny - puy * nx  # Pu x n
+        qx = nx + (hu * ax + hv * bx) / area
+        qy = ny + (hu * ay + hv * by) / area
+        qz = nz + (hu * az + hv * bz) / area
+        ln = math.sqrt(qx * qx + qy * qy + qz * qz)
+        nx, ny, nz = qx / ln, qy / ln, qz / ln
     # two-sided: seen from behind, shade the side the viewer sees
     fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
     if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
@@ -522,7 +539,7 @@ def _srgb32(v):
 
 
 def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-                  diffuse, specular, shininess, face_normals, lit, scal, sflags, on, mip, background, image, normal,
+                  diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, on, mip, background, image, normal,
                   dep, lvl):
     """shade and frame1 in one pass, into a band of the frame's arrays (image (n, 3), normal
     (n, 3), dep, lvl (n,), float32; the fragments at the band's samples `on`): the background
@@ -547,7 +564,7 @@ def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color3
         d = np.empty(1)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, sflags, rgb, nrm, d,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm, d,
                        0)
             p = on[i]
             for c in range(3):

@@ -240,11 +240,11 @@ def _mip_levels(prep: Prepared, uv: np.ndarray, on: np.ndarray, frag, H: int, W:
 
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
     """Whether the frame can take the compiled path (render in bands, jit.shade): everything but
-    bump maps and reflections, which take the numpy passes."""
+    reflections, which take the numpy passes."""
     from . import jit
 
     _corners(prep)
-    return jit.enabled() and prep.bump_tex is None and not (options.env is not None and options.material.reflect > 0)
+    return jit.enabled() and not (options.env is not None and options.material.reflect > 0)
 
 
 BAND_SAMPLES = 1 << 19  # samples per band of the compiled path (its buffers are this size, reused)
@@ -277,7 +277,9 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
     shading = dict(pos=np.array([lt.position for lt in lights], dtype=np.float64).reshape(-1, 3),
                    inten=np.array([lt.intensity for lt in lights], dtype=np.float64),
                    bg=np.asarray(srgb_to_linear(np.asarray(options.background, dtype=np.float64)), np.float64),
-                   albedo=np.asarray(srgb_to_linear(np.array(options.material.albedo)), np.float64))
+                   albedo=np.asarray(srgb_to_linear(np.array(options.material.albedo)), np.float64),
+                   deriv=(np.ascontiguousarray(np.stack(prep.derivatives, axis=1)) if prep.derivatives is not None
+                          else np.zeros((1, 2, 3))))
     mixed = set()  # the maps whose lookups mixed two mip levels in some band: float64 from then on
     shaded32 = []  # (band, the maps it shaded in float32)
     for r0 in range(0, H, rows):
@@ -317,17 +319,19 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
             cache[key] = jit.lod_at(uv_win, face, a1 - a0, W, tex.height, tex.width, s0, on, jit.threads())
         return cache[key]
 
-    ref = prep.color_tex or prep.normal_tex or prep.ao_tex or prep.light_tex
+    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
     mip_level = lod_for(ref) if ref is not None else np.zeros(len(on))
     as32 = set()
 
-    def lookup(tex, name=None):
-        """The samples as float64; a named map (colour, AO, light) is also noted as float32
-        (shaded so while no band mixed its levels) or as mixed (sample's dtype: float64)."""
+    def lookup(tex, name=None, at=None):
+        """The samples (at the fragments' UVs, or at `at`) as float64; a named map (colour, bump,
+        AO, light) is also noted as float32 (shaded so while no band mixed its levels) or as
+        mixed (sample's dtype: float64)."""
+        at = uv if at is None else at
         if tex.mode == "trilinear" and len(on):
-            values, mix = tex.sample64(uv, lod_for(tex))
+            values, mix = tex.sample64(at, lod_for(tex))
         else:
-            values = tex.sample(uv, lod_for(tex))
+            values = tex.sample(at, lod_for(tex))
             values, mix = values.astype(np.float64), values.dtype != np.float32
         if name is not None and len(on):
             if mix:
@@ -344,16 +348,22 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
         color = np.zeros((1, 3))
     else:
         color = np.ascontiguousarray(np.broadcast_to(shading["albedo"], (len(on), 3)))
-    scal = np.zeros((len(on), 2))
+    scal = np.zeros((len(on), 4))
     for k, (name, tex) in enumerate((("ao", prep.ao_tex), ("light", prep.light_tex))):
         if tex is not None and options.lit:
             scal[:, k] = lookup(tex, name)[:, 0]
+    if prep.bump_tex is not None:  # render's central differences of the heights, in numpy's dtypes
+        tex = prep.bump_tex
+        for k, step in ((2, np.array([1.0 / tex.width, 0.0])), (3, np.array([0.0, 1.0 / tex.height]))):
+            ahead, behind = lookup(tex, "bump" if k == 2 else None, uv + step), lookup(tex, None, uv - step)
+            diff = ahead - behind if "bump" in mixed else (ahead.astype(np.float32) - behind.astype(np.float32))
+            scal[:, k] = diff[:, 0] / (2 * step[k - 2])
     sflags = np.array([prep.ao_tex is not None, "ao" in as32, prep.light_tex is not None, "light" in as32,
-                       -1 if prep.color_col is None else prep.color_col], np.int64)
+                       -1 if prep.color_col is None else prep.color_col, prep.bump_tex is not None], np.int64)
     m = options.material
     args = (prep.corners, f, b, has_n, c, color, "color" in as32, eye, shading["pos"], shading["inten"],
             float(m.ambient), float(m.diffuse), float(m.specular), float(m.shininess), prep.face_normals,
-            bool(options.lit), scal, sflags)
+            bool(options.lit), scal, shading["deriv"], sflags)
     mip_level = np.ascontiguousarray(mip_level, dtype=np.float64)
     p0, p1 = r0 // K, r1 // K
     w = W // K
