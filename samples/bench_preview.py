@@ -59,11 +59,14 @@ def main() -> None:
     tris, tp, dt = frame(320, 160, 1024, 1024, 1)
     del os.environ["BAKERY_NO_JIT"]
     print(f"| {tris:,} | 1024x1024 | 1x, numpy inner loops (BAKERY_NO_JIT=1) | {tp:.2f} | {dt:.2f} |", flush=True)
-    # with an AO map and a light map as well (issue 7's maps in the preview)
+    # with an AO map and a light map as well (issue 7's maps in the preview), then a bump map
     scalar = fbm(np.c_[rng.random((512 * 512, 2)) * 4, np.zeros(512 * 512)], octaves=2).reshape(512, 512)
     maps = Maps(normal=n, color=color, ao=0.5 + 0.5 * np.tanh(scalar), light=1.0 + scalar)
     tris, tp, dt = frame(320, 160, 1024, 1024, 1)
     print(f"| {tris:,} | 1024x1024 | 1x, normal + colour + AO + light maps | {tp:.2f} | {dt:.2f} |", flush=True)
+    maps = Maps(color=color, bump=0.002 * scalar)
+    tris, tp, dt = frame(320, 160, 1024, 1024, 1)
+    print(f"| {tris:,} | 1024x1024 | 1x, colour + bump maps | {tp:.2f} | {dt:.2f} |", flush=True)
     cli_table(n, color)
 
 
