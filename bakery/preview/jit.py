@@ -380,7 +380,9 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
     the height's UV derivatives hu, hv; deriv (F, 2, 3): each triangle's dP/du and dP/dv;
     sflags: has AO, AO sampled in float32, has a light map, it in float32, the vertex colours'
     column in the corner table (-1: none), has a bump map. Returns (rgb (n, 3) linear, n (n, 3),
-    depth (n,))."""
+    depth (n,)). Normals and depths equal the numpy passes' to the bit; of the float64 colours,
+    about 1 in 1000 differs in its last bit where the specular power is taken (numpy's vectorized
+    pow against libm's), which no float32 frame has shown."""
     n_px = face.shape[0]
     k = corners.shape[2]
     rgb = np.empty((n_px, 3))
@@ -442,7 +444,9 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
         nx, ny, nz = qx / ln, qy / ln, qz / ln
     # two-sided: seen from behind, shade the side the viewer sees
     fx, fy, fz = face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
-    if fx * (eye[0] - px) + fy * (eye[1] - py) + fz * (eye[2] - pz) < 0:
+    # the dot products numpy takes with einsum("ij,ij->i") are summed in its order, (x0 y0 +
+    # x2 y2) + x1 y1 (its two-lane loop); norms (np.linalg.norm) and interpolation left to right
+    if (fx * (eye[0] - px) + fz * (eye[2] - pz)) + fy * (eye[1] - py) < 0:
         nx, ny, nz = -nx, -ny, -nz
     nrm[o, 0], nrm[o, 1], nrm[o, 2] = nx, ny, nz
     col = sflags[4]
@@ -472,12 +476,12 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
         dr, dg, db = diffuse * cr, diffuse * cg, diffuse * cb
     for j in range(light_pos.shape[0]):
         Lx, Ly, Lz = light_pos[j, 0] - px, light_pos[j, 1] - py, light_pos[j, 2] - pz
-        s2 = max(Lx * Lx + Ly * Ly + Lz * Lz, 1e-300)
+        s2 = max((Lx * Lx + Lz * Lz) + Ly * Ly, 1e-300)
         sq = math.sqrt(s2)
         Lx, Ly, Lz = Lx / sq, Ly / sq, Lz / sq
-        ndl = max(nx * Lx + ny * Ly + nz * Lz, 0.0)
+        ndl = max((nx * Lx + nz * Lz) + ny * Ly, 0.0)
         rx, ry, rz = 2 * ndl * nx - Lx, 2 * ndl * ny - Ly, 2 * ndl * nz - Lz
-        spec = max(vx * rx + vy * ry + vz * rz, 0.0) ** shininess if ndl > 0 else 0.0
+        spec = max((vx * rx + vz * rz) + vy * ry, 0.0) ** shininess if ndl > 0 else 0.0
         w = light_int[j] / s2
         if has_light:
             o0 = o0 + w * (0.0 + specular * spec)
