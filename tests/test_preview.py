@@ -16,6 +16,7 @@ from bakery.mesh import Mesh, file_texture, load_mesh, save_obj, weld_positions
 from bakery.preview.camera import Camera
 from bakery.preview.raster import rasterize
 from bakery.preview.render import Maps, RenderOptions, render
+from bakery.preview.shade import Material
 from cli.main import cli
 from conftest import DATA
 
@@ -391,7 +392,8 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     the whole frame does; the same with AO, light and bump maps; a vertex-coloured sphere with a
     normal map, an AO map and a light map; a sphere with normal, bump and colour maps at 2x2; and
     a sphere with 8^2 colour, AO, light and bump maps, magnified everywhere, so shaded with
-    numpy's float32 products and differences throughout."""
+    numpy's float32 products and differences throughout; a sphere reflecting the sky and a
+    random cube map, from above and below."""
     from bakery.preview import jit
     from bakery.preview import render as render_mod
     from bakery.preview.camera import orbit
@@ -423,9 +425,14 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     calls = []
     band = render_mod._render_band
     monkeypatch.setattr(render_mod, "_render_band", lambda *a: calls.append(band(*a)) or calls[-1])
-    for mesh, cam, K, m in cases:
+    cube = [rng.random((16, 16, 3)).astype(np.float32) for _ in range(6)]
+    for env in ("sky", cube):  # reflections, seen from below too (every cube face)
+        for elevation in (25, -60):
+            cases.append((sphere, orbit(sphere.vertices, 130, elevation), 1, Maps(normal=n), env))
+    for mesh, cam, K, m, *env in cases:
         prep = prepare(mesh, m, "trilinear")
-        opts = RenderOptions(width=60, height=45, supersample=K)
+        opts = RenderOptions(width=60, height=45, supersample=K, env=env[0] if env else None,
+                             material=Material(reflect=0.6 if env else 0.0))
         monkeypatch.setenv("BAKERY_NO_JIT", "1")
         slow = render(prep, cam, options=opts)
         monkeypatch.delenv("BAKERY_NO_JIT")

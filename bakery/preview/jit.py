@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from .shade import _FACES
+
 try:  # numba is a dependency; without it (an odd platform) the numpy path runs
     from numba import get_num_threads, njit, prange
 except ImportError:  # pragma: no cover
@@ -371,7 +373,7 @@ trilinear = njit(cache=True, nogil=True, parallel=True)(_trilinear) if njit is n
 
 
 def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-           diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags):
+           diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags):
     """One pass per fragment of render's shading for everything but reflections: interpolate the
     corner attributes (P | N | UV | T | sign | RGB ...), normalize N, decode the normal map
     sample with the per-pixel frame, tilt it by the bump map, face the viewer, Phong with the
@@ -392,13 +394,13 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
         a = np.empty(k)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm,
                        depth, i)
     return rgb, nrm, depth
 
 
 def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
-               ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm, depth, o):
+               ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm, depth, o):
     k = corners.shape[2]
     f = face[i]
     for c in range(k):
@@ -491,7 +493,80 @@ def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, col
             o0 = o0 + w * (dr * ndl + specular * spec)
             o1 = o1 + w * (dg * ndl + specular * spec)
             o2 = o2 + w * (db * ndl + specular * spec)
+    if sflags[6]:  # render's cube-map reflection: rgb (1 - k) + k cube_lookup(env, 2 (n.v) n - v)
+        wx, wy, wz = eye[0] - px, eye[1] - py, eye[2] - pz
+        wl = math.sqrt(wx * wx + wy * wy + wz * wz)
+        wx, wy, wz = wx / wl, wy / wl, wz / wl
+        d = (nx * wx + nz * wz) + ny * wy
+        e0, e1, e2 = _cube_lookup(env, env_dims, 2 * d * nx - wx, 2 * d * ny - wy, 2 * d * nz - wz)
+        o0 = o0 * (1 - reflect) + reflect * e0
+        o1 = o1 * (1 - reflect) + reflect * e1
+        o2 = o2 * (1 - reflect) + reflect * e2
     rgb[o, 0], rgb[o, 1], rgb[o, 2] = o0, o1, o2
+
+
+def _bilinear3(flat, H, W, off, uu, vv):
+    """sampling.sample_bilinear of one lookup in an (H, W, 3) float32 image stored flat from
+    `off`, in its arithmetic (float32 coordinates, weights and texels): three float32 values."""
+    one = np.float32(1.0)
+    u = uu - np.floor(uu)
+    v = 1.0 - vv
+    v = v - np.floor(v)
+    x = np.float32(u * W - 0.5)
+    y = np.float32(v * H - 0.5)
+    x0 = np.floor(x)
+    y0 = np.floor(y)
+    fx = np.float32(x - x0)
+    fy = np.float32(y - y0)
+    ix, iy = int(x0), int(y0)
+    c0 = W - 1 if ix < 0 else ix
+    c1 = 0 if ix + 1 >= W else ix + 1
+    ya = H - 1 if iy < 0 else iy
+    yb = 0 if iy + 1 >= H else iy + 1
+    r0, r1 = off + ya * W, off + yb * W
+    out = np.empty(3, np.float32)
+    for c in range(3):
+        top = flat[r0 + c0, c] * (one - fx) + flat[r0 + c1, c] * fx
+        bot = flat[r1 + c0, c] * (one - fx) + flat[r1 + c1, c] * fx
+        out[c] = top * (one - fy) + bot * fy
+    return out[0], out[1], out[2]
+
+
+# shade._FACES as a table: per cube face (+X, -X, +Y, -Y, +Z, -Z) its axis, the s axis and sign,
+# the t axis and sign
+_CUBE = np.array([[ax, sa, ss, ta, ts] for ax, _, (sa, ss), (ta, ts) in _FACES], np.int64)
+
+
+def _clip(x, lo, hi):
+    """np.clip of one value (NaN stays NaN)."""
+    if math.isnan(x):
+        return x
+    return min(max(x, lo), hi)
+
+
+def _cube_lookup(env, env_dims, dx, dy, dz):
+    """shade.cube_lookup of one direction: the face of its largest component (the first on a
+    tie, as argmax), the other two divided by it to the face's UV (clamped half a texel inside),
+    a bilinear lookup; as float64 values of the float32 results."""
+    d = (dx, dy, dz)
+    ad0, ad1, ad2 = abs(dx), abs(dy), abs(dz)
+    major = 0
+    if ad1 > ad0:
+        major = 1
+    if ad2 > max(ad0, ad1):
+        major = 2
+    dm = dx if major == 0 else (dy if major == 1 else dz)
+    f = major * 2 + (0 if dm > 0 else 1)
+    m = ad0 if major == 0 else (ad1 if major == 1 else ad2)
+    sa, ss, ta, ts = _CUBE[f, 1], _CUBE[f, 2], _CUBE[f, 3], _CUBE[f, 4]
+    sc = ss * d[sa] / m
+    tc = ts * d[ta] / m
+    H, W, off = env_dims[f, 0], env_dims[f, 1], env_dims[f, 2]
+    lo, hi = 0.5 / W, 1 - 0.5 / W
+    uu = _clip((sc + 1) / 2, lo, hi)
+    vv = _clip(1 - (tc + 1) / 2, lo, hi)
+    r, g, b = _bilinear3(env, H, W, off, uu, vv)
+    return np.float64(r), np.float64(g), np.float64(b)
 
 
 def _unlit_terms(c, color32, ambient, diffuse, has_ao, ao32, ao, has_light, light32, irr):
@@ -531,6 +606,9 @@ def _unlit_terms(c, color32, ambient, diffuse, has_ao, ao32, ao, has_light, ligh
 
 
 if njit is not None:
+    _bilinear3 = njit(cache=True, nogil=True)(_bilinear3)
+    _clip = njit(cache=True, nogil=True, inline="always")(_clip)
+    _cube_lookup = njit(cache=True, nogil=True)(_cube_lookup)
     _unlit_terms = njit(cache=True, nogil=True, inline="always")(_unlit_terms)
     _shade_one = njit(cache=True, nogil=True, inline="always")(_shade_one)
 shade = njit(cache=True, nogil=True, parallel=True)(_shade) if njit is not None else None
@@ -543,7 +621,7 @@ def _srgb32(v):
 
 
 def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-                  diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, on, mip, background, image, normal,
+                  diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, on, mip, background, image, normal,
                   dep, lvl):
     """shade and frame1 in one pass, into a band of the frame's arrays (image (n, 3), normal
     (n, 3), dep, lvl (n,), float32; the fragments at the band's samples `on`): the background
@@ -568,7 +646,7 @@ def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color3
         d = np.empty(1)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, sflags, rgb, nrm, d,
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm, d,
                        0)
             p = on[i]
             for c in range(3):

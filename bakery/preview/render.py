@@ -240,11 +240,15 @@ def _mip_levels(prep: Prepared, uv: np.ndarray, on: np.ndarray, frag, H: int, W:
 
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
     """Whether the frame can take the compiled path (render in bands, jit.shade): everything but
-    reflections, which take the numpy passes."""
+    reflections in cube faces other than float32 RGB images, which take the numpy passes."""
     from . import jit
 
     _corners(prep)
-    return jit.enabled() and not (options.env is not None and options.material.reflect > 0)
+    if not jit.enabled():
+        return False
+    if options.env is None or options.material.reflect <= 0 or options.env == "sky":
+        return True
+    return all(np.asarray(f).dtype == np.float32 and np.ndim(f) == 3 and np.shape(f)[2] == 3 for f in options.env)
 
 
 BAND_SAMPLES = 1 << 19  # samples per band of the compiled path (its buffers are this size, reused)
@@ -280,6 +284,14 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
                    albedo=np.asarray(srgb_to_linear(np.array(options.material.albedo)), np.float64),
                    deriv=(np.ascontiguousarray(np.stack(prep.derivatives, axis=1)) if prep.derivatives is not None
                           else np.zeros((1, 2, 3))))
+    reflect = options.env is not None and options.material.reflect > 0 and options.lit
+    faces = (sky_cube() if options.env == "sky" else options.env) if reflect else [np.zeros((1, 1, 3), np.float32)]
+    shading["env"] = np.ascontiguousarray(np.concatenate([f.reshape(-1, 3) for f in faces]), dtype=np.float32)
+    sizes = np.array([f.shape[0] * f.shape[1] for f in faces], np.int64)
+    shading["env_dims"] = np.ascontiguousarray(np.stack([[f.shape[0] for f in faces], [f.shape[1] for f in faces],
+                                                         np.concatenate([[0], np.cumsum(sizes)[:-1]])], axis=1),
+                                               dtype=np.int64)
+    shading["reflect"] = float(options.material.reflect) if reflect else 0.0
     mixed = set()  # the maps whose lookups mixed two mip levels in some band: float64 from then on
     shaded32 = []  # (band, the maps it shaded in float32)
     for r0 in range(0, H, rows):
@@ -359,11 +371,12 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
             diff = ahead - behind if "bump" in mixed else (ahead.astype(np.float32) - behind.astype(np.float32))
             scal[:, k] = diff[:, 0] / (2 * step[k - 2])
     sflags = np.array([prep.ao_tex is not None, "ao" in as32, prep.light_tex is not None, "light" in as32,
-                       -1 if prep.color_col is None else prep.color_col, prep.bump_tex is not None], np.int64)
+                       -1 if prep.color_col is None else prep.color_col, prep.bump_tex is not None,
+                       shading["reflect"] > 0], np.int64)
     m = options.material
     args = (prep.corners, f, b, has_n, c, color, "color" in as32, eye, shading["pos"], shading["inten"],
             float(m.ambient), float(m.diffuse), float(m.specular), float(m.shininess), prep.face_normals,
-            bool(options.lit), scal, shading["deriv"], sflags)
+            bool(options.lit), scal, shading["deriv"], shading["env"], shading["env_dims"], shading["reflect"], sflags)
     mip_level = np.ascontiguousarray(mip_level, dtype=np.float64)
     p0, p1 = r0 // K, r1 // K
     w = W // K
