@@ -323,6 +323,28 @@ if njit is not None:
 screen_inside = njit(cache=True, nogil=True, parallel=True)(_screen_inside) if njit is not None else None
 
 
+def _taps(u, v, H, W, off):
+    """sampling._bilinear_flat's four texels and weights for wrapped coordinates u, v in [0, 1)
+    of an H x W image stored flat from `off`: rows r0, r1 (flat offsets of the two texel rows),
+    columns c0, c1 (repeat addressing), and the float32 weights fx, fy."""
+    x = np.float32(u * W - 0.5)
+    y = np.float32(v * H - 0.5)
+    x0 = np.floor(x)
+    y0 = np.floor(y)
+    fx = np.float32(x - x0)
+    fy = np.float32(y - y0)
+    ix, iy = int(x0), int(y0)
+    c0 = W - 1 if ix < 0 else ix
+    c1 = 0 if ix + 1 >= W else ix + 1
+    ya = H - 1 if iy < 0 else iy
+    yb = 0 if iy + 1 >= H else iy + 1
+    return off + ya * W, off + yb * W, c0, c1, fx, fy
+
+
+if njit is not None:
+    _taps = njit(cache=True, nogil=True, inline="always")(_taps)
+
+
 def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
     """sampling.sample_trilinear on a MipAtlas, per lookup, in the same arithmetic: coordinates
     in float32, bilinear weights and texels in float32, the levels mixed in float64."""
@@ -345,19 +367,7 @@ def _trilinear(flat, h, w, offset, n_levels, uv, lod, use_lod):
             lvl = lo if side == 0 else hi
             if side == 1 and not frac > 0:
                 break
-            H, W, off = h[lvl], w[lvl], offset[lvl]
-            x = np.float32(u * W - 0.5)
-            y = np.float32(v * H - 0.5)
-            x0 = np.floor(x)
-            y0 = np.floor(y)
-            fx = np.float32(x - x0)
-            fy = np.float32(y - y0)
-            ix, iy = int(x0), int(y0)
-            c0 = W - 1 if ix < 0 else ix
-            c1 = 0 if ix + 1 >= W else ix + 1
-            ya = H - 1 if iy < 0 else iy
-            yb = 0 if iy + 1 >= H else iy + 1
-            r0, r1 = off + ya * W, off + yb * W
+            r0, r1, c0, c1, fx, fy = _taps(u, v, h[lvl], w[lvl], offset[lvl])
             for c in range(C):
                 top = flat[r0 + c0, c] * (one - fx) + flat[r0 + c1, c] * fx
                 bot = flat[r1 + c0, c] * (one - fx) + flat[r1 + c1, c] * fx
@@ -512,18 +522,7 @@ def _bilinear3(flat, H, W, off, uu, vv):
     u = uu - np.floor(uu)
     v = 1.0 - vv
     v = v - np.floor(v)
-    x = np.float32(u * W - 0.5)
-    y = np.float32(v * H - 0.5)
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx = np.float32(x - x0)
-    fy = np.float32(y - y0)
-    ix, iy = int(x0), int(y0)
-    c0 = W - 1 if ix < 0 else ix
-    c1 = 0 if ix + 1 >= W else ix + 1
-    ya = H - 1 if iy < 0 else iy
-    yb = 0 if iy + 1 >= H else iy + 1
-    r0, r1 = off + ya * W, off + yb * W
+    r0, r1, c0, c1, fx, fy = _taps(u, v, H, W, off)
     out = np.empty(3, np.float32)
     for c in range(3):
         top = flat[r0 + c0, c] * (one - fx) + flat[r0 + c1, c] * fx
