@@ -384,15 +384,16 @@ trilinear = njit(cache=True, nogil=True, parallel=True)(_trilinear) if njit is n
 
 def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
            diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags):
-    """One pass per fragment of render's shading for everything but reflections: interpolate the
-    corner attributes (P | N | UV | T | sign | RGB ...), normalize N, decode the normal map
-    sample with the per-pixel frame, tilt it by the bump map, face the viewer, Phong with the
-    colour of a map, a constant or the vertices, the AO map scaling the ambient term and the
-    light map replacing the lights' diffuse term. scal (n, 4): the AO and light-map samples and
-    the height's UV derivatives hu, hv; deriv (F, 2, 3): each triangle's dP/du and dP/dv;
-    sflags: has AO, AO sampled in float32, has a light map, it in float32, the vertex colours'
-    column in the corner table (-1: none), has a bump map. Returns (rgb (n, 3) linear, n (n, 3),
-    depth (n,)). Normals and depths equal the numpy passes' to the bit; of the float64 colours,
+    """One pass per fragment of render's shading: interpolate the corner attributes (P | N | UV |
+    T | sign | RGB ...), normalize N, decode the normal map sample with the per-pixel frame, tilt
+    it by the bump map, face the viewer, Phong with the colour of a map, a constant or the
+    vertices, the AO map scaling the ambient term and the light map replacing the lights'
+    diffuse term, then the cube-map reflection. scal (n, 4): the AO and light-map samples and the
+    height's UV derivatives hu, hv; deriv (F, 2, 3): each triangle's dP/du and dP/dv; env, env_dims
+    (6, 3): the six float32 RGB faces stored flat, each face's height, width and offset; reflect:
+    its weight; sflags: has AO, AO sampled in float32, has a light map, it in float32, the vertex
+    colours' column in the corner table (-1: none), has a bump map, reflects. Returns (rgb (n, 3)
+    linear, n (n, 3), depth (n,)). Normals and depths equal the numpy passes' to the bit; of the float64 colours,
     about 1 in 1000 differs in its last bit where the specular power is taken (numpy's vectorized
     pow against libm's), which no float32 frame has shown."""
     n_px = face.shape[0]
@@ -404,13 +405,14 @@ def _shade(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye,
         a = np.empty(k)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm,
-                       depth, i)
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env,
+                       env_dims, reflect, sflags, rgb, nrm, depth, i)
     return rgb, nrm, depth
 
 
 def _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int,
-               ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm, depth, o):
+               ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags,
+               rgb, nrm, depth, o):
     k = corners.shape[2]
     f = face[i]
     for c in range(k):
@@ -620,8 +622,8 @@ def _srgb32(v):
 
 
 def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos, light_int, ambient,
-                  diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, on, mip, background, image, normal,
-                  dep, lvl):
+                  diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, on, mip,
+                  background, image, normal, dep, lvl):
     """shade and frame1 in one pass, into a band of the frame's arrays (image (n, 3), normal
     (n, 3), dep, lvl (n,), float32; the fragments at the band's samples `on`): the background
     and zero AOVs where nothing was drawn, else each fragment's shading to sRGB, its normal,
@@ -645,8 +647,8 @@ def _shade_frame1(corners, face, bary, has_tex_normal, tex_normal, color, color3
         d = np.empty(1)
         for i in range(blk * _BLOCK, min(n_px, (blk + 1) * _BLOCK)):
             _shade_one(i, a, corners, face, bary, has_tex_normal, tex_normal, color, color32, eye, light_pos,
-                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env, env_dims, reflect, sflags, rgb, nrm, d,
-                       0)
+                       light_int, ambient, diffuse, specular, shininess, face_normals, lit, scal, deriv, env,
+                       env_dims, reflect, sflags, rgb, nrm, d, 0)
             p = on[i]
             for c in range(3):
                 image[p, c] = _srgb32(rgb[0, c])
