@@ -79,6 +79,12 @@ def downsample(values: np.ndarray, weight: np.ndarray, size: tuple[int, int]) ->
     """
     H, W, C = values.shape
     h, w = size
+    if H in (h, 2 * h) and W in (w, 2 * w) and weight.min() == 1.0 == weight.max():
+        # all covered, halving or copying: the weights multiply by 1 and the coverage stays 1
+        # (0 + 0.5 + 0.5), so the general formula below reduces to the sums themselves, exactly
+        t = _box_apply(H, h, np.asarray(values, dtype=np.float64).reshape(H, W * C)).reshape(h, W, C)
+        num = _box_apply(W, w, t.transpose(1, 0, 2).reshape(W, h * C)).reshape(w, h, C).transpose(1, 0, 2)
+        return np.ascontiguousarray(num), np.ones((h, w))
     wv = values.astype(np.float64) * weight[:, :, None]
     # rows, then columns: (h, W*C) then (h, w, C)
     t = _box_apply(H, h, wv.reshape(H, W * C)).reshape(h, W, C)

@@ -92,20 +92,20 @@ def test_padding_levels():
 
 def test_direct_halving_equals_the_sparse_box_filter():
     """downsample's halving and identity steps, done without the sparse matrices, give the
-    sparse product's values to the bit (signed zeros and partial coverage included)."""
+    sparse product's values to the bit (signed zeros, partial and full coverage)."""
     from bakery import mips
 
     rng = np.random.default_rng(0)
     for H, W in ((64, 64), (32, 8), (7, 9), (6, 1), (1, 6), (2, 2), (33, 64)):
         x = rng.normal(size=(H, W, 3))
         x[rng.random((H, W)) < 0.1] = -0.0
-        wgt = (rng.random((H, W)) < 0.8).astype(float)
-        for h, w in mips.level_sizes(H, W)[1:3]:
-            Ry, Rx = mips._box_matrix(H, h), mips._box_matrix(W, w)
-            t = (Ry @ (x * wgt[:, :, None]).reshape(H, W * 3)).reshape(h, W, 3)
-            num = (Rx @ t.transpose(1, 0, 2).reshape(W, h * 3)).reshape(w, h, 3).transpose(1, 0, 2)
-            den = (Rx @ (Ry @ wgt).T).T
-            ref = np.where(den[:, :, None] > 1e-12, num / np.where(den > 1e-12, den, 1.0)[:, :, None], 0.0)
-            out, cov = mips.downsample(x, wgt, (h, w))
-            assert np.array_equal(out, ref) and np.array_equal(cov, den)
-            assert np.array_equal(np.signbit(out), np.signbit(ref))
+        for wgt in ((rng.random((H, W)) < 0.8).astype(float), np.ones((H, W))):
+            for h, w in mips.level_sizes(H, W)[1:3]:
+                Ry, Rx = mips._box_matrix(H, h), mips._box_matrix(W, w)
+                t = (Ry @ (x * wgt[:, :, None]).reshape(H, W * 3)).reshape(h, W, 3)
+                num = (Rx @ t.transpose(1, 0, 2).reshape(W, h * 3)).reshape(w, h, 3).transpose(1, 0, 2)
+                den = (Rx @ (Ry @ wgt).T).T
+                ref = np.where(den[:, :, None] > 1e-12, num / np.where(den > 1e-12, den, 1.0)[:, :, None], 0.0)
+                out, cov = mips.downsample(x, wgt, (h, w))
+                assert np.array_equal(out, ref) and np.array_equal(cov, den)
+                assert np.array_equal(np.signbit(out), np.signbit(ref))
