@@ -1,11 +1,12 @@
-"""The rasterizer's inner loops compiled with numba (cached on disk after the first run).
+"""The rasterizer's inner loops compiled with numba (cached on disk after the first run), for
+render's banded path; the numpy code they replace (raster.rasterize, shade, render's numpy
+passes) is their reference and runs with BAKERY_NO_JIT=1.
 
-`scan_zbuffer_all` is raster.rasterize's scanline loop and z-buffer as one pass over the
-triangles: the same spans from the same edge functions (texels._spans, evaluated per triangle
-and row in the same order of operations), the same barycentrics along a run (first + offset *
-step, clamped, renormalized), the nearest fragment winning with ties to the lower triangle, and
-the same perspective correction; so its fragments equal the numpy path's (tested). `scan_rows`
-is the same per row, for a band of rows, in parallel; render's compiled path uses it with
+`scan_rows` is raster.rasterize's scanline loop and z-buffer for a band of rows, in parallel:
+the same spans from the same edge functions (texels._spans, evaluated per triangle and row in
+the same order of operations), the same barycentrics along a run (first + offset * step,
+clamped, renormalized), the nearest fragment winning with ties to the lower triangle, and the
+same perspective correction; so its fragments equal the numpy path's (tested). With it run
 `screen_inside` (the screen setup), `compact`, `lod_at`, `trilinear` and `shade_frame1` or
 `shade` + `frame_k`, each following the numpy code operation for operation.
 """
@@ -72,24 +73,6 @@ def _tri_boxes(pix, H, W):
         imin[t], imax[t] = _box(min(y0, min(y1, y2)), max(y0, max(y1, y2)), H)
         area[t] = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
     return area, jmin, jmax, imin, imax
-
-
-def _scan_zbuffer_all(pix, usable, z, w, pbary, n_whole, parent, H, W):
-    """scan_zbuffer with the triangles' sample boxes and areas found here too."""
-    area, jmin, jmax, imin, imax = _tri_boxes(pix, H, W)
-    return _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, n_whole, parent, H, W)
-
-
-def _scan_zbuffer(pix, area, usable, jmin, jmax, imin, imax, z, w, pbary, n_whole, parent, H, W):
-    face = np.full(H * W, -1, np.int64)
-    depth = np.full(H * W, np.inf)
-    bary = np.zeros((H * W, 3))
-    for t in range(pix.shape[0]):
-        if not usable[t] or jmax[t] < jmin[t] or imax[t] < imin[t] or not (abs(area[t]) > 0):
-            continue
-        for I in range(imin[t], imax[t] + 1):
-            _scan_row(t, I, I * W, pix, area[t], jmin[t], jmax[t], z, w, pbary, n_whole, parent, face, depth, bary)
-    return face, bary, depth
 
 
 def _scan_row(t, I, row, pix, A, jmin, jmax, z, w, pbary, n_whole, parent, face, depth, bary):
@@ -168,12 +151,12 @@ _ROWS_PER_TASK = 8  # scan_rows: sample rows per parallel task
 
 def _scan_rows(pix, area, jmin, jmax, imin, imax, sel, z, w, pbary, n_whole, parent, r0, r1, W, face, depth, bary,
                corners, uv, nthr):
-    """scan_zbuffer on sample rows r0..r1-1 only, of the triangles sel (ascending: the usable
-    ones that reach these rows), into the given buffers (reset here; pixel (I, j) at
-    (I - r0) * W + j); and the UV image of those rows into uv (render's uv_img: the UV columns
+    """raster.rasterize's scan and z-buffer on sample rows r0..r1-1 only, of the triangles sel
+    (ascending: the usable ones that reach these rows), into the given buffers (reset here;
+    pixel (I, j) at (I - r0) * W + j); and the UV image of those rows into uv (render's uv_img: the UV columns
     of the corner table interpolated, 0 where nothing was drawn). The rows are cut into tasks of
     _ROWS_PER_TASK, each with the list of the triangles that reach it (in ascending order), and
-    the tasks run in parallel: rows are independent, so these are scan_zbuffer's fragments."""
+    the tasks run in parallel: rows are independent, so these are rasterize's fragments."""
     R = _ROWS_PER_TASK
     n_task = (r1 - r0 + R - 1) // R
     count = np.zeros(n_task + 1, np.int64)
@@ -313,8 +296,6 @@ if njit is not None:
     _box = njit(cache=True, nogil=True, inline="always")(_box)
     _scan_row = njit(cache=True, nogil=True, inline="always")(_scan_row)
     _tri_boxes = njit(cache=True, nogil=True)(_tri_boxes)
-    _scan_zbuffer = njit(cache=True, nogil=True)(_scan_zbuffer)
-scan_zbuffer_all = njit(cache=True, nogil=True)(_scan_zbuffer_all) if njit is not None else None
 tri_boxes = _tri_boxes if njit is not None else None
 scan_rows = njit(cache=True, nogil=True, parallel=True)(_scan_rows) if njit is not None else None
 compact = njit(cache=True, nogil=True, parallel=True)(_compact) if njit is not None else None
@@ -735,18 +716,6 @@ def _footprint(uv, face, H, W, tex_h, tex_w, nthr):
     return rho, known
 
 
-def _lod(uv, face, tex_h, tex_w, nthr):
-    """shade.lod_from_uv, pixel by pixel in the same arithmetic: (H, W) float64 mip levels."""
-    H, W = face.shape
-    rho, known = _footprint(uv.reshape(H * W, 2), face.reshape(H * W), H, W, tex_h, tex_w, nthr)
-    ff = face.reshape(H * W)
-    out = np.zeros(H * W)
-    for p in prange(H * W):
-        if ff[p] >= 0:
-            out[p] = np.log2(max(rho[p] if known[p] else 1.0, 1.0))
-    return out.reshape(H, W)
-
-
 def _lod_at(uv, face, H, W, tex_h, tex_w, s0, on, nthr):
     """_lod of an H x W window of samples (flat uv, face), at the samples s0 + on only."""
     rho, known = _footprint(uv, face, H, W, tex_h, tex_w, nthr)
@@ -762,50 +731,7 @@ if njit is not None:
 shade_frame1 = njit(cache=True, nogil=True, parallel=True)(_shade_frame1) if njit is not None else None
 if njit is not None:
     _footprint = njit(cache=True, nogil=True, parallel=True)(_footprint)
-lod = njit(cache=True, nogil=True, parallel=True)(_lod) if njit is not None else None
 lod_at = njit(cache=True, nogil=True, parallel=True)(_lod_at) if njit is not None else None
-
-
-def _to_srgb(img):
-    """mips.linear_to_srgb on an (..., 3) float64 image, as float32: clip to [0, 1], then the sRGB
-    curve (12.92 c up to 0.0031308, else 1.055 c^(1/2.4) - 0.055)."""
-    flat = img.reshape(-1)
-    out = np.empty(flat.size, np.float32)
-    for i in prange(flat.size):
-        c = min(max(flat[i], 0.0), 1.0)
-        out[i] = np.float32(c * 12.92 if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055)
-    return out.reshape(img.shape)
-
-
-to_srgb = njit(cache=True, nogil=True, parallel=True)(_to_srgb) if njit is not None else None
-
-
-def _frame1(rgb, nrm, depth, mip, on, background, H, W):
-    """render's frame at one sample per pixel: the sRGB image (background where nothing was
-    drawn) and the normal, depth and mip-level AOVs, as float32, straight from the shaded
-    fragments (what _finish gives with K = 1)."""
-    image = np.empty((H * W, 3), np.float32)
-    normal = np.zeros((H * W, 3), np.float32)
-    dep = np.zeros(H * W, np.float32)
-    lvl = np.zeros(H * W, np.float32)
-    bg = np.empty(3, np.float32)
-    for c in range(3):
-        v = min(max(background[c], 0.0), 1.0)
-        bg[c] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
-    for p in prange(H * W):
-        image[p, 0], image[p, 1], image[p, 2] = bg[0], bg[1], bg[2]
-    for i in prange(on.size):
-        p = on[i]
-        for c in range(3):
-            v = min(max(rgb[i, c], 0.0), 1.0)
-            image[p, c] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
-            normal[p, c] = np.float32(nrm[i, c])
-        dep[p] = np.float32(depth[i])
-        lvl[p] = np.float32(mip[i])
-    return image.reshape(H, W, 3), normal.reshape(H, W, 3), dep.reshape(H, W), lvl.reshape(H, W)
-
-
-frame1 = njit(cache=True, nogil=True, parallel=True)(_frame1) if njit is not None else None
 
 
 def _frame_k(rgb, nrm, depth, mip, on, background, H, W, K):
@@ -839,9 +765,7 @@ def _frame_k(rgb, nrm, depth, mip, on, background, H, W, K):
                     s0 += background[0]
                     s1 += background[1]
                     s2 += background[2]
-        for ch, v in enumerate((s0 * inv, s1 * inv, s2 * inv)):
-            v = min(max(v, 0.0), 1.0)
-            image[q, ch] = np.float32(v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055)
+        image[q, 0], image[q, 1], image[q, 2] = _srgb32(s0 * inv), _srgb32(s1 * inv), _srgb32(s2 * inv)
         centre = (r * K + c0) * W + c * K + c0
         uvpick[q] = centre
         i = idx[centre]

@@ -155,9 +155,6 @@ def rasterize(vertices: np.ndarray, faces: np.ndarray, mvp: np.ndarray, width: i
     H, W = int(height), int(width)
     s = to_screen(vertices, faces, mvp, W, H, cull_backfaces=cull_backfaces)
     pix, usable, z, w, parent = s.pix, s.usable, s.z, s.w, s.parent
-    if jit.enabled():
-        face, bary, depth = jit.scan_zbuffer_all(pix, usable, z, w, s.pbary, s.n_whole, parent, H, W)
-        return Fragments(H, W, face, bary, depth)
     pbary = s.all_pbary()
     scanner = TriangleScanner(pix, H, W, usable)
     face = np.full(H * W, -1, np.int64)

@@ -398,38 +398,15 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
 
 
 def _finish(options, rgb, n, depth, on, uv_img, mip_level, frag, H, W, K) -> Frame:
-    """The frame from the shaded samples: background, K x K box filter in linear light, sRGB,
-    and the AOVs at the centre sample of each pixel."""
-    from . import jit
-
-    if K == 1 and jit.enabled():
-        bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
-        image, normal, depth_img, mip_img = jit.frame1(np.ascontiguousarray(rgb, dtype=np.float64),
-                                                       np.ascontiguousarray(n, dtype=np.float64),
-                                                       np.ascontiguousarray(depth, dtype=np.float64),
-                                                       np.ascontiguousarray(mip_level, dtype=np.float64),
-                                                       on, np.asarray(bg, dtype=np.float64), H, W)
-        return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img.reshape(H, W, 2).astype(np.float32),
-                     mip_level=mip_img, mask=frag.mask.reshape(H, W))
-    if jit.enabled():  # K x K: within one 8-bit level
-        bg = srgb_to_linear(np.asarray(options.background, dtype=np.float64))
-        image, normal, depth_img, mip_img, pick = jit.frame_k(
-            np.ascontiguousarray(rgb, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64),
-            np.ascontiguousarray(depth, dtype=np.float64), np.ascontiguousarray(mip_level, dtype=np.float64), on,
-            np.asarray(bg, dtype=np.float64), H, W, K)
-        h, w = options.height, options.width
-        return Frame(image=image, normal=normal, depth=depth_img, uv=uv_img[pick].reshape(h, w, 2).astype(np.float32),
-                     mip_level=mip_img, mask=frag.mask[pick].reshape(h, w))
+    """The frame from the shaded samples (the numpy path): background, K x K box filter in
+    linear light, sRGB, and the AOVs at the centre sample of each pixel."""
     img = np.empty((H * W, 3))
     img[:] = srgb_to_linear(np.asarray(options.background))
     img[on] = rgb
     img = img.reshape(H, W, 3)
     if K > 1:  # supersampling: box filter in linear light
         img = img.reshape(options.height, K, options.width, K, 3).mean(axis=(1, 3))
-    if jit.enabled():
-        image = jit.to_srgb(np.ascontiguousarray(img))
-    else:
-        image = linear_to_srgb(img).astype(np.float32)
+    image = linear_to_srgb(img).astype(np.float32)
     # AOVs at one sample per pixel: the centre sample of each K x K block
     pick = _centre_samples(options.height, options.width, K)
     normal_a = np.zeros((H * W, 3))

@@ -44,11 +44,6 @@ class MappedTexture:
             return sample_nearest(self.levels[0], uv)
         if self.mode == "bilinear":
             return sample_bilinear(self.levels[0], uv)
-        from . import jit
-
-        if jit.enabled() and len(uv):  # the same lookups compiled (jit.trilinear)
-            out, mixed = self.sample64(uv, lod)
-            return out if mixed else out.astype(np.float32)  # one level: float32, as sample_trilinear gives
         return sample_trilinear(self.atlas, uv, lod)
 
     def sample64(self, uv: np.ndarray, lod: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -72,11 +67,6 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
     smallest footprint of its neighbours that have one: a difference to another triangle may
     cross a UV seam, where the UVs jump across the atlas. Where none is known at all, level 0.
     """
-    from . import jit
-
-    if jit.enabled():
-        return jit.lod(np.ascontiguousarray(uv_img, dtype=np.float64), np.ascontiguousarray(face_img), tex_h, tex_w,
-                       jit.threads())
     scale = np.array([tex_w, tex_h], dtype=np.float64)
     drawn = face_img >= 0
 
