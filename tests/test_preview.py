@@ -424,7 +424,7 @@ def test_frames_rendered_in_bands_equal_the_numpy_path(monkeypatch):
     cases.append((ground, upside_down, 1, Maps(color=small, ao=ao, light=light, bump=bump)))
     calls = []
     band = render_mod._render_band
-    monkeypatch.setattr(render_mod, "_render_band", lambda *a: calls.append(band(*a)) or calls[-1])
+    monkeypatch.setattr(render_mod, "_render_band", lambda *a, **k: calls.append(band(*a, **k)) or calls[-1])
     cube = [rng.random((16, 16, 3)).astype(np.float32) for _ in range(6)]
     for env in ("sky", cube):  # reflections, seen from below too (every cube face)
         for elevation in (25, -60):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
 from ..mesh import Mesh, face_normals, with_normals
 from ..mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
-from ..sampling import sample_nearest
+from ..sampling import MipAtlas, sample_nearest
 from ..texels import interpolate
 from .camera import Camera
 from .raster import rasterize, to_screen
@@ -261,18 +262,17 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
     band's size reused, so a 4x4-supersampled frame never holds all its samples. Every step
     is the numpy path's arithmetic (tested to give the same frames): a band's mip levels see
     LOD_MARGIN rows beyond it, all that lod_from_uv's differences and fills reach; and a map
-    (colour, AO, light) is shaded in float64 in every band once any band's lookups in it mix two
+    (colour, bump, AO, light) is shaded in float64 in every band once any band's lookups in it mix two
     mip levels, as one lookup of the whole frame would (the bands shaded before with it in
     float32 are shaded again)."""
     from . import jit
 
     h, w = options.height, options.width
     rows = max(K, BAND_SAMPLES // max(W, 1) // K * K)
-    m = LOD_MARGIN
     area, jmin, jmax, imin, imax = jit.tri_boxes(screen.pix, H, W)
     drawable = np.flatnonzero(screen.usable & (jmax >= jmin) & (imax >= imin) & (np.abs(area) > 0))
     d_lo, d_hi = imin[drawable], imax[drawable]
-    n_buf = min(H, rows + 2 * m) * W
+    n_buf = min(H, rows + 2 * LOD_MARGIN) * W
     buf = (np.empty(n_buf, np.int64), np.empty(n_buf), np.empty((n_buf, 3)), np.empty((n_buf, 2)))
     out = Frame(image=np.empty((h, w, 3), np.float32), normal=np.empty((h, w, 3), np.float32),
                 depth=np.empty((h, w), np.float32), uv=np.empty((h, w, 2), np.float32),
@@ -286,27 +286,22 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
                           else np.zeros((1, 2, 3))))
     reflect = options.env is not None and options.material.reflect > 0 and options.lit
     faces = (sky_cube() if options.env == "sky" else options.env) if reflect else [np.zeros((1, 1, 3), np.float32)]
-    shading["env"] = np.ascontiguousarray(np.concatenate([f.reshape(-1, 3) for f in faces]), dtype=np.float32)
-    sizes = np.array([f.shape[0] * f.shape[1] for f in faces], np.int64)
-    shading["env_dims"] = np.ascontiguousarray(np.stack([[f.shape[0] for f in faces], [f.shape[1] for f in faces],
-                                                         np.concatenate([[0], np.cumsum(sizes)[:-1]])], axis=1),
-                                               dtype=np.int64)
+    cube = MipAtlas(faces)  # the six faces stored flat, as a chain's levels are
+    shading["env"] = cube.flat
+    shading["env_dims"] = np.ascontiguousarray(np.stack([cube.h, cube.w, cube.offset], axis=1))
     shading["reflect"] = float(options.material.reflect) if reflect else 0.0
     mixed = set()  # the maps whose lookups mixed two mip levels in some band: float64 from then on
-    shaded32 = []  # (band, the maps it shaded in float32)
-    for r0 in range(0, H, rows):
-        r1 = min(H, r0 + rows)
-        as32 = _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
-                            shading, mixed, eye, r0, r1, H, W, K)
-        shaded32.append(((r0, r1), as32))
-    for (r0, r1), as32 in shaded32:
+    band = functools.partial(_render_band, prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo,
+                             d_hi, buf, out, shading, mixed, eye, H=H, W=W, K=K)
+    shaded32 = [((r0, min(H, r0 + rows)), band(r0, min(H, r0 + rows))) for r0 in range(0, H, rows)]
+    for (r0, r1), as32 in shaded32:  # (band, the maps it shaded in float32)
         if as32 & mixed:
-            _render_band(prep, options, screen, (area, jmin, jmax, imin, imax), drawable, d_lo, d_hi, buf, out,
-                         shading, mixed, eye, r0, r1, H, W, K)
+            band(r0, r1)
     return out
 
 
-def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, shading, mixed, eye, r0, r1, H, W, K):
+def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, shading, mixed, eye, r0, r1, *, H, W,
+                 K):
     """Sample rows r0..r1-1 of the frame into `out` (its pixel rows r0 / K .. r1 / K). Adds to
     `mixed` the maps whose lookups here mixed mip levels; returns the set of maps it shaded in
     float32 (see _render_bands)."""
