@@ -235,8 +235,13 @@ def _mip_levels(prep: Prepared, uv: np.ndarray, on: np.ndarray, frag, H: int, W:
             cache[key] = lod_from_uv(uv_img.reshape(H, W, 2), face_img, tex.height, tex.width).reshape(-1)[on]
         return cache[key]
 
-    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
+    ref = _aov_texture(prep)
     return uv_img, lod_for, (lod_for(ref) if ref is not None else np.zeros(len(on)))
+
+
+def _aov_texture(prep: Prepared) -> MappedTexture | None:
+    """The map whose mip level the mip-level AOV shows: the first there is, colour first."""
+    return prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
 
 
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
@@ -326,7 +331,7 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
             cache[key] = jit.lod_at(uv_win, face, a1 - a0, W, tex.height, tex.width, s0, on, jit.threads())
         return cache[key]
 
-    ref = prep.color_tex or prep.normal_tex or prep.bump_tex or prep.ao_tex or prep.light_tex
+    ref = _aov_texture(prep)
     mip_level = lod_for(ref) if ref is not None else np.zeros(len(on))
     as32 = set()
 
