@@ -95,18 +95,21 @@ def cli_table(normal, color) -> None:
         cmd = [sys.executable, "-m", "cli.main", "preview", os.path.join(tmp, "m.obj"), "--normal",
                os.path.join(tmp, "n.png"), "--color", os.path.join(tmp, "c.png"), "--size", "1024x1024",
                "--overwrite", "-q", "-o", os.path.join(tmp, "out.png")]
+
+        def runs(n):
+            """min / median / max seconds of n runs of cmd."""
+            times = []
+            for _ in range(n):
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, env=env)
+                times.append(time.perf_counter() - t0)
+            return f"{min(times):.2f} / {np.median(times):.2f} / {max(times):.2f}"
+
         print()
         print("| `bakery preview`, 101,760 triangles, 1024^2, normal + colour maps | all-in s |")
         print("|---|---|")
-        times = []
-        for run in range(9):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env=env)
-            times.append(time.perf_counter() - t0)
-            if run == 0:
-                print(f"| first run (empty numba cache: compiles) | {times[0]:.2f} |", flush=True)
-        warm = sorted(times[1:])
-        print(f"| cache written: 8 runs, min / median / max | {warm[0]:.2f} / {np.median(warm):.2f} / {warm[-1]:.2f} |")
+        print(f"| first run (empty numba cache: compiles) | {runs(1).split(' / ')[0]} |", flush=True)
+        print(f"| cache written: 8 runs, min / median / max | {runs(8)} |", flush=True)
         # the same mesh as bake writes its low: a .glb with MikkTSpace TANGENTs (no tangents to make)
         from bakery.export import save_glb, split_for_tangents
         from bakery.mesh import load_mesh, with_normals
@@ -116,14 +119,7 @@ def cli_table(normal, color) -> None:
         frames = mesh_tangents(mesh)
         save_glb(os.path.join(tmp, "m.glb"), *split_for_tangents(mesh, frames.tangent, frames.sign), None)
         cmd[cmd.index(os.path.join(tmp, "m.obj"))] = os.path.join(tmp, "m.glb")
-        times = []
-        for run in range(8):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env=env)
-            times.append(time.perf_counter() - t0)
-        times.sort()
-        print(f"| the same mesh as a .glb with TANGENTs (as bake writes low.glb): 8 runs | "
-              f"{times[0]:.2f} / {np.median(times):.2f} / {times[-1]:.2f} |")
+        print(f"| the same mesh as a .glb with TANGENTs (as bake writes low.glb): 8 runs | {runs(8)} |")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
