@@ -4,6 +4,7 @@ the per-pixel MikkTSpace frame, bump maps (Blinn), Phong lighting, cube-map refl
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -201,8 +202,10 @@ def sky(d: np.ndarray, up_axis: int = 1) -> np.ndarray:
     return c
 
 
-def sky_cube(size: int = 256, up_axis: int = 1) -> list[np.ndarray]:
-    """The procedural sky as six cube faces (size x size), so it is looked up like any cube map."""
+@functools.lru_cache(maxsize=4)
+def sky_cube(size: int = 256, up_axis: int = 1) -> tuple[np.ndarray, ...]:
+    """The procedural sky as six cube faces (size x size), so it is looked up like any cube map.
+    Made once per size (a turntable's frames share it): read-only arrays."""
     s = (np.arange(size) + 0.5) / size * 2 - 1
     S, Tt = np.meshgrid(s, s)  # S right, T down
     faces = []
@@ -211,5 +214,7 @@ def sky_cube(size: int = 256, up_axis: int = 1) -> list[np.ndarray]:
         d[..., ax] = sgn
         d[..., sa] = ss * S
         d[..., ta] = ts * Tt
-        faces.append(sky(d.reshape(-1, 3), up_axis).reshape(size, size, 3).astype(np.float32))
-    return faces
+        face = sky(d.reshape(-1, 3), up_axis).reshape(size, size, 3).astype(np.float32)
+        face.flags.writeable = False
+        faces.append(face)
+    return tuple(faces)
