@@ -135,7 +135,8 @@ def weld_labels(vertices: np.ndarray) -> np.ndarray:
     """(V,) int64 dense labels of positions: equal positions, equal labels (-0.0 equals 0.0).
 
     The same grouping as weld_positions' inverse, numbered in the order of each group's first
-    vertex (so an already welded mesh gets 0, 1, 2, ...): row_labels of the float64 positions."""
+    vertex (so an already welded mesh gets 0, 1, 2, ...) but after a hash collision:
+    row_labels of the float64 positions."""
     return row_labels(np.asarray(vertices, dtype=np.float64))
 
 
@@ -145,7 +146,8 @@ def row_labels(rows: np.ndarray) -> np.ndarray:
 
     Found by sorting one 64-bit hash per row rather than the rows themselves (a tenth of the
     time on millions of rows); every group is checked against its first member, and a hash
-    collision falls back to the exact row sort."""
+    collision falls back to the exact row sort (whose labels are numbered in the rows' sorted
+    order instead: the same grouping)."""
     v = np.asarray(rows)
     if len(v) == 0:
         return np.zeros(0, np.int64)
