@@ -15,6 +15,7 @@ touching, an input rebakes that asset, and nothing else does).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -22,9 +23,29 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
+from .interrupts import Interrupted, deferred
+
 KEY_FIELD = "batch"  # the report's record of the asset's key
+
+# the bake processes this process runs (a local cluster's tasks): stopped when the batch is
+_RUNNING: set = set()
+_LOCK = threading.Lock()
+
+
+def stop_bakes() -> None:
+    """Send SIGTERM to every bake this process runs and wait for them: each removes what it
+    staged and writes nothing (bakery.staging)."""
+    with _LOCK:
+        procs = list(_RUNNING)
+    for p in procs:
+        with contextlib.suppress(OSError):
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        with contextlib.suppress(OSError, subprocess.TimeoutExpired):
+            p.wait(timeout=30)
 
 
 @dataclasses.dataclass
@@ -55,17 +76,24 @@ class Asset:
         return h.hexdigest()
 
 
-def up_to_date(asset: Asset, key: str) -> bool:
-    """Its report records this key, and every output the report lists is there."""
+def up_to_date(asset: Asset, key: str) -> dict | None:
+    """Its report, when it records this key and every output it lists is there; else None."""
     try:
         with open(asset.report) as fh:
             report = json.load(fh)
     except (OSError, ValueError):
-        return False
+        return None
     recorded = report.get(KEY_FIELD, {}).get("key")
     folder = os.path.dirname(asset.report)
     outputs = report.get("outputs", {})
-    return recorded == key and bool(outputs) and all(os.path.exists(os.path.join(folder, p)) for p in outputs.values())
+    ok = recorded == key and bool(outputs) and all(os.path.exists(os.path.join(folder, p)) for p in outputs.values())
+    return report if ok else None
+
+
+def summary_path(manifest: str) -> str:
+    """The batch's summary beside its manifest, named after it: crates.toml -> crates.batch.json."""
+    folder, base = os.path.split(os.path.abspath(manifest))
+    return os.path.join(folder, os.path.splitext(base)[0] + ".batch.json")
 
 
 def _signal_name(n: int) -> str:
@@ -80,12 +108,25 @@ def run_asset(name: str, args: list, report: str, key: str) -> dict:
     report (atomically). Returns {name, status, seconds, warnings, error}."""
     t0 = time.perf_counter()
     # --overwrite: the batch owns its outputs, and bakes an asset again only when it changed
-    cmd = [sys.executable, "-m", "cli.main", "bake", *map(str, args), "--quiet", "--overwrite"]
-    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    cmd = [sys.executable, "-m", "cli", "bake", *map(str, args), "--quiet", "--overwrite"]
+    # the bake ends with this process, and takes a Ctrl-C of the batch (cli/entry.py)
+    env = dict(os.environ, BAKERY_BATCH_PARENT=str(os.getpid()))
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    with _LOCK:
+        _RUNNING.add(proc)
+    try:
+        stderr = proc.communicate()[1]
+    finally:
+        with _LOCK:
+            _RUNNING.discard(proc)
     seconds = time.perf_counter() - t0
     out = {"name": name, "status": "baked", "seconds": round(seconds, 3), "warnings": [], "error": None}
+    if proc.returncode in (128 + signal.SIGINT, 128 + signal.SIGTERM) or -proc.returncode in (signal.SIGINT,
+                                                                                              signal.SIGTERM):
+        out.update(status="interrupted", error="interrupted; nothing written")
+        return out
     if proc.returncode != 0:
-        lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+        lines = [ln for ln in stderr.strip().splitlines() if ln.strip()]
         if proc.returncode < 0:  # killed: a native crash, or the kernel out of memory (SIGKILL)
             why = _signal_name(-proc.returncode)
             hint = " (out of memory?)" if -proc.returncode == signal.SIGKILL else ""
@@ -110,7 +151,10 @@ def run_asset(name: str, args: list, report: str, key: str) -> dict:
 def run(assets: list[Asset], *, jobs: int = 1, scheduler: str | None = None, keep_going: bool = True,
         echo=None) -> list[dict]:
     """Bake the assets that are not up to date on a Dask cluster; returns one result per asset,
-    in manifest order (status baked, up to date, failed, or not started)."""
+    in manifest order (status baked, up to date, failed, interrupted, or not started).
+
+    Interrupted (Ctrl-C, SIGTERM) stops the cluster: the assets in flight are left unwritten,
+    the rest not started, and the exception carries the results (`.results`) of every asset."""
     import logging
 
     # Dask's own logging (cluster start and stop at INFO) stays out of a batch's output; set
@@ -127,58 +171,83 @@ def run(assets: list[Asset], *, jobs: int = 1, scheduler: str | None = None, kee
         try:
             key = a.key()
         except OSError as exc:  # an input that cannot be read: this asset fails, the others go on
-            results[a.name] = {"name": a.name, "status": "failed", "seconds": 0.0, "warnings": [],
-                               "error": f"cannot read {exc.filename}: {exc.strerror}"}
+            what = "input" if exc.filename is None else next(
+                (w for w, p in zip(("high mesh", "low mesh", "cage mesh"), a.inputs) if p == exc.filename), "input")
+            error = (f"{what} file not found: {exc.filename}" if isinstance(exc, FileNotFoundError)
+                     else f"cannot read {what} file {exc.filename}: {exc.strerror}")
+            results[a.name] = {"name": a.name, "status": "failed", "seconds": 0.0, "warnings": [], "error": error}
             echo(f"{a.name}: failed: {results[a.name]['error']}")
             continue
-        if up_to_date(a, key):
-            results[a.name] = {"name": a.name, "status": "up to date", "seconds": 0.0, "warnings": [], "error": None}
+        report = up_to_date(a, key)
+        if report is not None:  # its warnings still hold
+            results[a.name] = {"name": a.name, "status": "up to date", "seconds": 0.0,
+                               "warnings": list(report.get("warnings", [])), "error": None}
         else:
             todo.append((a, key))
     done = len(results)
-    if todo:
-        cluster = None
+    names: dict = {}  # the futures in flight: key -> asset name
+    cluster = client = None
+    try:
+        if not todo:
+            return _in_order(assets, results)
         if scheduler is None:
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+            # the workers are threads of this process: each task's work is its bake process, so
+            # worker processes would only add their start-up, and a Ctrl-C would reach them too
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=False, dashboard_address=None,
                                    silence_logs=logging.ERROR)
         client = Client(cluster if cluster is not None else scheduler)
-        try:
-            window = max(1, sum(client.nthreads().values())) if scheduler else jobs
-            queue = list(todo)
-            running = as_completed()
-            stop = False
+        window = max(1, sum(client.nthreads().values())) if scheduler else jobs
+        queue = list(todo)
+        running = as_completed()
+        stop = False
 
-            names = {}
+        def submit_next():
+            a, key = queue.pop(0)
+            # pure=False: every run is a bake (the key decides skipping, not Dask's cache)
+            future = client.submit(run_asset, a.name, a.args, a.report, key, pure=False)
+            names[future.key] = a.name
+            running.add(future)
 
-            def submit_next():
-                a, key = queue.pop(0)
-                # pure=False: every run is a bake (the key decides skipping, not Dask's cache)
-                future = client.submit(run_asset, a.name, a.args, a.report, key, pure=False)
-                names[future.key] = a.name
-                running.add(future)
-
-            for _ in range(min(window, len(queue))):
+        for _ in range(min(window, len(queue))):
+            submit_next()
+        for future in running:
+            try:
+                r = future.result()
+            except Exception as exc:  # noqa: BLE001 - a worker lost mid-task, or the like
+                r = {"name": names[future.key], "status": "failed", "seconds": 0.0, "warnings": [],
+                     "error": f"the task failed on the cluster: {type(exc).__name__}: {exc}"}
+            results[r["name"]] = r
+            names.pop(future.key, None)
+            done += 1
+            echo(f"[{done}/{len(assets)}] {r['name']}: {r['status']}"
+                 + (f" in {r['seconds']:.1f} s" if r["status"] == "baked" else "")
+                 + (f": {r['error']}" if r["error"] else ""))
+            if r["status"] == "failed" and not keep_going:
+                stop = True
+            if queue and not stop:
                 submit_next()
-            for future in running:
-                try:
-                    r = future.result()
-                except Exception as exc:  # noqa: BLE001 - a worker lost mid-task, or the like
-                    r = {"name": names[future.key], "status": "failed", "seconds": 0.0, "warnings": [],
-                         "error": f"the task failed on the cluster: {type(exc).__name__}: {exc}"}
-                results[r["name"]] = r
-                done += 1
-                echo(f"[{done}/{len(assets)}] {r['name']}: {r['status']}"
-                     + (f" in {r['seconds']:.1f} s" if r["status"] == "baked" else "")
-                     + (f": {r['error']}" if r["error"] else ""))
-                if r["status"] == "failed" and not keep_going:
-                    stop = True
-                if queue and not stop:
-                    submit_next()
-        finally:
-            client.close()
+    except Interrupted as exc:
+        # the assets in flight are left unwritten (their bakes are stopped: on a local cluster
+        # here, on a remote one when its workers end), the rest not started; what finished is kept
+        with deferred():
+            stop_bakes()
+        for n in names.values():
+            results[n] = {"name": n, "status": "interrupted", "seconds": 0.0, "warnings": [],
+                          "error": "interrupted; nothing written"}
+        exc.results = _in_order(assets, results, why="the batch was interrupted")
+        raise
+    finally:
+        with deferred():  # a second Ctrl-C does not cut the cluster's shutdown short
+            if client is not None:
+                client.close()
             if cluster is not None:
                 cluster.close()
+    return _in_order(assets, results)
+
+
+def _in_order(assets, results: dict, why: str = "an earlier asset failed (--stop-on-error)") -> list[dict]:
+    """One result per asset in manifest order; those without one did not start."""
     for a in assets:
         results.setdefault(a.name, {"name": a.name, "status": "not started", "seconds": 0.0, "warnings": [],
-                                    "error": "an earlier asset failed (--stop-on-error)"})
+                                    "error": why})
     return [results[a.name] for a in assets]

@@ -7,7 +7,7 @@
 #      make -C samples RES=2048 BAKERY="bakery --verbose"
 # 2. one `bakery batch` call on the manifest batch.toml (the same assets and settings): each asset
 #    one task on a Dask cluster (local, or --scheduler tcp://HOST:PORT for a farm), skipped when
-#    its inputs and settings are unchanged, batch.json with every asset's status.
+#    its inputs and settings are unchanged, batch.batch.json with every asset's status.
 #      make -C samples batch
 #      make -C samples batch BATCH_FLAGS="--scheduler tcp://farm:8786"
 BAKERY ?= bakery
@@ -35,6 +35,6 @@ batch: assets/.stamp
 	$(BAKERY) batch batch.toml $(BATCH_FLAGS)
 
 clean:
-	rm -rf $(OUT) $(ASSETS) batch.json
+	rm -rf $(OUT) $(ASSETS) batch.batch.json
 
 .PHONY: all batch clean

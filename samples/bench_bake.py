@@ -31,7 +31,7 @@ STAGES = ["load", "tangents", "sample", "raycast", "encode", "dilate", "write"]
 def run_bake(high: str, low: str, out: str, res: int) -> tuple[float, float, dict]:
     """One `bakery bake` process: (wall seconds, peak RSS MiB, report)."""
     exe = shutil.which("bakery")
-    cmd = ([exe] if exe else [sys.executable, "-m", "cli.main"]) + [
+    cmd = ([exe] if exe else [sys.executable, "-m", "cli"]) + [
         "bake", high, "--low", low, "-o", out, "--res", str(res), "--front", "0.1", "--rear", "0.1",
         "--overwrite", "--quiet"]
     t0 = time.perf_counter()

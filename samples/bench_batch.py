@@ -29,7 +29,7 @@ def main() -> None:
     from bakery.scenes import heightfield_high, unit_quad
 
     tmp = tempfile.mkdtemp(prefix="bakery-batch-bench-")
-    bakery = [sys.executable, "-m", "cli.main"]
+    bakery = [sys.executable, "-m", "cli"]
     try:
         lines = ["[defaults]", f"res = {args.res}", "front = 0.1", "rear = 0.1", ""]
         base = heightfield_high(256)
@@ -57,7 +57,7 @@ def main() -> None:
             t0 = time.perf_counter()
             subprocess.run(bakery + ["batch", manifest, "-j", str(j), "--quiet"], check=True)
             wall = time.perf_counter() - t0
-            with open(os.path.join(tmp, "batch.json")) as fh:
+            with open(os.path.join(tmp, os.path.splitext(os.path.basename(manifest))[0] + ".batch.json")) as fh:
                 rep = json.load(fh)
             assert rep["counts"]["baked"] == args.assets
             per_asset = sum(a["seconds"] for a in rep["assets"]) / args.assets

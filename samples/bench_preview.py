@@ -92,7 +92,7 @@ def cli_table(normal, color) -> None:
         # Python's own bytecode cached, as `pip install .` leaves it (an environment that sets
         # PYTHONDONTWRITEBYTECODE recompiles bakery's modules on every run: about 0.1 s)
         env.pop("PYTHONDONTWRITEBYTECODE", None)
-        cmd = [sys.executable, "-m", "cli.main", "preview", os.path.join(tmp, "m.obj"), "--normal",
+        cmd = [sys.executable, "-m", "cli", "preview", os.path.join(tmp, "m.obj"), "--normal",
                os.path.join(tmp, "n.png"), "--color", os.path.join(tmp, "c.png"), "--size", "1024x1024",
                "--overwrite", "-q", "-o", os.path.join(tmp, "out.png")]
 

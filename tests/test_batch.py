@@ -66,7 +66,7 @@ ratio = 0.05
 
 
 def _bakery_exe() -> list[str]:
-    return [sys.executable, "-m", "cli.main"]
+    return [sys.executable, "-m", "cli"]
 
 
 def _scenes(root):
@@ -83,7 +83,7 @@ def _batch(manifest, *extra, check=True):
     r = subprocess.run(_bakery_exe() + ["batch", str(manifest), *extra], capture_output=True, text=True, timeout=300)
     if check:
         assert r.returncode == 0, r.stderr
-    return r, json.loads((manifest.parent / "batch.json").read_text())
+    return r, json.loads((manifest.parent / (manifest.stem + ".batch.json")).read_text())
 
 
 def _files(folder):

@@ -1,0 +1,5 @@
+"""`python -m cli`: the `bakery` command."""
+
+from cli.entry import main
+
+main()
