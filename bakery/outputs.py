@@ -88,8 +88,22 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_lo
 
 def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: Timer,
                  high: Mesh | None = None) -> None:
-    """Write maps and the report; every file atomically."""
-    os.makedirs(os.path.dirname(paths["report"]) or ".", exist_ok=True)
+    """Write maps and the report: all of them staged, then moved into place together, replacing
+    the earlier bake in the folder (the files its report lists); nothing when this fails or is
+    interrupted (staging.py)."""
+    from .staging import Staging, previous_outputs
+
+    finals = paths
+    replace = previous_outputs(finals["report"])
+    with Staging(os.path.dirname(finals["report"]) or ".") as stage:
+        paths = {k: stage.path(v) for k, v in finals.items()}
+        _write_staged(result, paths, options, timer, high)
+        with timer.stage("write"):
+            stage.commit(list(finals.values()), report=finals["report"], replace=replace)
+
+
+def _write_staged(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: Timer,
+                  high: Mesh | None) -> None:
     jobs = []
     for spec in requested(options):
         image = spec.encode(result.images[spec.channel], result.report, options)

@@ -24,26 +24,42 @@ def load_maps(normal: str | None, bump: str | None, color: str | None, *, conven
     an ambient-occlusion map and a light map (first channel) as they are."""
     n = b = c = None
     if normal:
-        img, _ = _read(normal, "normal map")
+        img, _ = _read(normal, "normal map", "--normal")
         v = decode_normal(img[:, :, :3], convention)
         n = v / np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-12)
     if bump:
-        img, attrs = _read(bump, "bump map")
+        img, attrs = _read(bump, "bump map", "--bump")
         scale = float(attrs.get("bakery:height_scale", 1.0))
         offset = float(attrs.get("bakery:height_offset", 0.0))
         b = (offset + scale * img[:, :, 0].astype(np.float64)) * bump_scale
     if color:
-        img, _ = _read(color, "colour map")
+        img, _ = _read(color, "colour map", "--color")
         c = img[:, :, :3] if img.shape[2] >= 3 else np.repeat(img[:, :, :1], 3, axis=2)
-    scalars = {name: _read(path, what)[0][:, :, 0].astype(np.float64) if path else None
-               for name, path, what in (("ao", ao, "ambient-occlusion map"), ("light", light, "light map"))}
+    scalars = {name: _read(path, what, flag)[0][:, :, 0].astype(np.float64) if path else None
+               for name, path, what, flag in (("ao", ao, "ambient-occlusion map", "--ao"),
+                                              ("light", light, "light map", "--light-map"))}
     return Maps(normal=n, bump=b, color=c, **scalars)
 
 
-def _read(path: str, what: str):
+# what each map option takes, by the bakery:kind its files carry (files of other tools carry
+# none, and are taken as they are)
+KINDS = {"--normal": ("tangent-space normal",), "--bump": ("bump", "height"), "--color": ("color",),
+         "--ao": ("ambient occlusion",), "--light-map": ("light map",), "--displace": ("height", "bump")}
+# the option that takes a kind
+OPTION_OF = {"tangent-space normal": "--normal", "bump": "--bump or --displace", "height": "--displace or --bump",
+             "color": "--color", "ambient occlusion": "--ao", "light map": "--light-map"}
+
+
+def _read(path: str, what: str, option: str | None = None):
     if not os.path.isfile(path):
         raise InputError(f"{what} not found: {path}")
-    return read_image(path)
+    img, attrs = read_image(path)
+    kind = attrs.get("bakery:kind")
+    if option is not None and kind is not None and kind not in KINDS[option]:
+        where = OPTION_OF.get(kind)
+        raise OptionError(f"{option} {path}: the file is bakery's {kind} map, not a {what}"
+                          + (f" (give it as {where})" if where else ""))
+    return img, attrs
 
 
 def make_camera(mesh: Mesh, *, eye=None, target=None, up=None, fov=35.0, view=None) -> Camera:
@@ -60,7 +76,7 @@ def make_camera(mesh: Mesh, *, eye=None, target=None, up=None, fov=35.0, view=No
 def load_height(path: str) -> np.ndarray:
     """A height map in mesh units: height.exr as the bake writes it, or a bump PNG decoded with
     the offset and scale in its metadata."""
-    img, attrs = _read(path, "height map")
+    img, attrs = _read(path, "height map", "--displace")
     h = img[:, :, 0].astype(np.float64)
     if "bakery:height_scale" in attrs:
         h = float(attrs.get("bakery:height_offset", 0.0)) + float(attrs["bakery:height_scale"]) * h
@@ -98,18 +114,6 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
         height = load_height(displace)
         n = auto_segments(mesh, height.shape) if tessellate == "auto" else int(tessellate)
         shown, summary["displacement"] = displaced(mesh, height, segments=n, scale=displace_scale)
-    if compare:
-        high = load_mesh(high_path, what="high mesh", texture=False)
-        stats_path = os.path.splitext(out)[0] + ".json"
-        _refuse([out, stats_path], overwrite)
-        sheet, stats = compare_sheet(high, mesh, maps, camera, options, mapped=shown if displace else None)
-        if displace is not None:
-            stats["displacement"] = summary["displacement"]
-        write_image(out, sheet, bits=8, linear=False, dither=True)
-        write_json(stats_path, stats)
-        outputs += [out, stats_path]
-        summary["stats"] = stats
-        return summary
     cams = [camera]
     paths = [out]
     if turntable and turntable > 1:
@@ -118,18 +122,37 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
         cams = [orbit(mesh.vertices[np.unique(mesh.faces)], view[0] + 360.0 * i / turntable, view[1],
                       fov=camera_args.get("fov", 35.0)) for i in range(turntable)]
         paths = [f"{stem}_{i:03d}{ext}" for i in range(turntable)]
-    _refuse(paths, overwrite)
-    prep = prepare(shown, maps, options.filter)  # once for every frame
-    for cam, path in zip(cams, paths):
-        frame = render(prep, cam, options=options)
-        if aov is None:
-            write_image(path, frame.image, bits=8, linear=False, dither=True)
+    stats_paths = [os.path.splitext(p)[0] + ".json" for p in paths] if compare else []
+    _refuse(paths + stats_paths, overwrite)
+    from ..staging import Staging
+
+    # every frame (and sheet) staged, all of them moved into place at the end, or none
+    with Staging(os.path.dirname(os.path.abspath(out))) as stage:
+        if compare:
+            high = load_mesh(high_path, what="high mesh", texture=False)
+            for cam, path, stats_path in zip(cams, paths, stats_paths):
+                sheet, stats = compare_sheet(high, mesh, maps, cam, options, mapped=shown if displace else None)
+                if displace is not None:
+                    stats["displacement"] = summary["displacement"]
+                write_image(stage.path(path), sheet, bits=8, linear=False, dither=True)
+                write_json(stage.path(stats_path), stats)
+                summary.setdefault("stats", stats)  # the first view's, for the summary line
+                summary.setdefault("sheets", []).append(stats)
         else:
-            data = {"normal": frame.normal, "depth": frame.depth[..., None], "uv": frame.uv,
-                    "mip-level": frame.mip_level[..., None]}[aov]
-            write_image(path, np.concatenate([data, frame.mask[..., None].astype(np.float32)], axis=2), bits="float",
-                        linear=True, metadata={"bakery:aov": aov, "bakery:alpha": "coverage"})
-        outputs.append(path)
+            prep = prepare(shown, maps, options.filter)  # once for every frame
+            for cam, path in zip(cams, paths):
+                frame = render(prep, cam, options=options)
+                if aov is None:
+                    write_image(stage.path(path), frame.image, bits=8, linear=False, dither=True)
+                else:
+                    data = {"normal": frame.normal, "depth": frame.depth[..., None], "uv": frame.uv,
+                            "mip-level": frame.mip_level[..., None]}[aov]
+                    write_image(stage.path(path), np.concatenate([data, frame.mask[..., None].astype(np.float32)],
+                                                                 axis=2),
+                                bits="float", linear=True, metadata={"bakery:aov": aov, "bakery:alpha": "coverage"})
+        finals = [p for pair in zip(paths, stats_paths) for p in pair] if compare else paths
+        stage.commit(finals)
+    outputs += finals
     return summary
 
 
