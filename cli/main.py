@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -12,11 +13,8 @@ import traceback
 import click
 import numpy as np
 
+from .options import SectionedCommand, bake_options, low_options, set_verbose, verbose, verbose_option
 from .progress import StageBars
-
-
-class _Ctx:
-    verbose = False
 
 
 def _keep_freed_memory() -> None:
@@ -42,8 +40,14 @@ def _keep_freed_memory() -> None:
 
 
 def _fail(exc: BaseException, verbose: bool) -> None:
-    """One line on stderr and exit 1 (traceback only with --verbose)."""
+    """One line on stderr and exit 1 (traceback only with --verbose). A failure that follows an
+    interruption (a library that swallowed it, then tripped over what it left half done) is the
+    interruption."""
+    from bakery import interrupts
     from bakery.errors import BakeryError
+
+    if interrupts.received() is not None:
+        raise interrupts.Interrupted(interrupts.received()) from exc
 
     if verbose:
         traceback.print_exception(exc, file=sys.stderr)
@@ -59,11 +63,31 @@ def _fail(exc: BaseException, verbose: bool) -> None:
     sys.exit(1)
 
 
+def _compile_note(bars) -> None:
+    """On a terminal, say that the first preview compiles the rasterizer's loops (numba caches
+    them on disk for every later run), before the wait."""
+    if not bars.enabled:
+        return
+    from bakery.preview import jit
+
+    if jit.cached() is False:
+        click.echo("bakery: the first preview compiles its inner loops once (about 25 s); later runs start at "
+                   "once", err=True)
+
+
+def _command_line() -> list[str] | None:
+    """The words of this run's command line (for the report), when run through the group."""
+    ctx = click.get_current_context(silent=True)
+    return ctx.find_root().meta.get("bakery.argv") if ctx is not None else None
+
+
 def _summary(report: dict, outdir: str) -> str:
     c = report["counts"]
-    total = sum(report["timings"].values())
+    t = report["timings"]
+    bake_s = sum(v for k, v in t.items() if k != "preview")
+    extra = f", preview {t['preview']:.2f} s" if "preview" in t else ""
     lines = [
-        f"baked {c['texels']} texels ({c['samples']} samples, {c['rays']} rays) in {total:.2f}s -> {outdir}",
+        f"baked {c['texels']:,} texels ({c['samples']:,} samples, {c['rays']:,} rays) in {bake_s:.2f} s{extra} -> {outdir}",
         f"  misses {c['misses']}, back-face hits {c['backface_hits']}, degenerate triangles {c['degenerate_triangles']}",
         f"  height {report['height']['min']:.6g} .. {report['height']['max']:.6g} mesh units",
     ]
@@ -71,6 +95,13 @@ def _summary(report: dict, outdir: str) -> str:
     if rays.get("source"):
         split = f" ({rays['split_corners']} corners on hard edges)" if rays.get("split_corners") else ""
         lines.append(f"  rays along the {rays['source']}{split}" if rays["source"] != "cage" else "  rays from the cage")
+    uv = report.get("uv")
+    outs = report.get("outputs", {})
+    if "low_glb" in outs:
+        made = (f"made by bakery: {c['low_triangles']:,} triangles, {uv['chart_count']} charts" if uv
+                else f"{c['low_triangles']:,} triangles, with the normals the maps were baked for")
+        lines.append(f"  low ({made}) -> {os.path.join(outdir, outs['low_glb'])}, "
+                     f"{os.path.join(outdir, outs['low_obj'])}")
     parts = report.get("parts", {})
     if parts.get("pairs"):
         lines.append("  parts matched by name: " + ", ".join(
@@ -80,12 +111,24 @@ def _summary(report: dict, outdir: str) -> str:
     return "\n".join(lines)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; it keeps the words of the command line for the report."""
+
+    def parse_args(self, ctx, args):
+        ctx.meta["bakery.argv"] = ["bakery", *args]
+        return super().parse_args(ctx, args)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--verbose", is_flag=True, help="Show tracebacks and debug logging.")
 @click.version_option(package_name="bakery")
 def cli(verbose: bool) -> None:
-    """bakery: bake tangent-space normal and height maps from a high mesh onto a low mesh."""
-    _Ctx.verbose = verbose
+    """bakery bakes texture maps (tangent-space normals, height, AO, light and the rest) from a
+    high mesh onto a low-poly by ray casting, and previews them.
+
+    Start with `bakery demo`: it bakes the built-in sample into bakery-demo/. Then
+    `bakery bake HIGH --low LOW -o OUTDIR`; `bakery COMMAND --help` for each command."""
+    set_verbose(verbose)
     _keep_freed_memory()
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING, format="%(name)s: %(message)s")
 
@@ -93,7 +136,8 @@ def cli(verbose: bool) -> None:
 def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False, name=""):
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False, name="",
+                  high_normals="file", high_smooth_angle=40.0):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.imageio import Format
@@ -109,97 +153,8 @@ def _bake_options(res, maps, front, rear, supersample, padding, fmt, convention,
         match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
         ao_include_low=ao_include_low, lights=tuple(parse_light(t) for t in lights),
         light_dirs=tuple(parse_light(t) for t in light_dirs), strict=strict, name=name or "",
+        high_normals=high_normals, high_smooth_angle=high_smooth_angle,
     )
-
-
-def _load_config(ctx, param, value):
-    """--config: the file's settings become the command's defaults (flags given override them)."""
-    if value is not None:
-        from .settings import load
-
-        ctx.default_map = load(value, ctx.command, base=ctx.default_map)
-    return value
-
-
-def bake_options(f):
-    """The options `bake`, `demo` and `config` share."""
-    decorators = [
-        click.option("--config", type=click.Path(dir_okay=False), is_eager=True, expose_value=True,
-                     callback=_load_config,
-                     help="A settings file (TOML): [bake] and [low] tables keyed by the long flag names; flags "
-                          "given override it. `bakery config --print` writes one."),
-        click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels."),
-        click.option("--maps", default="normal,height", show_default=True,
-                     help="Comma-separated maps: normal, height, bump, color, object_normal, ao (ambient occlusion), "
-                          "light (light.exr, with --light/--light-dir), thickness, and the diagnostics misses "
-                          "(misses.png: no hit red, back-face hits blue) and distance (distance.exr)."),
-        click.option("--front", default=None,
-                     help="Search distance outside the low surface: mesh units, or N% / Nd of the high's bounding-box "
-                          "diagonal. Default: measured from the low-to-high deviation."),
-        click.option("--rear", default=None, help="Search distance inside the low surface (same units and default)."),
-        click.option("--ray-normals", type=click.Choice(["smooth", "low"]), default="smooth", show_default=True,
-                     help="Cast rays along the low's normals averaged at each position (smooth: the rays of both "
-                          "sides of a hard edge meet) or along its own split normals (low). Maps are encoded in the "
-                          "low's own frames either way."),
-        click.option("--match", type=click.Choice(["auto", "name", "off"]), default="auto", show_default=True,
-                     help="Bake each low part (OBJ object or group, glTF node) only against its high parts: X, X_low "
-                          "or X_lo against X, X_high, X_hi, X_high*. auto: by name when both meshes have more than "
-                          "one named part."),
-        click.option("--ao-rays", type=click.IntRange(1, 65536), default=64, show_default=True,
-                     help="Ambient occlusion: rays per sample (cosine-weighted, low-discrepancy, seeded per sample)."),
-        click.option("--ao-distance", default=None,
-                     help="Ambient occlusion: how far occluders count, mesh units or N% / Nd of the high's diagonal "
-                          "(default 10%)."),
-        click.option("--ao-include-low", is_flag=True, help="Ambient occlusion and light map: the low occludes too."),
-        click.option("--light", "lights", multiple=True,
-                     help="Light map: a point light X,Y,Z[,INTENSITY] (mesh units; repeatable)."),
-        click.option("--light-dir", "light_dirs", multiple=True,
-                     help="Light map: a directional light X,Y,Z[,INTENSITY], towards the light (repeatable)."),
-        click.option("--write-cage", is_flag=True,
-                     help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
-                          "along the ray directions), to edit and bake with again."),
-        click.option("--quality", type=click.Choice(["draft", "balanced", "production"]), default=None,
-                     help="A preset of the knobs that trade speed for accuracy (--supersample, --ao-rays, "
-                          "--mip-mode, --ray-normals, and --ratio/--order for a generated low), chosen from "
-                          "`bakery bench`'s measured curves; flags given override it."),
-        click.option("--name", default="", help="Prefix every output file name with NAME_ (crate_normal.png, "
-                                                "crate_low.glb, crate_report.json)."),
-        click.option("--strict", is_flag=True,
-                     help="Exit 1 when most texels of a chart find no surface (else a warning naming the distances "
-                          "that reach the high)."),
-        click.option("--supersample", type=click.IntRange(1, 16), default=1, show_default=True,
-                     help="K: K x K samples per texel, averaged as vectors."),
-        click.option("--padding", type=click.IntRange(0, 4096), default=16, show_default=True,
-                     help="Texels of edge padding around charts."),
-        click.option("--format", "fmt", type=click.Choice(["png16", "png8", "exr"]), default="png16", show_default=True,
-                     help="Normal-map file: 16-bit PNG, dithered 8-bit PNG, or half-float EXR."),
-        click.option("--convention", type=click.Choice(["gl", "dx"]), default="gl", show_default=True,
-                     help="Green up (OpenGL, Blender, glTF, Unity) or down (DirectX, Unreal)."),
-        click.option("--color-source", type=click.Choice(["auto", "texture", "vertex", "perlin", "turbulence", "marble",
-                                                          "wood"]), default="auto", show_default=True,
-                     help="Colour map source: the high's texture or vertex colours (auto), or a solid texture."),
-        click.option("--color-frequency", type=float, default=4.0, show_default=True,
-                     help="Solid texture frequency, cycles per mesh unit."),
-        click.option("--color-amplitude", type=float, default=2.0, show_default=True,
-                     help="Solid texture noise amplitude (marble veins, wood ring wobble)."),
-        click.option("--color-phase", type=float, default=0.0, show_default=True, help="Solid texture phase, radians."),
-        click.option("--seed", type=int, default=0, show_default=True,
-                     help="Noise seed of the solid textures and of the ao/thickness ray patterns."),
-        click.option("--mips", is_flag=True, help="Write every map's mip chain down to 1x1."),
-        click.option("--mip-mode", type=click.Choice(["filter", "rebake"]), default="filter", show_default=True,
-                     help="Filter each level from the one above, or ray-cast it anew."),
-        click.option("--container", "mip_container", type=click.Choice(["files", "exr"]), default="files",
-                     show_default=True, help="Mips as one file per level, or one mipmapped EXR per map."),
-        click.option("--normal-variance", is_flag=True,
-                     help="Keep each normal mip level's lost length |mean n| (Toksvig) in the alpha channel."),
-        click.option("--preview", is_flag=True, help="Also render preview.png: high, low, low with maps, heat map."),
-        click.option("--overwrite", is_flag=True, help="Replace existing output files."),
-        click.option("--quiet", "-q", is_flag=True, help="No progress bars or summary."),
-        click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout."),
-    ]
-    for d in reversed(decorators):
-        f = d(f)
-    return f
 
 
 def _apply_quality(quality, option_kw, low_kw):
@@ -217,29 +172,6 @@ def _apply_quality(quality, option_kw, low_kw):
     return record
 
 
-def low_options(f):
-    """The options of a generated low (`bake` and `config`)."""
-    decorators = [
-        click.option("--faces", type=click.IntRange(4, None), help="Triangles of the generated low (without --low)."),
-        click.option("--ratio", type=click.FloatRange(0, 1, min_open=True),
-                     help="Triangles of the generated low as a fraction of HIGH's (default 0.02; without --low)."),
-        click.option("--order", type=click.Choice(["simplify-first", "uv-first"]), default=None,
-                     help="simplify-first (default, fast): decimate, then unwrap the low; uv-first: unwrap HIGH, then "
-                          "UV-preserving decimation (without --low)."),
-        click.option("--uv", "uv_method", type=click.Choice(["xatlas", "planar", "cylindrical", "spherical", "box"]),
-                     default="xatlas", show_default=True, help="How a low without UVs gets them."),
-        click.option("--texels-per-unit", type=click.FloatRange(0, None), default=0.0,
-                     help="xatlas texel density, texels per mesh unit (0: chosen from --res)."),
-        click.option("--chart-padding", type=click.IntRange(0, 256), default=4, show_default=True,
-                     help="Texels between charts in the atlas."),
-        click.option("--uv-timeout", type=click.FloatRange(1, None), default=600.0, show_default=True,
-                     help="Seconds xatlas may run before the box-projection fallback is used."),
-    ]
-    for d in reversed(decorators):
-        f = d(f)
-    return f
-
-
 def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, quality=None,
               quality_record=None, config=None, **option_kw):
     from bakery.errors import BakeryError, OptionError
@@ -252,20 +184,23 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, ca
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
     bars = StageBars(enabled=not quiet)
+    if options.preview:
+        _compile_note(bars)
     try:
         report = bake_files(high, low, outdir, options, low_options=low_options, cage_path=cage, overwrite=overwrite,
-                            progress=bars, quality=quality_record)
+                            progress=bars, quality=quality_record, command=_command_line())
     except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
         bars.close()
-        _fail(exc, _Ctx.verbose)
-    bars.close()
+        _fail(exc, verbose())
+    finally:
+        bars.close()
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:
         click.echo(_summary(report, outdir), err=True)
 
 
-@cli.command()
+@cli.command(cls=SectionedCommand, short_help='Bake maps of a high mesh onto a low (given, or made).')
 @click.argument("high", type=click.Path(dir_okay=False))
 @click.option("--low", type=click.Path(dir_okay=False),
               help="The low-poly to bake onto (its UVs are used; one without UVs is unwrapped). "
@@ -277,7 +212,12 @@ def _run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, ca
 @low_options
 @bake_options
 def bake(high, low, cage, outdir, faces, ratio, order, uv_method, texels_per_unit, chart_padding, uv_timeout, **kw):
-    """Bake normal and height maps of HIGH onto the UVs of --low, or onto a low bakery makes."""
+    """Bake maps of HIGH (OBJ, GLB/glTF, PLY) onto the UVs of --low, or onto a low bakery makes
+    from HIGH. Writes the maps, report.json (settings, timings, counts, warnings) and, when
+    bakery made the low, low.glb and low.obj, into OUTDIR: all of them, or nothing.
+
+    Distances (--front, --rear, --ao-distance) are in mesh units (0.05), or a fraction
+    of the high's bounding-box diagonal with % or d (2%, 0.02d)."""
     low_options, record = _resolve(low, cage, dict(faces=faces, ratio=ratio, order=order, uv_method=uv_method,
                                                    texels_per_unit=texels_per_unit, chart_padding=chart_padding,
                                                    uv_timeout=uv_timeout), kw)
@@ -311,7 +251,7 @@ def _resolve(low, cage, low_kw, kw):
     return low_options, record
 
 
-@cli.command("config")
+@cli.command("config", cls=SectionedCommand, short_help='Print the resolved settings of a bake as TOML.')
 @click.option("--print", "do_print", is_flag=True, help="Write the resolved settings to standard output as TOML.")
 @click.option("--low", type=click.Path(dir_okay=False), help="As for bake.")
 @click.option("--cage", type=click.Path(dir_okay=False), help="As for bake.")
@@ -352,7 +292,8 @@ def config_command(do_print, low, cage, outdir, faces, ratio, order, uv_method, 
     click.echo(dump(click.get_current_context().command, values, header=header), nl=False)
 
 
-@cli.command()
+@cli.command(short_help='Bake the assets of a manifest, skipping up-to-date ones.')
+@verbose_option
 @click.argument("manifest", type=click.Path(dir_okay=False, exists=True))
 @click.option("-j", "--jobs", type=click.IntRange(1, 256), default=os.cpu_count() or 1, show_default=True,
               help="Worker processes of the local cluster (each bake still uses its threads).")
@@ -364,8 +305,13 @@ def config_command(do_print, low, cage, outdir, faces, ratio, order, uv_method, 
 @click.option("--quiet", "-q", is_flag=True, help="No progress lines or summary.")
 def batch(manifest, jobs, scheduler, keep_going, quiet):
     """Bake every asset of MANIFEST.toml, each one task on Dask distributed; skip the assets
-    whose outputs are up to date. Writes batch.json beside the manifest; exit 1 if any failed."""
+    whose outputs are up to date. Writes MANIFEST.batch.json beside the manifest (each asset's
+    status, time, warnings and error); exit 1 if any failed.
+
+    Ctrl-C (or SIGTERM) stops the workers: the assets that finished are kept, those being baked
+    are left unwritten, and the summary says which."""
     from bakery import batch as batch_mod
+    from bakery.interrupts import Interrupted
 
     from . import manifest as manifest_mod
 
@@ -377,36 +323,50 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
     bad = {a.name: manifest_mod.check(a, bake) for a in assets}
     runnable = [a for a in assets if bad[a.name] is None]
     t0 = time.perf_counter()
-    results = _simple_run(lambda: batch_mod.run(runnable, jobs=jobs, scheduler=scheduler, keep_going=keep_going,
-                                                echo=echo))
+    stopped = None
+    try:
+        results = _simple_run(lambda: batch_mod.run(runnable, jobs=jobs, scheduler=scheduler, keep_going=keep_going,
+                                                    echo=echo))
+    except Interrupted as exc:
+        stopped, results = exc, getattr(exc, "results", None) or []
     by_name = {r["name"]: r for r in results}
     for a in assets:
         if bad[a.name] is not None:
             by_name[a.name] = {"name": a.name, "status": "failed", "seconds": 0.0, "warnings": [],
                                "error": f"bad settings: {bad[a.name]}"}
-    rows = [by_name[a.name] for a in assets]
+    rows = [by_name.get(a.name) or {"name": a.name, "status": "not started", "seconds": 0.0, "warnings": [],
+                                    "error": "the batch was interrupted"} for a in assets]
+    statuses = ("baked", "up to date", "failed", "interrupted", "not started")
     summary = {"manifest": os.path.abspath(manifest), "scheduler": scheduler or f"local, {jobs} workers",
                "seconds": round(time.perf_counter() - t0, 3),
-               "counts": {s: sum(r["status"] == s for r in rows) for s in ("baked", "up to date", "failed",
-                                                                           "not started")},
-               "assets": rows}
+               "counts": {s: sum(r["status"] == s for r in rows) for s in statuses}, "assets": rows}
+    from bakery.interrupts import deferred
     from bakery.outputs import write_json
 
-    write_json(os.path.join(os.path.dirname(os.path.abspath(manifest)), "batch.json"), summary)
+    path = batch_mod.summary_path(manifest)
+    with deferred():
+        write_json(path, summary)
+    c = summary["counts"]
+    counts = ", ".join(f"{c[s]} {s}" for s in statuses if c[s] or s in ("baked", "up to date", "failed"))
+    if stopped is not None:
+        click.echo(f"bakery: interrupted: {counts}; the interrupted assets are unwritten; "
+                   f"{os.path.basename(path)} beside the manifest", err=True)
+        sys.exit(stopped.exit_code)
     if not quiet:
         click.echo("| asset | status | seconds | warnings | error |")
         click.echo("|---|---|---|---|---|")
         for r in rows:
             click.echo(f"| {r['name']} | {r['status']} | {r['seconds']:.1f} | {len(r['warnings'])} | {r['error'] or ''} |")
-        c = summary["counts"]
-        click.echo(f"{c['baked']} baked, {c['up to date']} up to date, {c['failed']} failed"
-                   + (f", {c['not started']} not started" if c["not started"] else "")
-                   + f" in {summary['seconds']:.1f} s; batch.json beside the manifest", err=True)
-    if summary["counts"]["failed"] or summary["counts"]["not started"]:
+        for r in rows:
+            for w in r["warnings"]:
+                click.echo(f"{r['name']}: warning: {w}", err=True)
+        click.echo(f"{counts} in {summary['seconds']:.1f} s; {os.path.basename(path)} beside the manifest", err=True)
+    if c["failed"] or c["not started"] or c["interrupted"]:
         sys.exit(1)
 
 
-@cli.command()
+@cli.command(short_help="Render a scene's six cube-map faces for reflections.")
+@verbose_option
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False),
               help="Folder for px.png nx.png py.png ny.png pz.png nz.png (what `preview --env` reads).")
@@ -449,26 +409,52 @@ def envmap(scene, outdir, at, size, exclude, lights, supersample, overwrite, qui
                    f"to {outdir}", err=True)
 
 
-@cli.command()
-@click.argument("outdir", type=click.Path(file_okay=False))
-@bake_options
+@cli.command(cls=SectionedCommand, short_help='Start here: bake and preview the built-in sample.')
+@click.argument("outdir", type=click.Path(file_okay=False), default="bakery-demo", required=False)
+@bake_options(demo=True)
 def demo(outdir, **kw):
-    """Generate the built-in sample scene (a noise-displaced sphere over its low-poly) in OUTDIR/scene and bake it."""
-    from bakery.errors import BakeryError
-    from bakery.samples import write_demo_scene
+    """Start here: write the built-in sample scene (a noise-displaced sphere over its low-poly) to
+    OUTDIR/scene (default bakery-demo), bake it, and render its compare sheet (preview.png).
 
+    Running it again replaces the earlier demo in OUTDIR; anything else there is replaced only
+    with --overwrite."""
+    from bakery.errors import BakeryError
+    from bakery.samples import remove_made, write_demo_scene
+
+    if not kw["overwrite"] and _is_demo(os.path.join(outdir, f"{kw['name']}_report.json" if kw["name"] else
+                                                   "report.json")):
+        kw["overwrite"] = True  # an earlier demo's outputs, listed by its report
+    made, fresh = [], not os.path.exists(outdir)
     try:
-        high, low = write_demo_scene(os.path.join(outdir, "scene"), overwrite=kw["overwrite"])
-    except (BakeryError, Exception) as exc:  # noqa: B014
-        _fail(exc, _Ctx.verbose)
-    kw["preview"] = True  # the demo always shows its compare sheet
-    _run_bake(high, low, outdir, **kw)
+        try:
+            high, low, made = write_demo_scene(os.path.join(outdir, "scene"), overwrite=kw["overwrite"])
+        except (BakeryError, Exception) as exc:  # noqa: B014
+            _fail(exc, verbose())
+        kw["preview"] = True  # the demo always shows its compare sheet
+        _run_bake(high, low, outdir, **kw)
+    except BaseException:
+        remove_made(made)  # a demo that did not finish leaves no scene of its own behind
+        if fresh:
+            with contextlib.suppress(OSError):
+                os.rmdir(outdir)
+        raise
     if not kw["quiet"] and not kw["as_json"]:
         click.echo(f"scene: {high} (high), {low} (low); maps, report.json and preview.png (high | low / "
                    f"low with its maps | normal-angle heat map) in {outdir}", err=True)
 
 
-@cli.command()
+def _is_demo(report_path: str) -> bool:
+    """The report is an earlier `bakery demo`'s."""
+    try:
+        with open(report_path) as fh:
+            command = json.load(fh).get("bakery", {}).get("command") or []
+    except (OSError, ValueError, AttributeError):
+        return False
+    return next((w for w in command[1:] if not w.startswith("-")), None) == "demo"
+
+
+@cli.command(short_help='Measure every speed/accuracy knob; print the table.')
+@verbose_option
 @click.option("-o", "--output", "outdir", default="bakery-bench", show_default=True, type=click.Path(file_okay=False),
               help="Folder for trade.csv and trade.png.")
 @click.option("--quick", is_flag=True, help="A small grid (under a minute): what the tests run.")
@@ -495,10 +481,11 @@ def _simple_run(fn, quiet_ok=True):
     except click.exceptions.Exit:
         raise
     except (Exception,) as exc:  # noqa: B014
-        _fail(exc, _Ctx.verbose)
+        _fail(exc, verbose())
 
 
-@cli.command()
+@cli.command(short_help="Write a map's mip chain, averaged by its kind.")
+@verbose_option
 @click.argument("map_path", metavar="MAP", type=click.Path(dir_okay=False))
 @click.option("--kind", type=click.Choice(["normal", "height", "color", "bump"]), required=True,
               help="What the map holds: it decides how levels are averaged.")
@@ -526,7 +513,8 @@ def mips(map_path, kind, outdir, container, normal_variance, convention, padding
         click.echo(f"wrote {len(written)} file(s) to {outdir}", err=True)
 
 
-@cli.command()
+@cli.command(short_help='Make a normal map from a height image.')
+@verbose_option
 @click.argument("height_path", metavar="HEIGHT", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
               help="Normal map to write (.png 16-bit, or .exr).")
@@ -574,9 +562,11 @@ def _triple(text):
     return tuple(vals)
 
 
-@cli.command()
+@cli.command(short_help='Render a mesh with its maps (software rasterizer).')
+@verbose_option
 @click.argument("mesh", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False), help="Image to write (.png; .exr with --aov).")
+@click.option("-o", "--output", "out", required=True, type=click.Path(),
+              help="Image to write (.png; .exr with --aov), or a folder: FOLDER/preview.png (preview.exr with --aov).")
 @click.option("--normal", "normal_map", type=click.Path(dir_okay=False), help="Tangent-space normal map.")
 @click.option("--bump", "bump_map", type=click.Path(dir_okay=False), help="Bump (height) map.")
 @click.option("--bump-scale", type=float, default=1.0, show_default=True,
@@ -654,6 +644,9 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
             raise click.UsageError(f"--view is AZ,EL, got {view!r}") from None
         view_t = (az, el)
 
+    if os.path.isdir(out) or out.endswith(("/", os.sep)):
+        out = os.path.join(out, "preview.exr" if aov else "preview.png")
+
     def run():
         env_faces = None
         if env == "sky":
@@ -679,16 +672,18 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
                              compare=compare, turntable=turntable, overwrite=overwrite, displace=displace_map,
                              tessellate=tess, displace_scale=displace_scale)
 
+    _compile_note(StageBars(enabled=not quiet))
     try:
         summary = run()
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
     except Exception as exc:  # noqa: BLE001 - every failure becomes one line
-        _fail(exc, _Ctx.verbose)
+        _fail(exc, verbose())
     if not quiet:
         if "stats" in summary:
             s, f = summary["stats"]["angle_deg"], summary["stats"]["flat"]["angle_deg"]
-            click.echo(f"normal angle to the high: mean {s['mean']:.3f} median {s['median']:.3f} p95 {s['p95']:.3f} "
+            first = " (the first view)" if len(summary.get("sheets", [])) > 1 else ""
+            click.echo(f"normal angle to the high{first}: mean {s['mean']:.3f} median {s['median']:.3f} p95 {s['p95']:.3f} "
                        f"p99 {s['p99']:.3f} max {s['max']:.2f} deg over {summary['stats']['pixels']} pixels "
                        f"(flat map: mean {f['mean']:.3f}, p99 {f['p99']:.3f})", err=True)
         click.echo("wrote " + ", ".join(summary["outputs"]), err=True)
@@ -699,6 +694,11 @@ def main() -> None:
     at once, with its streams flushed: every output is already in place (written to a temporary
     file and renamed), and the interpreter's teardown would only unload the compiled loops, about
     0.16 s of a preview's two seconds."""
+    from bakery import interrupts
+
+    from .entry import install_interrupts, interrupted
+
+    install_interrupts()
     try:
         cli(prog_name="bakery")
         code = 0
@@ -706,6 +706,8 @@ def main() -> None:
         if exc.code is not None and not isinstance(exc.code, int):
             raise
         code = exc.code or 0
+    except interrupts.Interrupted as exc:
+        code = interrupted(exc)
     import threading
 
     if threading.active_count() > 1:  # somebody else's threads (a Dask client): a normal exit

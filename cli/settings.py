@@ -25,7 +25,7 @@ UNSET = {"low": "not set: bakery makes the low", "cage": "not set: no cage", "ou
          "front": "not set: measured", "rear": "not set: measured", "ao_distance": "not set: 10% of the diagonal",
          "faces": "not set: from ratio", "lights": "none", "light_dirs": "none", "quality": "no preset"}
 # not settings: what the file itself is, and what a run prints
-NOT_SETTINGS = ("config", "help")
+NOT_SETTINGS = ("config", "help", "overwrite", "quiet", "as_json", "verbose")
 
 
 def long_flag(param: click.Parameter) -> str | None:

@@ -47,6 +47,17 @@ def enabled() -> bool:
     return njit is not None and not os.environ.get("BAKERY_NO_JIT")
 
 
+def cached() -> bool | None:
+    """Whether the compiled loops a frame uses are in numba's disk cache (else the first frame
+    compiles them, about 25 s): True, False, or None when that cannot be told."""
+    if not enabled():
+        return True
+    try:
+        return bool(scan_rows._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba's cache layout is its own; not knowing is fine
+        return None
+
+
 def _box(lo, hi, n):
     """texels.TriangleScanner's sample range of [lo, hi] on an n-sample axis: J from
     ceil(lo - 0.5) to floor(hi - 0.5), clipped (NaN: empty)."""
