@@ -147,6 +147,10 @@ class BakeOptions:
         the direction towards the light.
     strict : a chart whose texels mostly found no surface is an error, not a warning.
     name : a prefix for every output file (NAME_normal.png, NAME_low.glb), "" for none.
+    high_normals : the high's shading normals: the file's as stored ("file"; smoothed by angle
+        when it has none), or smoothed by angle whatever it stores ("angle").
+    high_smooth_angle : degrees: normals smoothed by angle are split at edges whose faces meet
+        at more than this (180: smooth everywhere; 0: one normal per face).
     """
 
     width: int = 1024
@@ -180,6 +184,8 @@ class BakeOptions:
     light_dirs: tuple = ()
     strict: bool = False
     name: str = ""
+    high_normals: str = "file"
+    high_smooth_angle: float = 40.0
 
     def __post_init__(self):
         if self.color_source is None:
@@ -201,6 +207,10 @@ class BakeOptions:
             raise OptionError("--light-dir needs a direction other than 0,0,0")
         if not 1 <= self.ao_rays <= 65536:
             raise OptionError(f"--ao-rays must be 1..65536, got {self.ao_rays}")
+        if self.high_normals not in ("file", "angle"):
+            raise OptionError(f"--high-normals is file or angle, got {self.high_normals!r}")
+        if not 0.0 <= self.high_smooth_angle <= 180.0:
+            raise OptionError(f"--high-smooth-angle must be 0..180 degrees, got {self.high_smooth_angle}")
         if self.name and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", self.name):
             raise OptionError(f"--name is a file-name prefix of letters, digits, '.', '_' and '-', got {self.name!r}")
         for name in ("front", "rear", "ao_distance"):
@@ -227,6 +237,8 @@ class BakeOptions:
             "convention": self.convention.value,
             "ray_normals": self.ray_normals.value,
             "match": self.match.value,
+            "high_normals": self.high_normals,
+            "high_smooth_angle": self.high_smooth_angle,
         } | ({"name": self.name} if self.name else {}) | ({"color_source": self.color_source.value, "color_frequency": self.color_frequency,
               "color_amplitude": self.color_amplitude, "color_phase": self.color_phase, "seed": self.seed}
              if MapKind.COLOR in self.maps else {}) | (
