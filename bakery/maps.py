@@ -64,8 +64,9 @@ CHANNELS = {c.name: c for c in (
     # the high's normal, mesh coordinates
     Channel("object_normal", 3, Average.VECTOR, (0.0, 0.0, 0.0), samplers.sample_object_normal),
     Channel("distance", 1, Average.MEAN, (0.0,), samplers.sample_distance, padded=False),  # along the ray
-    # (1, missed, back-face hit) per sample: coverage, the fraction missed, the fraction on a back face
-    Channel("misses", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_misses, padded=False, every_sample=True),
+    # (1, missed, back-face hit, UV overlap) per sample: coverage and the fractions of each
+    Channel("misses", 4, Average.MEAN, (0.0, 0.0, 0.0, 0.0), samplers.sample_misses, padded=False,
+            every_sample=True),
     # the cosine-weighted open fraction of the hemisphere at the hit, 1 = open
     Channel("ao", 1, Average.MEAN, (1.0,), samplers.sample_ao, occlusion=True, seeded=True),
     # irradiance from the bake's lights, shadowed, in the units of their intensity
@@ -142,15 +143,22 @@ def _object_normal_pixels(data, length, options):
     return _normal_pixels(data, length, dataclasses.replace(options, convention=Convention.GL))
 
 
-# misses.png: charts grey, the fraction of a texel's samples that missed red, on back faces blue
+# misses.png: charts grey, the fraction of a texel's samples that missed red, on back faces
+# blue; texels whose samples more than one low triangle's UVs cover yellow, over the rest
 _CHART_GREY, _MISS_RED, _BACK_BLUE = np.array([0.5, 0.5, 0.5]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+_OVERLAP_YELLOW = np.array([1.0, 1.0, 0.0])
 
 
 def miss_colors(misses: np.ndarray) -> np.ndarray:
-    """(H, W, 3) sRGB diagnostics of a misses channel (H, W, 3): (coverage, missed, back-face)."""
+    """(H, W, 3) sRGB diagnostics of a misses channel (H, W, 3 or 4): (coverage, missed,
+    back-face[, UV overlap])."""
     cov, miss, back = misses[..., 0:1], misses[..., 1:2], misses[..., 2:3]
     rest = np.clip(cov - miss - back, 0.0, 1.0)
-    return (rest * _CHART_GREY + miss * _MISS_RED + back * _BACK_BLUE).astype(np.float32)
+    rgb = rest * _CHART_GREY + miss * _MISS_RED + back * _BACK_BLUE
+    if misses.shape[-1] > 3:
+        over = misses[..., 3:4] > 0
+        rgb = np.where(over, _OVERLAP_YELLOW, rgb)
+    return rgb.astype(np.float32)
 
 
 def bump_values(height: np.ndarray, report: dict) -> np.ndarray:
@@ -213,7 +221,8 @@ MAPS = {s.kind: s for s in (
     MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
             dither=_fixed(False), mip=None, prepare=lambda img, r, o: miss_colors(img), finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, "
-                                                                            "blue: back-face hit, black: outside the charts"}),
+                                                                            "blue: back-face hit, yellow: overlapping UVs, "
+                                                                            "black: outside the charts"}),
 )}
 
 

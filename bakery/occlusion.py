@@ -63,9 +63,17 @@ def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([1.0 + s * x * x * a, s * b, -s * x]), np.stack([b, s + y * y * a, -y])
 
 
-def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.ndarray) -> np.ndarray:
-    """(m, K, 3) float32 cosine-weighted directions around unit normals (3, m): the pattern's K
-    points shifted by a hash of each sample's id.
+def texel_patterns(rays: int, share: int) -> np.ndarray:
+    """(share, rays, 2) float64: one Hammersley set of rays * share points dealt out to the
+    share samples of a texel, point q * share + j to sample j (share 1: the plain set of rays)."""
+    return hammersley(rays * share).reshape(rays, share, 2).transpose(1, 0, 2)
+
+
+def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.ndarray,
+                sub: np.ndarray | None = None) -> np.ndarray:
+    """(m, K, 3) float32 cosine-weighted directions around unit normals (3, m): K points of
+    the pattern shifted by a hash of each sample's id (its texel's, when a texel's samples share
+    one set of rays); pattern (S, K, 2), sample i taking pattern[sub[i]] (sub None: S is 1).
 
     A point (u1, u2) maps to r = sqrt(u1), phi = 2 pi u2, direction (r cos phi, r sin phi,
     sqrt(1 - u1)) in the normal's frame. The shift of u2 is a rotation of the azimuth, so the
@@ -73,11 +81,13 @@ def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.nda
     """
     t1, t2 = orthonormal_basis(normals)
     s1, s2 = hash_unit(ids, seed, 1), hash_unit(ids, seed, 2)
-    u1 = pattern[None, :, 0].astype(np.float32) + s1[:, None].astype(np.float32)
+    mine = pattern[0][None] if sub is None else pattern[sub]  # (1 or m, K, 2)
+    u1 = mine[:, :, 0].astype(np.float32) + s1[:, None].astype(np.float32)
     u1 -= np.floor(u1)  # the radial coordinate, shifted modulo 1
     r = np.sqrt(u1)
     lz = np.sqrt(np.maximum(np.float32(1.0) - u1, np.float32(0.0)))
-    cp, sp = (f(2 * np.pi * pattern[:, 1]).astype(np.float32) for f in (np.cos, np.sin))
+    cp_all, sp_all = (f(2 * np.pi * pattern[:, :, 1]).astype(np.float32) for f in (np.cos, np.sin))
+    cp, sp = (cp_all[0][None], sp_all[0][None]) if sub is None else (cp_all[sub], sp_all[sub])
     cs, ss = (f(2 * np.pi * s2).astype(np.float32)[:, None] for f in (np.cos, np.sin))
     lx = r * (cp * cs - sp * ss)  # r cos(phi_pattern + phi_shift)
     ly = r * (sp * cs + cp * ss)
@@ -91,44 +101,53 @@ def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.nda
     return d
 
 
-def _lobe_batches(caster, points, normals, geometric, ids, rays: int, seed: int, inward: bool):
+def _lobe_batches(caster, points, normals, geometric, ids, rays: int, seed: int, inward: bool, share: int = 1):
     """The K rays of each sample around n (or -n, inward), in batches of about a million:
     yields (lo, hi, origins (k K, 3), dirs (k K, 3)) in the caster's local float32 frame, for the
-    samples lo:hi, the origins moved off the surface along the geometric normal (in, inward)."""
-    pattern = hammersley(rays)
+    samples lo:hi, the origins moved off the surface along the geometric normal (in, inward).
+
+    share : samples per texel (K x K supersampling) that divide one texel's set of rays
+    between them: ids are then (texel id, sample in texel) pairs as (2, m)."""
+    pattern = texel_patterns(rays, share)
+    texel, sub = (ids, None) if share == 1 else (ids[0], ids[1])
     side = -1.0 if inward else 1.0
     local = caster.to_local(points.T) + np.float32(side * _OFFSET) * geometric.T.astype(np.float32)
     per = max(1, _BATCH // rays)
     for lo in range(0, points.shape[1], per):
         hi = min(points.shape[1], lo + per)
-        d = _hemisphere(side * normals[:, lo:hi], ids[lo:hi], seed, pattern).reshape(-1, 3)
+        d = _hemisphere(side * normals[:, lo:hi], texel[lo:hi], seed, pattern,
+                        None if sub is None else sub[lo:hi]).reshape(-1, 3)
         yield lo, hi, np.repeat(local[lo:hi], rays, axis=0), d
 
 
 def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
-                      rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
+                      rays: int, distance: float, seed: int = 0, parallel: bool = True, share: int = 1) -> np.ndarray:
     """(m,) AO in [0, 1] at surface points.
 
     caster : rays.RayCaster of the occluders; points (3, m) mesh units; normals (3, m) unit
     shading normals; geometric (3, m) unit geometric normals on the same side; ids (m,) int,
-    each sample's own index (seeds its directions); rays : K; distance : D, mesh units.
+    each sample's own index (seeds its directions), or with share > 1 (2, m): its texel's index
+    and its place among the texel's share samples, which divide one low-discrepancy set of
+    rays * share directions between them; rays : K per sample; distance : D, mesh units.
     """
     out = np.empty(points.shape[1])
     tfar = np.float32(distance / caster.scale)
-    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=False):
+    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=False,
+                                      share=share):
         blocked = caster.occluded_local(o, d, np.full(len(o), tfar, np.float32), parallel=parallel)
         out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
     return out
 
 
 def thickness(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
-              rays: int, distance: float, seed: int = 0, parallel: bool = True) -> np.ndarray:
+              rays: int, distance: float, seed: int = 0, parallel: bool = True, share: int = 1) -> np.ndarray:
     """(m,) thickness in [0, 1] at surface points (arguments as :func:`ambient_occlusion`): the
     mean of min(t, D) / D over K rays into the mesh around -n, t the distance to the first
     surface they meet (D where they meet none)."""
     out = np.empty(points.shape[1])
     reach = np.float32(distance / caster.scale)
-    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=True):
+    for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=True,
+                                      share=share):
         prim, t = caster.raw(o, d, np.full(len(o), reach, np.float32), parallel=parallel)[:2]
         travelled = np.where(prim >= 0, np.minimum(t, reach), reach) / reach
         out[lo:hi] = travelled.reshape(hi - lo, rays).mean(axis=1)

@@ -10,17 +10,20 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import time
 from typing import Optional
 
 import numpy as np
 
+from . import __version__
 from .config import BakeOptions, LowOptions, MapKind, Match, RayNormals
 from .conventions import describe as describe_conventions
 from .conventions import resolve_distance
 from .dilate import FillPlan
 from .errors import BakeryError, InputError
 from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
+from .normals import high_normals
 from .rays import RayCaster, SceneSet
 from .parts import match_parts
 from .raysource import make_ray_source, pushed_cage
@@ -102,13 +105,17 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     with timer.stage("load"):
         if low.normals is None:
             warnings.append(
-                "low mesh has no normals: computed angle-weighted smooth normals; export the low with these normals "
-                "so the engine shades with the same ones"
+                "low mesh has no normals: the maps are baked for angle-weighted smooth normals, written with the low "
+                "to low.glb and low.obj; shade the low with those normals (or export it with its own)"
             )
         low, bad_low_n = with_normals(low)
-        high, bad_high_n = with_normals(high)
+        high, bad_high_n, high_warnings = high_normals(high, options.high_normals, options.high_smooth_angle)
+        warnings += high_warnings
         if bad_low_n or bad_high_n:
             warnings.append(f"{bad_low_n + bad_high_n} zero-length vertex normals replaced")
+        if low.n_faces > high.n_faces:
+            warnings.append(f"the low has more triangles ({low.n_faces:,}) than the high ({high.n_faces:,}): are "
+                            "HIGH and --low the wrong way round? (bake HIGH --low LOW)")
 
         # degenerate triangles: zero 3D area, or zero UV area on the low (nothing to rasterize)
         _, low_area = face_normals(low.vertices, low.faces)
@@ -171,10 +178,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     color_fn = _color_source(high, options) if want_color else None
     light = None
     if any(c.occlusion for c in channels):
-        progress("bvh", 0, 1)
-        with timer.stage("raycast"):
+        progress("occluders", 0, 1)
+        with timer.stage("occlusion"):
             light = _light_setup(high, low, options, scenes, diag)
-        progress("bvh", 1, 1)
+        progress("occluders", 1, 1)
         counts["ao_rays"] = counts["shadow_rays"] = 0
     with timer.stage("sample"):
         # per-corner attributes gathered once: low P | N (| the ray source's X) (| T | sign)
@@ -189,12 +196,13 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                       timer=timer)
     short = None
     try:
-        images, coverage, hit_mask = _bake_level(H, W, K, counts, progress=progress, **level_args)
+        images, coverage, hit_mask, overlap_faces = _bake_level(H, W, K, counts, progress=progress, **level_args)
         if not coverage.any():
             raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
-        short = _short_reach(coverage, hit_mask, high, low, source, scenes, matching, front, rear, cage is not None)
+        short, severe = _short_reach(coverage, hit_mask, high, low, source, scenes, matching, front, rear,
+                                     cage is not None)
         if short is not None:
-            if options.strict or not hit_mask.any():
+            if severe and (options.strict or not hit_mask.any()):
                 raise BakeryError(short)
             warnings.append(short)
         rebaked = None
@@ -208,7 +216,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                 k_l = K * (1 << lvl)
                 sub = dict.fromkeys(counts, 0)
                 with timer.stage("rebake"):
-                    m, cov_l, hit_l = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
+                    m, cov_l, hit_l, _ = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
                     rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
         scenes.close()
@@ -217,10 +225,11 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
-    if counts["miss_texels"] and short is None:  # (else the mostly-missed line said it)
+    if counts["miss_texels"] and short is None:  # (else the line on the distances said it)
         warnings.append(f"{counts['miss_texels']} texels inside charts had no hit and were filled from neighbours")
     if counts["uv_overlap_samples"]:
-        warnings.append(f"{counts['uv_overlap_samples']} samples are covered by overlapping UV triangles")
+        warnings.append(_overlap_warning(counts["uv_overlap_samples"], overlap_faces, low,
+                                         MapKind.MISSES in options.maps))
     if cage is not None:
         counts["cage_open_vertices"] = source.open_vertices
         if counts["cage_inward_samples"]:
@@ -269,6 +278,17 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                       sign=sign, rebaked=rebaked, cage=cage_used)
 
 
+def _overlap_warning(samples: int, faces: np.ndarray, low: Mesh, marked: bool) -> str:
+    """Where the low's UVs overlap: the samples, the triangles (the first few by index) and
+    their UV box, and where the misses map shows them."""
+    uv = low.uv[low.faces[faces]].reshape(-1, 2) if len(faces) else np.zeros((1, 2))
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    shown = ", ".join(str(int(f)) for f in faces[:5]) + (", ..." if len(faces) > 5 else "")
+    return (f"{samples} samples are covered by overlapping UV triangles ({len(faces)} low triangles: {shown}; "
+            f"UV box u {lo[0]:.4g}..{hi[0]:.4g}, v {lo[1]:.4g}..{hi[1]:.4g}); each takes the lowest-numbered "
+            "triangle: " + ("yellow in misses.png" if marked else "--maps misses marks them yellow"))
+
+
 def _search_distances(high, low, options, source, scenes, matching, diag, caged):
     """How far rays search outward (front) and inward (rear), mesh units: as given (relative ones
     to the high's diagonal), else measured: 1.5 times the largest low-to-high distance along the
@@ -310,14 +330,20 @@ def _group_cast(scenes, g: int):
     return lambda o, d, f, r: scenes.closest_hits(o, d, f, r, group=np.full(len(o), g))
 
 
-def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear, caged) -> str | None:
-    """One line when most texels of a chart (a connected patch of covered texels) found no
-    surface: how many charts, the worst one's fraction, the distances searched, and the
-    distances that reach the high (1.5 times the farthest hit each way along the bake's rays at
-    random points of the low, searching as far as the high and low span). None when every chart
-    is mostly hit."""
+# misses above this fraction of the chart texels are named with the distances that reach them:
+# scattered misses (a grazing texel, a chart's rim) are filled from their neighbours unseen, but
+# one in a hundred is a patch a texture artist sees
+MISS_WARN_FRACTION = 0.01
+
+
+def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear, caged):
+    """One line when the rays fall short: most texels of a chart (a connected patch of covered
+    texels) found no surface (severe: an error with --strict), or more than MISS_WARN_FRACTION
+    of all chart texels did: how many, the distances searched, and the distances that reach the
+    high (1.5 times the farthest hit each way along the bake's rays at random points of the low,
+    searching as far as the high and low span). Returns (line or None, severe)."""
     if hit.all() or not (coverage & ~hit).any():
-        return None  # nothing missed (and no scipy import on the fast path)
+        return None, False  # nothing missed (and no scipy import on the fast path)
     from scipy import ndimage
 
     labels, n = ndimage.label(coverage, structure=np.ones((3, 3), bool))
@@ -325,16 +351,20 @@ def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear
     missed = np.bincount(labels.ravel(), weights=(coverage & ~hit).ravel(), minlength=n + 1)[1:]
     frac = missed / np.maximum(size, 1)
     bad = frac > 0.5
-    if not bad.any():
-        return None
+    texels, n_missed = int(coverage.sum()), int(missed.sum())
+    if not bad.any() and n_missed <= MISS_WARN_FRACTION * texels:
+        return None, False
     worst = int(np.argmax(np.where(bad, frac, -1.0)))
     searched = (f"from the cage, rear {np.max(rear):g}" if caged
                 else f"front {np.max(front):g} / rear {np.max(rear):g}")
     if not hit.any():
-        line = f"no ray hit the high mesh ({int(coverage.sum()):,} texels, searching {searched} mesh units)"
-    else:
+        line = f"no ray hit the high mesh ({texels:,} texels, searching {searched} mesh units)"
+    elif bad.any():
         line = (f"{int(bad.sum())} of {n} charts mostly found no surface (worst {frac[worst]:.0%} of its "
-                f"{int(size[worst]):,} texels; {int(missed.sum()):,} texels missed in all) searching {searched} mesh units")
+                f"{int(size[worst]):,} texels; {n_missed:,} texels missed in all) searching {searched} mesh units")
+    else:
+        line = (f"{n_missed:,} of {texels:,} chart texels ({n_missed / texels:.1%}) found no surface searching "
+                f"{searched} mesh units and were filled from neighbours")
     span = np.concatenate([high.bounds(), low.bounds()])
     search = float(np.linalg.norm(span.max(axis=0) - span.min(axis=0)))
     outward, inward = [], []
@@ -344,14 +374,15 @@ def _short_reach(coverage, hit, high, low, source, scenes, matching, front, rear
         out, inn = measure_reach(low, source, cast, search=search, faces=faces)
         outward += [] if out is None else [out]
         inward += [] if inn is None else [inn]
+    severe = bool(bad.any())
     if not outward and not inward:
-        return line + f": nothing within {search:g} of the low along its rays (are HIGH and LOW aligned?)"
+        return line + f": nothing within {search:g} of the low along its rays (are HIGH and LOW aligned?)", severe
     floor = 1e-3 * high.diagonal()
     suggest = []
     if not caged:
         suggest.append(f"--front {max(1.5 * max(outward, default=0.0), float(np.max(front)), floor):.4g}")
     suggest.append(f"--rear {max(1.5 * max(inward, default=0.0), float(np.max(rear)), floor):.4g}")
-    return line + ": " + " ".join(suggest) + " reach it"
+    return line + ": " + " ".join(suggest) + (" reach it" if severe or not hit.any() else " reach the high"), severe
 
 
 def _per_part(distance, matching):
@@ -421,7 +452,8 @@ def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, grou
                       front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, light)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
-    return images, coverage.reshape(H, W), hit_mask.reshape(H, W)
+    overlap = np.unique(np.concatenate(ctx.overlap_faces)) if ctx.overlap_faces else np.zeros(0, np.int64)
+    return images, coverage.reshape(H, W), hit_mask.reshape(H, W), overlap
 
 
 def _dilate(images: dict, coverage: np.ndarray, hit: np.ndarray, padding: int, channels) -> dict:
@@ -472,13 +504,15 @@ def _color_source(high: Mesh, options: BakeOptions):
 
 def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeOptions, *,
                low_options: LowOptions | None = None, cage_path: str | None = None, overwrite: bool = False,
-               progress: Progress = no_progress, quality: dict | None = None) -> dict:
+               progress: Progress = no_progress, quality: dict | None = None,
+               command: list[str] | None = None) -> dict:
     """The `bakery bake` job: load the meshes (making the low when none is given, UVs when the
     low has none), bake, write the maps, the low (when bakery made or changed it) and
     report.json. Returns the report. Nothing is written unless the whole job succeeded.
 
     cage_path : a cage of the low (needs low_path: a cage is the low with its vertices moved).
     quality : the --quality preset's record for the report (presets.resolve).
+    command : the command line that asked for the job, for the report.
     """
     low_options = low_options or LowOptions()
     if cage_path is not None and low_path is None:
@@ -499,7 +533,8 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         low, uv_report = make_low(high, low_options, resolution, timer, progress)
     elif low.uv is None:
         low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
-    paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None)
+    # a low bakery changed (made, unwrapped, or given normals) is written with what the maps need
+    paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None or low.normals is None)
     result = bake_meshes(high, low, options, cage=cage, progress=progress, timer=timer)
     if uv_report is None and low_options.uv != "xatlas":
         result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
@@ -520,6 +555,9 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         result.report["settings"]["low"] = low_options.to_dict() if low_path is None else {"uv": low_options.uv}
     if quality is not None:
         result.report["settings"]["quality"] = quality
+    result.report["inputs"] = {k: os.path.abspath(p) for k, p in (("high", high_path), ("low", low_path),
+                                                                  ("cage", cage_path)) if p is not None}
+    result.report["bakery"] = {"version": __version__} | ({"command": list(command)} if command else {})
     progress("write", 0, 1)
     write_result(result, paths, options, timer, high=high)
     progress("write", 1, 1)

@@ -61,10 +61,12 @@ class HitSamples:
 @dataclasses.dataclass
 class EverySample:
     """Every sample of a band, hit or not (n of them): missed (n,) bool no usable hit;
-    backface (n,) bool a hit on a surface facing away from the ray."""
+    backface (n,) bool a hit on a surface facing away from the ray; overlapped (n,) bool
+    covered by more than one low triangle's UVs (or None: no sample is)."""
 
     missed: np.ndarray
     backface: np.ndarray
+    overlapped: Optional[np.ndarray] = None
 
 
 def sample_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
@@ -90,8 +92,10 @@ def sample_distance(s: HitSamples, ctx, counts: dict) -> np.ndarray:
 
 
 def sample_misses(e: EverySample, ctx, counts: dict) -> np.ndarray:
-    """(1, missed, back-face hit) of every sample: averaged, the coverage and both fractions."""
-    return np.stack([np.ones(len(e.missed)), e.missed, e.backface])
+    """(1, missed, back-face hit, UV overlap) of every sample: averaged, the coverage and the
+    fractions."""
+    over = np.zeros(len(e.missed)) if e.overlapped is None else e.overlapped
+    return np.stack([np.ones(len(e.missed)), e.missed, e.backface, over])
 
 
 def _at_hits(s: HitSamples, ctx):
@@ -106,26 +110,45 @@ def _at_hits(s: HitSamples, ctx):
     return s.points, s.cache["geometric"]
 
 
-def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
-    """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle."""
-    from .occlusion import ambient_occlusion
+def rays_per_sample(rays: int, supersample: int) -> int:
+    """A texel's `rays` divided between its K x K samples (at least one each)."""
+    return max(1, -(-rays // (supersample * supersample)))
 
+
+def _texel_ids(s: HitSamples, ctx):
+    """The samples' ray seeds: their own index without supersampling; with it, (2, m) their
+    texel's index and their place in the texel's K x K grid (so a texel's samples divide one
+    set of rays between them)."""
+    K = ctx.supersample
+    if K == 1:
+        return s.ids
+    row, col = np.divmod(s.ids, ctx.W * K)
+    return np.stack([(row // K) * ctx.W + col // K, (row % K) * K + col % K])
+
+
+def _lobe(sampler, caster, s: HitSamples, ctx, counts: dict) -> np.ndarray:
     lm = ctx.light
     points, geometric = _at_hits(s, ctx)
-    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * lm.rays
-    return ambient_occlusion(lm.occluders, points, s.normal, geometric, s.ids, rays=lm.rays, distance=lm.distance,
-                             seed=lm.seed, parallel=s.parallel)[None, :]
+    K = ctx.supersample
+    rays = rays_per_sample(lm.rays, K)
+    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * rays
+    return sampler(caster, points, s.normal, geometric, _texel_ids(s, ctx), rays=rays, distance=lm.distance,
+                   seed=lm.seed, parallel=s.parallel, share=K * K)[None, :]
+
+
+def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle;
+    each texel's rays divided between its supersamples."""
+    from .occlusion import ambient_occlusion
+
+    return _lobe(ambient_occlusion, ctx.light.occluders, s, ctx, counts)
 
 
 def sample_thickness(s: HitSamples, ctx, counts: dict) -> np.ndarray:
     """Thickness at the hits: how far rays travel inside the high (occlusion.py)."""
     from .occlusion import thickness
 
-    lm = ctx.light
-    points, geometric = _at_hits(s, ctx)
-    counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * lm.rays
-    return thickness(lm.high, points, s.normal, geometric, s.ids, rays=lm.rays, distance=lm.distance, seed=lm.seed,
-                     parallel=s.parallel)[None, :]
+    return _lobe(thickness, ctx.light.high, s, ctx, counts)
 
 
 def sample_light(s: HitSamples, ctx, counts: dict) -> np.ndarray:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Iterator
+from typing import Iterator, Optional
 
 import numpy as np
 
@@ -38,6 +38,7 @@ class SampleTile:
     texel : (n,) int64 flat texel index in the whole image (row * W + col), in no particular order
     overlaps : samples that more than one triangle's interior covered
     overlap_faces : (k,) int64 the triangles involved in those overlaps (unique)
+    overlapped : (n,) bool which of the samples they are, or None when there are none
     """
 
     row0: int
@@ -48,6 +49,7 @@ class SampleTile:
     texel: np.ndarray
     overlaps: int
     overlap_faces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    overlapped: Optional[np.ndarray] = None
 
     @functools.cached_property
     def face(self) -> np.ndarray:
@@ -256,6 +258,7 @@ def _dedup_band(runs, run, offset, s0, s1, W, k, row0, row1) -> SampleTile:
     local = offset + ((runs.row - s0) * row_len + runs.j0)[run]
     overlaps = 0
     overlap_faces = np.zeros(0, np.int64)
+    overlapped = None
     if _runs_overlap(runs, row_len):
         hits = np.bincount(local, minlength=band)
         dup = np.flatnonzero(hits[local] > 1)
@@ -271,12 +274,14 @@ def _dedup_band(runs, run, offset, s0, s1, W, k, row0, row1) -> SampleTile:
         if overlaps:
             overlap_faces = np.unique(face[inner & (n_inner[local[dup]] > 1)])
         run, offset, local = run[keep], offset[keep], local[keep]
+        if overlaps:
+            overlapped = n_inner[local] > 1
     if k == 1:
         texel = local + s0 * row_len
     else:
         # sample (I, J) of the K-grid -> texel (I // K, J // K) of the whole image
         texel = ((runs.row // k) * W)[run] + (runs.j0[run] + offset) // k
-    return SampleTile(row0, row1, runs, run, offset, texel, overlaps, overlap_faces)
+    return SampleTile(row0, row1, runs, run, offset, texel, overlaps, overlap_faces, overlapped)
 
 
 def _runs_overlap(runs: Runs, row_len: int) -> bool:

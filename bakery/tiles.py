@@ -42,6 +42,7 @@ class TileContext:
     color_fn: Optional[Callable] = None  # (face, bary, point) -> linear RGB
     group: Optional[np.ndarray] = None  # (F,) group (scene) of each low triangle; None: one group
     light: Optional[object] = None  # the occluders and lights of AO, light and thickness maps (pipeline.LightSetup)
+    overlap_faces: list = dataclasses.field(default_factory=list)  # (k,) arrays: low triangles whose UVs overlap
 
     @property
     def interpolated(self) -> int:
@@ -51,7 +52,7 @@ class TileContext:
 
 _TILE_COUNTS = ("samples", "rays", "misses", "backface_hits", "singular_frames", "uv_overlap_samples",
                 "cage_inward_samples", "ao_rays", "shadow_rays")
-_TILE_STAGES = ("sample", "raycast", "encode")
+_TILE_STAGES = ("sample", "raycast", "encode", "occlusion")
 
 
 def run_tiles(raster, ctx: TileContext, threads, counts: dict, timer: Timer, progress: Progress) -> None:
@@ -70,7 +71,9 @@ def run_tiles(raster, ctx: TileContext, threads, counts: dict, timer: Timer, pro
 
     def merge(result):
         nonlocal done
-        c, t, rows = result
+        c, t, rows, over = result
+        if over is not None and len(over):
+            ctx.overlap_faces.append(over)
         for key in _TILE_COUNTS:
             if key in counts:  # the counts a bake reports (a cage's only with a cage)
                 counts[key] += c[key]
@@ -90,7 +93,8 @@ def run_tiles(raster, ctx: TileContext, threads, counts: dict, timer: Timer, pro
     wall = time.perf_counter() - t0
     cpu = sum(stage_cpu.values()) or 1.0
     for key in _TILE_STAGES:
-        timer.add(key, wall * stage_cpu[key] / cpu)
+        if stage_cpu[key] or key != "occlusion":
+            timer.add(key, wall * stage_cpu[key] / cpu)
 
 
 def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
@@ -105,7 +109,7 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     W = ctx.W
     if n == 0:
         times["sample"] = time.perf_counter() - t0
-        return counts, times, band[1] - band[0]
+        return counts, times, band[1] - band[0], None
     # the low's attributes are affine along each run of samples; components first
     start, step = tile.affine(ctx.low_corners)
     k = ctx.interpolated
@@ -187,20 +191,25 @@ def _bake_tile(raster, band, ctx: TileContext, *, parallel_rays: bool):
     # values beyond float32 become Inf in the images: the bake reports them, not numpy here
     with np.errstate(over="ignore", invalid="ignore"):
         every = None
+        occlusion = 0.0
         for ch in ctx.channels:
             if not ch.every_sample:
+                t_ch = time.perf_counter()
                 values = ch.sample(s, ctx, counts)
+                if ch.occlusion:  # the rays of ao, light and thickness: a stage of their own
+                    occlusion += time.perf_counter() - t_ch
                 _accumulate(ch, values, tex, got, nhit, ctx.images[ch.name][base:base + size])
                 continue
             if every is None:
                 backface = np.zeros(n, bool)
                 backface[keep if keep is not None else slice(None)] = back
-                every = EverySample(missed=~ok, backface=backface)
+                every = EverySample(missed=~ok, backface=backface, overlapped=tile.overlapped)
                 tex_all = tile.texel - base
                 n_all = None if one_per_texel else np.bincount(tex_all, minlength=size)
             _accumulate(ch, ch.sample(every, ctx, counts), tex_all, cov, n_all, ctx.images[ch.name][base:base + size])
-    times["encode"] = time.perf_counter() - t2
-    return counts, times, band[1] - band[0]
+    times["encode"] = time.perf_counter() - t2 - occlusion
+    times["occlusion"] = occlusion
+    return counts, times, band[1] - band[0], tile.overlap_faces
 
 
 def _accumulate(ch, values: np.ndarray, tex: np.ndarray, got: np.ndarray, nhit: np.ndarray | None,

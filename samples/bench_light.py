@@ -8,8 +8,9 @@ the speed of an AO bake on a real high; prints the README's tables.
    4096-ray bake, and the bake time (in-process).
 2. `bakery bake --maps ao` at 1024^2 with 64 rays on Keenan Crane's spot subdivided twice (Loop,
    93,696 triangles) over spot itself (5,856 triangles, its own UVs): all-in wall time of the
-   process, best of 3, and peak memory, next to Blender 4.2's AO bake on this machine (the
-   issue's figure for the dragon pair at 1024^2, 64 samples: 21.5 s; target a quarter of it).
+   process, best of 3, and peak memory, next to Blender 4.2's AO bake on this machine class (a
+   figure for the dragon pair at 1024^2, 64 samples, measured elsewhere: 21.5 s; target a
+   quarter of it); and what AO adds to a --quality production bake of the pair.
 
 Run by hand: python samples/bench_light.py [--repeat 3]
 """
@@ -57,6 +58,36 @@ def trade(res: int = 256) -> None:
         print(f"| {rays} | {e.mean():+.5f} | {np.sqrt((e ** 2).mean()):.4f} | {ref:.4f} | {np.abs(e).max():.3f} | "
               f"{times[rays]:.2f} | {rays * res * res / times[rays] / 1e6:.1f} |")
     print()
+    # supersampling: a texel's --ao-rays are divided between its K x K samples
+    print(f"## AO with supersampling: the same trench, {res}^2, a texel's rays divided between its samples\n")
+    print("| --supersample | --ao-rays | rays a sample | RMS vs closed form | bake s |")
+    print("|---|---|---|---|---|")
+    from bakery.samplers import rays_per_sample
+
+    for k, rays in ((1, 64), (2, 64), (4, 64), (1, 256), (4, 256)):
+        t0 = time.perf_counter()
+        r = bake_meshes(high, low, BakeOptions(width=res, height=res, maps=frozenset({MapKind.AO}), front=(0.01, False),
+                                               rear=(0.01, False), ao_rays=rays, ao_distance=(1000.0, False),
+                                               supersample=k))
+        dt = time.perf_counter() - t0
+        e = r.images["ao"] - truth
+        print(f"| {k} | {rays} | {rays_per_sample(rays, k)} | {np.sqrt((e ** 2).mean()):.4f} | {dt:.2f} |")
+    print()
+
+
+def _run(cmd: list, repeat: int) -> tuple[float, float]:
+    """Best all-in wall seconds of `repeat` runs of the command, and that run's peak MiB."""
+    best = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise SystemExit(f"bake failed: {proc.stderr.read().decode()}")
+        if best is None or wall < best[0]:
+            best = (wall, usage.ru_maxrss / 1024.0)
+    return best
 
 
 def speed(repeat: int) -> None:
@@ -68,26 +99,18 @@ def speed(repeat: int) -> None:
     try:
         spot = os.path.join(HERE, "..", "tests", "data", "spot_triangulated.obj")
         m = load_mesh(spot)
-        v, f = trimesh.remesh.subdivide_loop(m.vertices, m.faces, iterations=2)
+        welded = trimesh.Trimesh(m.vertices, m.faces)  # positions welded across the UV seams, or Loop
+        v, f = trimesh.remesh.subdivide_loop(welded.vertices, welded.faces, iterations=2)  # opens them
         high = os.path.join(tmp, "high.ply")
         save_ply(high, Mesh(vertices=v, faces=f))
         exe = shutil.which("bakery")
-        cmd = ([exe] if exe else [sys.executable, "-m", "cli.main"]) + [
-            "bake", high, "--low", spot, "-o", os.path.join(tmp, "out"), "--res", "1024", "--maps", "ao",
-            "--ao-rays", "64", "--overwrite", "--quiet"]
-        best = None
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-            _, status, usage = os.wait4(proc.pid, 0)
-            wall = time.perf_counter() - t0
-            if os.waitstatus_to_exitcode(status) != 0:
-                raise SystemExit(f"bake failed: {proc.stderr.read().decode()}")
-            if best is None or wall < best[0]:
-                best = (wall, usage.ru_maxrss / 1024.0)
+        bakery = [exe] if exe else [sys.executable, "-m", "cli"]
+        cmd = bakery + ["bake", high, "--low", spot, "-o", os.path.join(tmp, "out"), "--res", "1024", "--maps", "ao",
+                        "--ao-rays", "64", "--overwrite", "--quiet"]
+        best = _run(cmd, repeat)
         with open(os.path.join(tmp, "out", "report.json")) as fh:
             rep = json.load(fh)
-        ao_s = rep["timings"]["encode"]
+        ao_s = rep["timings"].get("occlusion", rep["timings"]["encode"])  # (older reports: under encode)
         rays = rep["counts"]["ao_rays"]
         print(f"## AO speed: spot subdivided ({len(f):,} triangles) onto spot (5,856), 1024^2, 64 rays, best of "
               f"{repeat}\n")
@@ -96,6 +119,18 @@ def speed(repeat: int) -> None:
         print(f"| {best[0]:.2f} | {BLENDER_AO_S} | {BLENDER_AO_S / 4:.2f} | {best[1]:.0f} | {rep['counts']['texels']:,} | "
               f"{rays / 1e6:.1f}M | {ao_s:.2f} | {rays / ao_s / 1e6:.1f} |")
         print()
+        # what AO adds to a production bake (4x4 supersampling, 256 rays a texel)
+        print("## --quality production on the same pair, 1024^2, all-in, best of", repeat, "\n")
+        print("| maps | all-in s | peak MiB | AO rays |")
+        print("|---|---|---|---|")
+        for maps in ("normal,height", "normal,height,ao"):
+            out = os.path.join(tmp, "prod")
+            wall, mib = _run(bakery + ["bake", high, "--low", spot, "-o", out, "--res", "1024", "--maps", maps,
+                                       "--quality", "production", "--overwrite", "--quiet"], repeat)
+            with open(os.path.join(out, "report.json")) as fh:
+                n = json.load(fh)["counts"].get("ao_rays", 0)
+            print(f"| {maps} | {wall:.2f} | {mib:.0f} | {n / 1e6:.1f}M |")
+        print()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -103,8 +138,10 @@ def speed(repeat: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--speed-only", action="store_true", help="only the real-high timings")
     args = ap.parse_args()
-    trade()
+    if not args.speed_only:
+        trade()
     speed(args.repeat)
 
 

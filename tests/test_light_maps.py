@@ -73,8 +73,9 @@ def test_ao_files_supersampling_and_mips(tmp_path):
     save_obj(tmp_path / "low.obj", trench.low())
     base = ["bake", tmp_path / "high.ply", "--low", tmp_path / "low.obj", "--res", 32, "--front", 0.01, "--rear", 0.01,
             "--maps", "ao", "--ao-rays", 16, "--ao-distance", 1000, "-q"]
-    r = CliRunner().invoke(cli, [str(a) for a in base + ["-o", tmp_path / "png", "--supersample", 2, "--mips"]],
-                           catch_exceptions=False)
+    # a texel's --ao-rays are divided between its supersamples: 64 for 2x2 is 16 a sample
+    r = CliRunner().invoke(cli, [str(a) for a in base + ["-o", tmp_path / "png", "--supersample", 2, "--mips",
+                                                         "--ao-rays", 64]], catch_exceptions=False)
     assert r.exit_code == 0, r.output
     img, attrs = read_image(tmp_path / "png" / "ao.png")
     assert img.shape == (32, 32, 1) and attrs["bakery:kind"] == "ambient occlusion"
