@@ -26,6 +26,14 @@ class MapKind(enum.Enum):
     AO = "ao"  # ambient occlusion at the hit: the cosine-weighted open fraction of the hemisphere
     LIGHT = "light"  # irradiance at the hit from the bake's lights, with shadows, float EXR
     THICKNESS = "thickness"  # mean distance rays travel inside the high, / ao_distance: 0 thin, 1 thick
+    BENT_NORMAL = "bent_normal"  # cosine-weighted mean unoccluded direction, tangent space (the AO rays)
+    CURVATURE = "curvature"  # the high's mean curvature H, 1/mesh units (EXR) and a painter's map (PNG)
+    POSITION = "position"  # the hit in the high's coordinates (EXR) and normalized to its box (PNG)
+    ID = "id"  # one flat colour per material, part or vertex colour of the high
+    OPACITY = "opacity"  # the fraction of a texel's samples that hit the high
+    ROUGHNESS = "roughness"  # the high's material roughness at the hit (glTF metallic-roughness)
+    METALLIC = "metallic"  # the high's material metalness at the hit
+    EMISSIVE = "emissive"  # the high's emitted colour at the hit, sRGB PNG
 
 
 class ColorSource(enum.Enum):
@@ -151,6 +159,16 @@ class BakeOptions:
         when it has none), or smoothed by angle whatever it stores ("angle").
     high_smooth_angle : degrees: normals smoothed by angle are split at edges whose faces meet
         at more than this (180: smooth everywhere; 0: one normal per face).
+    high_normal_maps : the high's own normal textures perturb its normal at the hit for the
+        normal and object_normal maps (a mid-poly high's detail baked in).
+    curvature_scale : 1/mesh units, the |H| that curvature.png shows white (convex) or black
+        (concave); None: the 99th percentile of the bake's own |H|.
+    id_source : what the ID map colours: "material", "part", "vertex" colours, or "auto" (the
+        first of them the high has).
+    udim : "auto" (tiles when the low's UVs leave 0..1), "on" (always tiles), "off" (a low
+        outside 0..1 is an error).
+    names : file names: "bakery" (normal.png ...) or "painter" (Substance 3D Painter's mesh-map
+        suffixes, so it assigns every map to its slot).
     """
 
     width: int = 1024
@@ -186,6 +204,11 @@ class BakeOptions:
     name: str = ""
     high_normals: str = "file"
     high_smooth_angle: float = 40.0
+    high_normal_maps: bool = True
+    curvature_scale: float | None = None
+    id_source: str = "auto"
+    udim: str = "auto"
+    names: str = "bakery"
 
     def __post_init__(self):
         if self.color_source is None:
@@ -211,6 +234,12 @@ class BakeOptions:
             raise OptionError(f"--high-normals is file or angle, got {self.high_normals!r}")
         if not 0.0 <= self.high_smooth_angle <= 180.0:
             raise OptionError(f"--high-smooth-angle must be 0..180 degrees, got {self.high_smooth_angle}")
+        if self.id_source not in ("auto", "material", "part", "vertex"):
+            raise OptionError(f"--id-source is auto, material, part or vertex, got {self.id_source!r}")
+        if self.udim not in ("auto", "on", "off"):
+            raise OptionError(f"--udim is auto, on or off, got {self.udim!r}")
+        if self.names not in ("bakery", "painter"):
+            raise OptionError(f"--names is bakery or painter, got {self.names!r}")
         if self.name and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", self.name):
             raise OptionError(f"--name is a file-name prefix of letters, digits, '.', '_' and '-', got {self.name!r}")
         for name in ("front", "rear", "ao_distance"):
@@ -245,9 +274,16 @@ class BakeOptions:
             {"mips": True, "mip_mode": self.mip_mode, "mip_container": self.mip_container,
              "normal_variance": self.normal_variance} if self.mips else {}) | (
             {"ao_rays": self.ao_rays, "ao_distance": dist(self.ao_distance) if self.ao_distance else "10%",
-             "ao_include_low": self.ao_include_low} if {MapKind.AO, MapKind.THICKNESS} & self.maps else {}) | (
+             "ao_include_low": self.ao_include_low}
+            if {MapKind.AO, MapKind.THICKNESS, MapKind.BENT_NORMAL} & self.maps else {}) | (
             {"lights": [list(p) for p in self.lights], "light_dirs": [list(d) for d in self.light_dirs]}
-            if MapKind.LIGHT in self.maps else {})
+            if MapKind.LIGHT in self.maps else {}) | (
+            {"curvature_scale": self.curvature_scale or "auto"} if MapKind.CURVATURE in self.maps else {}) | (
+            {"id_source": self.id_source} if MapKind.ID in self.maps else {}) | (
+            {"high_normal_maps": self.high_normal_maps}
+            if {MapKind.NORMAL, MapKind.OBJECT_NORMAL} & self.maps else {}) | (
+            {"udim": self.udim} if self.udim != "auto" else {}) | (
+            {"names": self.names} if self.names != "bakery" else {})
 
 
 class Order(enum.Enum):

@@ -37,11 +37,13 @@ def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
 
 
 def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None,
-             color_png: bytes | None = None, extras: dict | None = None) -> None:
+             color_png: bytes | None = None, extras: dict | None = None, *, textures: dict | None = None) -> None:
     """Write a .glb: POSITION, NORMAL, TEXCOORD_0 (V flipped), TANGENT (w = +-1), uint32
     indices, and a material whose normalTexture is the embedded PNG (OpenGL +Y, linear) and,
-    when given, whose baseColorTexture is the embedded colour PNG (sRGB); extras go into the
-    asset's `extras` (glTF's place for application data: bakery's conventions)."""
+    when given, whose baseColorTexture is the embedded colour PNG (sRGB); textures adds PNGs by
+    slot: "occlusion" (occlusionTexture: AO in R), "emissive" (emissiveTexture, sRGB, factor 1),
+    "metallic_roughness" (roughness in G, metallic in B, factors 1). extras go into the asset's
+    `extras` (glTF's place for application data: bakery's conventions)."""
     path = os.fspath(path)
     blobs: list[bytes] = []
     views: list[dict] = []
@@ -84,7 +86,8 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
         "meshes": [{"name": "low", "primitives": [{"attributes": attrs, "indices": indices, "material": 0}]}],
         "materials": [material],
     }
-    for name, png in (("normal", normal_png), ("color", color_png)):
+    slots = [("normal", normal_png), ("color", color_png)] + list((textures or {}).items())
+    for name, png in slots:
         if png is None:
             continue
         offset = sum(len(b) for b in blobs)
@@ -94,11 +97,22 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
         doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
         doc.setdefault("textures", []).append({"source": len(doc["images"]) - 1, "sampler": 0})
         index = len(doc["textures"]) - 1
+        pbr = material["pbrMetallicRoughness"]
         if name == "normal":
             material["normalTexture"] = {"index": index}
+        elif name == "color":
+            pbr["baseColorTexture"] = {"index": index}
+            pbr["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
+        elif name == "occlusion":
+            material["occlusionTexture"] = {"index": index}
+        elif name == "emissive":
+            material["emissiveTexture"] = {"index": index}
+            material["emissiveFactor"] = [1.0, 1.0, 1.0]
+        elif name == "metallic_roughness":
+            pbr["metallicRoughnessTexture"] = {"index": index}
+            pbr["metallicFactor"] = pbr["roughnessFactor"] = 1.0
         else:
-            material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": index}
-            material["pbrMetallicRoughness"]["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
+            raise ValueError(name)
     doc["accessors"] = accessors
     doc["bufferViews"] = views
     binary = b"".join(blobs)
@@ -113,8 +127,9 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
 
 
 def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str | None,
-                           color_map: str | None = None) -> None:
-    """OBJ (v / vt / vn) with an MTL naming the normal map and colour map (file names beside it)."""
+                           color_map: str | None = None, extra: dict | None = None) -> None:
+    """OBJ (v / vt / vn) with an MTL naming the normal map and colour map (file names beside it);
+    extra: more MTL map statements by keyword (map_Ke, map_Pr, map_Pm), None ones left out."""
     path = os.fspath(path)
     base = os.path.splitext(path)[0]
     mtl = base + ".mtl"
@@ -123,6 +138,7 @@ def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str 
         lines += [f"norm {normal_map}", f"map_Bump -bm 1 {normal_map}"]
     if color_map:
         lines += [f"map_Kd {color_map}"]
+    lines += [f"{k} {v}" for k, v in (extra or {}).items() if v]
     _atomic_write(mtl, [("\n".join(lines) + "\n").encode()])
     save_obj(path, mesh, mtllib=os.path.basename(mtl), material="baked")
 

@@ -26,6 +26,7 @@ class Average(enum.Enum):
 
     VECTOR = "vector"  # unit vectors summed, then renormalized
     MEAN = "mean"  # arithmetic mean (colour: in linear light, as the channel holds it)
+    MAJORITY = "majority"  # the value most of the texel's samples hold (labels: never a blend)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +74,17 @@ CHANNELS = {c.name: c for c in (
     Channel("light", 1, Average.MEAN, (0.0,), samplers.sample_light, occlusion=True),
     # mean distance rays travel inside the high, / ao_distance: 0 thin, 1 thick
     Channel("thickness", 1, Average.MEAN, (0.0,), samplers.sample_thickness, occlusion=True, seeded=True),
+    # the mean unoccluded direction of the AO rays, tangent space (the same rays as ao)
+    Channel("bent_normal", 3, Average.VECTOR, tuple(FLAT_NORMAL), samplers.sample_bent_normal, needs_tangents=True,
+            occlusion=True, seeded=True),
+    Channel("curvature", 1, Average.MEAN, (0.0,), samplers.sample_curvature),  # mean curvature H, 1/mesh units
+    Channel("position", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_position),  # the hit, mesh units
+    Channel("id", 1, Average.MAJORITY, (-1.0,), samplers.sample_id),  # an index into the report's id table
+    # 1 for a sample that hit: averaged, the fraction of the texel's samples that did
+    Channel("opacity", 1, Average.MEAN, (0.0,), samplers.sample_opacity, padded=False, every_sample=True),
+    Channel("roughness", 1, Average.MEAN, (0.0,), samplers.sample_roughness),  # the high's material's
+    Channel("metallic", 1, Average.MEAN, (0.0,), samplers.sample_metallic),
+    Channel("emissive", 3, Average.MEAN, (0.0, 0.0, 0.0), samplers.sample_emissive),  # linear light
 )}
 
 
@@ -113,9 +125,16 @@ class MapSpec:
     prepare: Callable[[np.ndarray, dict, BakeOptions], np.ndarray]
     finish: Callable[[np.ndarray, np.ndarray | None, BakeOptions], np.ndarray]
     metadata: Callable[[dict, BakeOptions], dict]
+    file_stem: str | None = None  # the file's name when it is not the stem (two files of one map)
+    painter: str | None = None  # Substance 3D Painter's mesh-map slot (--names painter)
 
     def file_name(self, options: BakeOptions) -> str:
-        return self.stem + self.suffix(options)
+        """The file's name: stem + suffix, or with --names painter TEXTURESET_slot + suffix (the
+        texture set: --name, else Painter's DefaultMaterial)."""
+        if options.names == "painter":
+            return f"{options.name or 'DefaultMaterial'}_{self.painter or self.file_stem or self.stem}" \
+                   f"{self.suffix(options)}"
+        return (self.file_stem or self.stem) + self.suffix(options)
 
     def encode(self, image: np.ndarray, report: dict, options: BakeOptions) -> np.ndarray:
         """The level-0 file pixels of a channel image."""
@@ -183,14 +202,51 @@ def _fixed(value):
     return lambda options: value
 
 
-# the map kinds, in the order they are listed and written
-MAPS = {s.kind: s for s in (
+def _curvature_png(h, report, options):
+    from .curvature import painter_values
+
+    return painter_values(h, report["curvature"]["scale"])
+
+
+def _curvature_meta(report, options):
+    c = report["curvature"]
+    return {"bakery:kind": "curvature", "bakery:units": "1/mesh", "bakery:meaning": "mean curvature H = (k1 + k2) / 2, "
+            "convex positive", "bakery:curvature_scale": c["scale"],
+            "bakery:encoding": "value = 0.5 + 0.5 * H / curvature_scale, clipped"}
+
+
+def _position_png(p, report, options):
+    lo, hi = (np.asarray(x, np.float64) for x in report["position"]["box"])
+    span = np.where(hi > lo, hi - lo, 1.0)
+    return np.clip((p - lo) / span, 0.0, 1.0).astype(np.float32)
+
+
+def _position_meta(report, options):
+    lo, hi = report["position"]["box"]
+    return {"bakery:kind": "position", "bakery:units": "mesh", "bakery:box_min": ",".join(f"{x!r}" for x in lo),
+            "bakery:box_max": ",".join(f"{x!r}" for x in hi),
+            "bakery:encoding": "value = (position - box_min) / (box_max - box_min)"}
+
+
+def id_colors(ids: np.ndarray, report: dict) -> np.ndarray:
+    """(H, W, 3) sRGB colours of an id channel (indices into the report's id table; -1 black)."""
+    table = np.array([[0.0, 0.0, 0.0]] + [e["color"] for e in report["id"]["table"]], np.float32) / 255.0
+    return table[np.asarray(np.rint(ids), np.int64) + 1]
+
+
+def _scalar_meta(kind):
+    return lambda r, o: {"bakery:kind": kind}
+
+
+# the map kinds' files, in the order they are listed and written
+MAP_FILES = (
     MapSpec(MapKind.NORMAL, channel="normal", stem="normal", suffix=lambda o: o.format.suffix, bits=_format_bits,
             linear=True, dither=_format_dither, mip=MipKind.NORMAL, prepare=_same,
-            finish=_normal_pixels,
+            finish=_normal_pixels, painter="normal_base",
             metadata=lambda r, o: {"bakery:kind": "tangent-space normal", "bakery:convention": o.convention.value}),
     MapSpec(MapKind.HEIGHT, channel="height", stem="height", suffix=_fixed(".exr"), bits=_fixed("float"), linear=True,
-            dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain, metadata=_height_meta),
+            dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain, metadata=_height_meta,
+            painter="height_base"),
     MapSpec(MapKind.BUMP, channel="height", stem="bump", suffix=_fixed(".png"), bits=_fixed(16), linear=True,
             dither=_fixed(False), mip=MipKind.BUMP, prepare=lambda img, r, o: bump_values(img, r), finish=_plain,
             metadata=_bump_meta),
@@ -199,13 +255,13 @@ MAPS = {s.kind: s for s in (
             metadata=lambda r, o: {"bakery:kind": "color"}),
     MapSpec(MapKind.OBJECT_NORMAL, channel="object_normal", stem="object_normal", suffix=lambda o: o.format.suffix,
             bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.NORMAL,
-            prepare=_same, finish=_object_normal_pixels,
+            prepare=_same, finish=_object_normal_pixels, painter="world_space_normals",
             metadata=lambda r, o: {"bakery:kind": "object-space normal", "bakery:space": "mesh coordinates"}),
     MapSpec(MapKind.DISTANCE, channel="distance", stem="distance", suffix=_fixed(".exr"), bits=_fixed("float"),
             linear=True, dither=_fixed(False), mip=None, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "ray distance", "bakery:units": "mesh", "bakery:misses": "0",
                                    "bakery:meaning": "signed distance from the low point to the hit along the ray"}),
-    MapSpec(MapKind.AO, channel="ao", stem="ao", suffix=lambda o: o.format.suffix,
+    MapSpec(MapKind.AO, channel="ao", stem="ao", suffix=lambda o: o.format.suffix, painter="ambient_occlusion",
             bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.HEIGHT, prepare=_same,
             finish=_plain, metadata=lambda r, o: {"bakery:kind": "ambient occlusion", "bakery:rays": o.ao_rays,
                                                   "bakery:distance": r["settings"]["ao_distance_units"]}),
@@ -213,22 +269,56 @@ MAPS = {s.kind: s for s in (
             dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "light map", "bakery:units": "irradiance, in the lights' intensity "
                                                                                "per mesh unit squared"}),
-    MapSpec(MapKind.THICKNESS, channel="thickness", stem="thickness",
+    MapSpec(MapKind.THICKNESS, channel="thickness", stem="thickness", painter="thickness",
             suffix=lambda o: o.format.suffix, bits=_format_bits, linear=True,
             dither=_format_dither, mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "thickness", "bakery:rays": o.ao_rays,
                                    "bakery:distance": r["settings"]["ao_distance_units"]}),
+    MapSpec(MapKind.BENT_NORMAL, channel="bent_normal", stem="bent_normal", suffix=lambda o: o.format.suffix,
+            bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.NORMAL, prepare=_same,
+            finish=_normal_pixels, painter="bent_normals_base",
+            metadata=lambda r, o: {"bakery:kind": "bent normal", "bakery:convention": o.convention.value,
+                                   "bakery:rays": o.ao_rays}),
+    MapSpec(MapKind.CURVATURE, channel="curvature", stem="curvature", suffix=_fixed(".exr"), bits=_fixed("float"),
+            linear=True, dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            painter="curvature_H", metadata=_curvature_meta),
+    MapSpec(MapKind.CURVATURE, channel="curvature", stem="curvature_png", file_stem="curvature",
+            suffix=_fixed(".png"), bits=_fixed(16), linear=True, dither=_fixed(False), mip=MipKind.HEIGHT,
+            prepare=_curvature_png, finish=_plain, painter="curvature", metadata=_curvature_meta),
+    MapSpec(MapKind.POSITION, channel="position", stem="position", suffix=_fixed(".exr"), bits=_fixed("float"),
+            linear=True, dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            painter="position_mesh", metadata=_position_meta),
+    MapSpec(MapKind.POSITION, channel="position", stem="position_png", file_stem="position", suffix=_fixed(".png"),
+            bits=_fixed(16), linear=True, dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_position_png,
+            finish=_plain, painter="position", metadata=_position_meta),
+    MapSpec(MapKind.ID, channel="id", stem="id", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
+            dither=_fixed(False), mip=MipKind.ID, prepare=lambda img, r, o: id_colors(img, r), finish=_plain,
+            painter="id", metadata=lambda r, o: {"bakery:kind": "id", "bakery:id_source": r["id"]["source"]}),
+    MapSpec(MapKind.OPACITY, channel="opacity", stem="opacity", suffix=_fixed(".png"), bits=_fixed(8), linear=True,
+            dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain, painter="opacity_base",
+            metadata=lambda r, o: {"bakery:kind": "opacity", "bakery:meaning": "fraction of the texel's samples that "
+                                                                              "hit the high"}),
+    MapSpec(MapKind.ROUGHNESS, channel="roughness", stem="roughness", suffix=_fixed(".png"), bits=_fixed(8),
+            linear=True, dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            metadata=_scalar_meta("roughness")),
+    MapSpec(MapKind.METALLIC, channel="metallic", stem="metallic", suffix=_fixed(".png"), bits=_fixed(8),
+            linear=True, dither=_fixed(False), mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
+            metadata=_scalar_meta("metallic")),
+    MapSpec(MapKind.EMISSIVE, channel="emissive", stem="emissive", suffix=_fixed(".png"), bits=_fixed(8),
+            linear=False, dither=_fixed(True), mip=MipKind.COLOR,
+            prepare=lambda img, r, o: linear_to_srgb(np.clip(img, 0.0, 1.0)), finish=_plain,
+            metadata=_scalar_meta("emissive")),
     MapSpec(MapKind.MISSES, channel="misses", stem="misses", suffix=_fixed(".png"), bits=_fixed(8), linear=False,
             dither=_fixed(False), mip=None, prepare=lambda img, r, o: miss_colors(img), finish=_plain,
             metadata=lambda r, o: {"bakery:kind": "misses", "bakery:legend": "grey: hit, red: no hit, "
                                                                             "blue: back-face hit, yellow: overlapping UVs, "
                                                                             "black: outside the charts"}),
-)}
+)
 
 
 def requested(options: BakeOptions) -> list[MapSpec]:
-    """The specs of the maps a bake writes, in file order."""
-    return [spec for kind, spec in MAPS.items() if kind in options.maps]
+    """The specs of the files a bake writes, in file order."""
+    return [spec for spec in MAP_FILES if spec.kind in options.maps]
 
 
 def channels_for(options: BakeOptions) -> list[Channel]:

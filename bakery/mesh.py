@@ -44,6 +44,9 @@ class Mesh:
         objects (`o`, or `g` groups in a file without objects), glTF nodes (mesh names where
         nodes are unnamed)
     part_names : tuple of str, the parts' names ("" for an unnamed part)
+    material : (F,) int64 each face's material (an index into materials), or None when the
+        file names none: glTF materials, OBJ `usemtl`
+    materials : tuple of materials.Material
     """
 
     vertices: np.ndarray
@@ -56,6 +59,8 @@ class Mesh:
     texture: Optional[np.ndarray] = None
     part: Optional[np.ndarray] = None
     part_names: tuple = ()
+    material: Optional[np.ndarray] = None
+    materials: tuple = ()
 
     @property
     def n_faces(self) -> int:
@@ -338,10 +343,12 @@ def _trimesh_parts(path: str, gltf_tangents: list):
         vc = None
         if geom.visual is not None and getattr(geom.visual, "kind", None) == "vertex":
             vc = np.asarray(geom.visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
+        material = getattr(getattr(geom.visual, "material", None), "name", None) if geom.visual is not None else None
         part = {"vertices": v, "faces": np.asarray(geom.faces, dtype=np.int64),
                 "normals": None if n is None else np.asarray(n, dtype=np.float64),
                 "uv": None if uv is None else np.asarray(uv, dtype=np.float64)[:, :2],
-                "tangents": t, "colors": vc, "name": str(node)}
+                "tangents": t, "colors": vc, "name": str(node),
+                "material_name": material if isinstance(material, str) else None}
         yield part, np.asarray(transform, dtype=np.float64)
 
 
@@ -373,8 +380,10 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         except (KeyError, IndexError, TypeError, ValueError):
             tangents = []  # a malformed document: trimesh says what is wrong with it
         parts = _trimesh_parts(path, tangents)
-    verts, faces, norms, uvs, tans, cols, labels = [], [], [], [], [], [], []
+    verts, faces, norms, uvs, tans, cols, labels, mats = [], [], [], [], [], [], [], []
     names: dict[str, int] = {}  # part name -> index, in the order first seen
+    mat_names: dict[str, int] = {}  # material name -> index, likewise
+    gltf_mats = None
     offset = 0
     have = dict.fromkeys(("normals", "uv", "tangents", "colors"), True)
     for part, transform in parts:
@@ -413,6 +422,20 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
             labels.append(index[part["part"]])
         else:  # one part: its label, spelled out only if the mesh turns out to have names
             labels.append((len(f), names.setdefault(part.get("name") or "", len(names))))
+        # each face's material, by name: OBJ usemtl, a glTF primitive's material, trimesh's
+        if "material" in part:
+            local = part["material_names"]
+            index = np.array([mat_names.setdefault(n, len(mat_names)) if n else -1 for n in local], np.int64)
+            mats.append(index[part["material"]])
+        else:
+            name = part.get("material_name")
+            if part.get("gltf_material") is not None and gltf is not None:
+                from .materials import gltf_materials
+
+                gltf_mats = gltf_mats if gltf_mats is not None else gltf_materials(*gltf, path)
+                k = part["gltf_material"]
+                name = gltf_mats[k].name if 0 <= k < len(gltf_mats) else None
+            mats.append(np.full(len(f), mat_names.setdefault(name, len(mat_names)) if name else -1, np.int64))
         verts.append(v)
         faces.append(f + offset if offset else f)
         offset += len(v)
@@ -429,12 +452,29 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         uv=join(uvs) if have["uv"] else None,
         tangents=join(tans) if have["tangents"] else None,
         colors=join(cols) if have["colors"] else None,
-        texture=file_texture(path, "baseColorTexture", gltf=gltf) if texture else None,
+        # (a file with materials gives its textures through them, decoded when asked for)
+        texture=file_texture(path, "baseColorTexture", gltf=gltf) if texture and not mat_names else None,
         name=path,
         part=join(labels) if named else None,
         part_names=tuple(names) if named else (),
     )
+    if mat_names:
+        mesh = dataclasses.replace(mesh, material=join(mats), materials=_materials(path, mat_names, gltf_mats))
     return validate(mesh, what=what)
+
+
+def _materials(path: str, names: dict, gltf_mats) -> tuple:
+    """The Material of each name (in index order): from the glTF document, or the OBJ's MTL
+    files (a name they do not define is a plain white material)."""
+    from .materials import Material, mtl_materials
+
+    if gltf_mats is not None:
+        by_name = {m.name: m for m in gltf_mats}
+    elif path.lower().endswith(".obj"):
+        by_name = mtl_materials(path)
+    else:
+        by_name = {}
+    return tuple(by_name.get(n) or Material(name=n) for n in names)
 
 
 def _read_plain(path: str, gltf: tuple | None):

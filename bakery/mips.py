@@ -28,6 +28,7 @@ class MipKind(enum.Enum):
     HEIGHT = "height"
     COLOR = "color"
     BUMP = "bump"
+    ID = "id"  # flat colours (labels): each texel takes its footprint's most common colour
 
 
 def level_sizes(height: int, width: int) -> list[tuple[int, int]]:
@@ -132,6 +133,8 @@ def build_chain(image: np.ndarray, coverage: np.ndarray | None, kind: MipKind, *
     H, W, _ = img.shape
     cov = np.ones((H, W)) if coverage is None else np.asarray(coverage, dtype=np.float64)
     sizes = level_sizes(H, W)[: levels or None]
+    if kind is MipKind.ID:
+        return _label_chain(img, cov, sizes, padding)
     # the filtered quantity: linear light for colour, vectors for normals
     work = srgb_to_linear(img) if kind is MipKind.COLOR else img
     out = [_finish(work, cov, kind, padding, normal_variance)]
@@ -159,6 +162,45 @@ def _finish(work, cov, kind, padding, variance):
     if length is not None:
         length = plan.apply(length.astype(np.float32)[:, :, None], 1.0)[:, :, 0]
     return MipLevel(data=filled, coverage=cov.astype(np.float32), length=length)
+
+
+def _label_chain(img: np.ndarray, cov: np.ndarray, sizes, padding: int) -> list[MipLevel]:
+    """The chain of a map of flat colours: each level's texel takes the colour that covers most
+    of its footprint in the level above (coverage-weighted), never a blend of two."""
+    colors, labels = np.unique(img.reshape(-1, img.shape[2]), axis=0, return_inverse=True)
+    labels = labels.reshape(cov.shape)
+    out = []
+    for k, size in enumerate(sizes):
+        if k:
+            labels, cov = _majority(labels, cov, size)
+        data = colors[labels].astype(np.float32)
+        filled = FillPlan(cov > 1e-12, radius=padding).apply(data, 0.0)
+        out.append(MipLevel(data=filled, coverage=cov.astype(np.float32)))
+    return out
+
+
+def _majority(labels: np.ndarray, cov: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(h, w) labels: of the source texels each destination texel's footprint holds (row i to
+    i h // H, column j to j w // W), the label with the most coverage (ties: the smaller label);
+    and the covered fraction (downsample's)."""
+    H, W = labels.shape
+    h, w = size
+    block = ((np.arange(H) * h // H)[:, None] * w + (np.arange(W) * w // W)[None, :]).reshape(-1)
+    weight = cov.reshape(-1)
+    lab = labels.reshape(-1).astype(np.int64)
+    n = int(lab.max()) + 1 if lab.size else 1
+    keep = weight > 1e-12
+    key = block[keep] * n + lab[keep]
+    uniq, inv = np.unique(key, return_inverse=True)
+    votes = np.bincount(inv, weights=weight[keep])
+    b, l = np.divmod(uniq, n)
+    order = np.lexsort((l, -votes, b))  # per block: most votes first, then the smaller label
+    first = order[np.r_[True, b[order][1:] != b[order][:-1]]]
+    out = np.zeros(h * w, np.int64)
+    out[b[first]] = l[first]
+    # the covered fraction over the same footprints
+    den = np.bincount(block, weights=weight, minlength=h * w) / np.maximum(np.bincount(block, minlength=h * w), 1)
+    return out.reshape(h, w), den.reshape(h, w)
 
 
 def padding_levels(padding: int) -> int:

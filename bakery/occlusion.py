@@ -121,7 +121,8 @@ def _lobe_batches(caster, points, normals, geometric, ids, rays: int, seed: int,
 
 
 def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,
-                      rays: int, distance: float, seed: int = 0, parallel: bool = True, share: int = 1) -> np.ndarray:
+                      rays: int, distance: float, seed: int = 0, parallel: bool = True, share: int = 1,
+                      bent: bool = False):
     """(m,) AO in [0, 1] at surface points.
 
     caster : rays.RayCaster of the occluders; points (3, m) mesh units; normals (3, m) unit
@@ -129,14 +130,27 @@ def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric
     each sample's own index (seeds its directions), or with share > 1 (2, m): its texel's index
     and its place among the texel's share samples, which divide one low-discrepancy set of
     rays * share directions between them; rays : K per sample; distance : D, mesh units.
+    bent : also return the bent normals, (3, m) the unit mean of the free directions (the
+    cosine-weighted mean unoccluded direction: the rays are cosine-distributed), the shading
+    normal where none is free: (AO, bent).
     """
     out = np.empty(points.shape[1])
+    mean = np.empty((3, points.shape[1])) if bent else None
     tfar = np.float32(distance / caster.scale)
     for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=False,
                                       share=share):
         blocked = caster.occluded_local(o, d, np.full(len(o), tfar, np.float32), parallel=parallel)
+        free = ~blocked.reshape(hi - lo, rays)
         out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
-    return out
+        if bent:
+            # (the directions are in mesh axes: the caster's local frame only moves and scales)
+            dirs = d.reshape(hi - lo, rays, 3).astype(np.float64)
+            mean[:, lo:hi] = np.einsum("mk,mkj->jm", free.astype(np.float64), dirs)
+    if not bent:
+        return out
+    length = np.sqrt((mean * mean).sum(axis=0))
+    unit = np.where(length > 1e-12, mean / np.where(length > 1e-12, length, 1.0), normals)
+    return out, unit
 
 
 def thickness(caster, points: np.ndarray, normals: np.ndarray, geometric: np.ndarray, ids: np.ndarray, *,

@@ -5,6 +5,7 @@ their mip chains (encoded in parallel, each file atomically), the low it was bak
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from typing import TYPE_CHECKING
@@ -23,10 +24,22 @@ if TYPE_CHECKING:
     from .pipeline import BakeResult
 
 
-def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False) -> dict[str, str]:
+def output_paths(outdir: str, options: BakeOptions, *, with_low: bool = False, tiles=(None,)) -> dict[str, str]:
     """Files a bake writes in outdir, by name; with_low adds the low mesh files. With
-    options.name, every file name starts with NAME_ (crate_normal.png, crate_low.glb)."""
-    return {key: _prefixed(path, options.name) for key, path in _output_paths(outdir, options, with_low).items()}
+    options.name, every file name starts with NAME_ (crate_normal.png, crate_low.glb; with
+    --names painter the maps' names start with it already). tiles : the UDIM tile numbers (None:
+    no tiles), each map's files once per tile (normal.1001.png, key "normal.1001")."""
+    out = {}
+    painter = options.names == "painter"
+    for key, path in _output_paths(outdir, options, with_low, tuple(tiles)).items():
+        is_map = key.split(".")[0].split("_mip")[0] in {s.stem for s in requested(options)}
+        out[key] = path if painter and is_map else _prefixed(path, options.name)
+    return out
+
+
+def tile_key(key: str, number: int | None) -> str:
+    """The paths' key of a map's file in a UDIM tile (the key itself without tiles)."""
+    return key if number is None else f"{key}.{number}"
 
 
 def _prefixed(path: str, name: str) -> str:
@@ -36,24 +49,28 @@ def _prefixed(path: str, name: str) -> str:
     return os.path.join(folder, f"{name}_{base}")
 
 
-def _output_paths(outdir: str, options: BakeOptions, with_low: bool) -> dict[str, str]:
+def _output_paths(outdir: str, options: BakeOptions, with_low: bool, tiles: tuple) -> dict[str, str]:
+    from .udim import tiled_path
+
     out = {}
     specs = requested(options)
-    for spec in specs:
-        out[spec.stem] = os.path.join(outdir, spec.file_name(options))
+    n = 0
     if options.mips:
         from .mips import level_sizes
 
         n = len(level_sizes(options.height, options.width))
+    for number in tiles:
         for spec in specs:
-            if spec.mip is None:
+            path = os.path.join(outdir, spec.file_name(options))
+            out[tile_key(spec.stem, number)] = tiled_path(path, number)
+            if not options.mips or spec.mip is None:
                 continue
-            base, ext = os.path.splitext(out[spec.stem])
+            base, ext = os.path.splitext(path)
             if options.mip_container == "exr":
-                out[f"{spec.stem}_mips"] = base + "_mips.exr"
+                out[tile_key(f"{spec.stem}_mips", number)] = tiled_path(base + "_mips.exr", number)
             else:
                 for lvl in range(1, n):
-                    out[f"{spec.stem}_mip{lvl}"] = f"{base}_mip{lvl}{ext}"
+                    out[tile_key(f"{spec.stem}_mip{lvl}", number)] = tiled_path(f"{base}_mip{lvl}{ext}", number)
     if options.preview:
         out["preview"] = os.path.join(outdir, "preview.png")
         out["preview_json"] = os.path.join(outdir, "preview.json")
@@ -67,9 +84,10 @@ def _output_paths(outdir: str, options: BakeOptions, with_low: bool) -> dict[str
     return out
 
 
-def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_low: bool = False) -> dict[str, str]:
+def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_low: bool = False,
+                  tiles=(None,)) -> dict[str, str]:
     """Paths to write; raises OutputError if any exists and overwrite is off."""
-    paths = output_paths(outdir, options, with_low=with_low)
+    paths = output_paths(outdir, options, with_low=with_low, tiles=tiles)
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise OutputError(f"output {outdir} exists and is not a directory")
     # checked before the bake: the nearest existing folder on the way must be one we can write in
@@ -105,19 +123,21 @@ def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions
 def _write_staged(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: Timer,
                   high: Mesh | None) -> None:
     jobs = []
-    for spec in requested(options):
-        image = spec.encode(result.images[spec.channel], result.report, options)
-        jobs.append(dict(path=paths[spec.stem], image=np.asarray(image, np.float32), bits=spec.bits(options),
-                         linear=spec.linear, dither=spec.dither(options),
-                         metadata=spec.metadata(result.report, options)))
-    if options.mips:
-        with timer.stage("mips"):
-            jobs += _mip_jobs(result, paths, options)
+    for number, images, coverage, _, rebaked in result.tiles:
+        for spec in requested(options):
+            # the pixels are encoded in the job itself: encoding and writing of all the files
+            # run in parallel (numpy and OpenImageIO release the GIL)
+            jobs.append(dict(path=paths[tile_key(spec.stem, number)],
+                             image=functools.partial(spec.encode, images[spec.channel], result.report, options),
+                             bits=spec.bits(options), linear=spec.linear, dither=spec.dither(options),
+                             metadata=spec.metadata(result.report, options)))
+        if options.mips:
+            with timer.stage("mips"):
+                jobs += _mip_jobs(result, images, coverage, rebaked, number, paths, options)
     with timer.stage("write"):
-        # files are encoded in parallel (OpenImageIO releases the GIL)
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(max(1, len(jobs))) as pool:
+        with ThreadPoolExecutor(max(1, min(len(jobs), 2 * (os.cpu_count() or 1)))) as pool:
             for f in [pool.submit(_write_job, dict(j)) for j in jobs]:
                 f.result()
     if "low_glb" in paths:
@@ -139,6 +159,8 @@ def _write_staged(result: BakeResult, paths: dict[str, str], options: BakeOption
 def _write_job(job: dict) -> None:
     from .imageio import write_mipmapped_exr
 
+    if callable(job.get("image")):
+        job["image"] = np.asarray(job["image"](), np.float32)
     levels = job.pop("levels", None)
     if levels is not None:
         job.pop("image")
@@ -148,8 +170,10 @@ def _write_job(job: dict) -> None:
         write_image(job.pop("path"), job.pop("image"), **job)
 
 
-def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> list[dict]:
-    """Build every map's chain (or take the rebaked levels) and describe the files to write."""
+def _mip_jobs(result: BakeResult, images: dict, coverage: np.ndarray, rebaked, number, paths: dict[str, str],
+              options: BakeOptions) -> list[dict]:
+    """Build every map's chain of one tile (or take the rebaked levels) and describe the files
+    to write."""
     from .mips import MipLevel, build_chain, padding_levels
 
     jobs = []
@@ -161,22 +185,25 @@ def _mip_jobs(result: BakeResult, paths: dict[str, str], options: BakeOptions) -
         if options.mip_mode == "rebake":
             # level 0 and the rebaked levels, each prepared as the chain would hold it
             chain = []
-            for images, cov in [(result.images, result.coverage)] + (result.rebaked or []):
-                data = np.asarray(spec.prepare(images[spec.channel], result.report, options), dtype=np.float32)
+            for level_images, cov in [(images, coverage)] + (rebaked or []):
+                data = np.asarray(spec.prepare(level_images[spec.channel], result.report, options), dtype=np.float32)
                 chain.append(MipLevel(data=data if data.ndim == 3 else data[:, :, None], coverage=cov.astype(np.float32)))
         else:
-            chain = build_chain(spec.prepare(result.images[spec.channel], result.report, options), result.coverage,
+            chain = build_chain(spec.prepare(images[spec.channel], result.report, options), coverage,
                                 spec.mip, padding=options.padding, normal_variance=options.normal_variance)
         levels_report[name] = len(chain)
         encoded = [spec.finish(lvl.data, lvl.length, options) for lvl in chain]
         if options.mip_container == "exr":
-            path = paths[f"{name}_mips"]
+            path = paths[tile_key(f"{name}_mips", number)]
             jobs.append(dict(path=path, image=None, levels=encoded, bits="float" if spec.bits(options) == "float" else "half",
                              linear=spec.linear, metadata={"bakery:kind": name}))
         else:
             for i, data in enumerate(encoded[1:], start=1):
-                jobs.append(dict(path=paths[f"{name}_mip{i}"], image=data, bits=spec.bits(options), linear=spec.linear,
-                                 dither=spec.dither(options), metadata={"bakery:kind": name, "bakery:mip_level": i}))
+                jobs.append(dict(path=paths[tile_key(f"{name}_mip{i}", number)], image=data, bits=spec.bits(options),
+                                 linear=spec.linear, dither=spec.dither(options),
+                                 metadata={"bakery:kind": name, "bakery:mip_level": i}))
+    if "mips" in result.report:  # (the tiles after the first)
+        return jobs
     result.report["mips"] = {"mode": options.mip_mode, "container": options.mip_container, "levels": levels_report,
                              "padding_survives_levels": padding_levels(options.padding)}
     n = max(levels_report.values()) if levels_report else 0
@@ -211,35 +238,52 @@ def _write_preview(result: BakeResult, paths: dict[str, str], high: Mesh) -> Non
     result.report["preview"] = stats
 
 
-def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
-    """low.glb (TANGENT and the normal map embedded) and low.obj + low.mtl."""
+def _png_bytes(image: np.ndarray, *, bits: int = 16, linear: bool = True) -> bytes:
+    """An image encoded as PNG bytes (for a map a GLB embeds in another encoding than its file)."""
     import tempfile
 
+    with tempfile.TemporaryDirectory(prefix="bakery-glb-") as tmp:
+        p = os.path.join(tmp, "map.png")
+        write_image(p, image, bits=bits, linear=linear)
+        with open(p, "rb") as fh:
+            return fh.read()
+
+
+def _write_low(result: BakeResult, paths: dict[str, str], options: BakeOptions) -> None:
+    """low.glb (TANGENT and the maps glTF has a slot for embedded: normal, base colour,
+    occlusion, emissive, metallic-roughness) and low.obj + low.mtl naming the map files. A UDIM
+    bake's low references no maps (glTF has no tiles)."""
     from .export import save_glb, save_obj_with_material, split_for_tangents
 
     low = result.low
-    png = None
     tangents = None
     mesh = low
     if result.normal is not None:
         mesh, tangents = split_for_tangents(low, result.tangent, result.sign)
-        if options.format is not Format.EXR and options.convention is Convention.GL:
-            with open(paths["normal"], "rb") as fh:
-                png = fh.read()
-        else:  # glTF wants an OpenGL-convention PNG: encode one for the GLB
-            with tempfile.TemporaryDirectory(prefix="bakery-glb-") as tmp:
-                p = os.path.join(tmp, "normal.png")
-                write_image(p, encode_normal(result.normal, Convention.GL), bits=16, linear=True)
-                with open(p, "rb") as fh:
-                    png = fh.read()
-    color_png = None
-    if "color" in paths:
-        with open(paths["color"], "rb") as fh:
-            color_png = fh.read()
+    read = lambda key: open(paths[key], "rb").read()  # noqa: E731
+    png = textures = color_png = None
+    if result.tiles[0][0] is None:
+        textures = {}
+        if result.normal is not None:
+            # glTF wants an OpenGL-convention PNG: the file itself, or one encoded for the GLB
+            png = (read("normal") if options.format is not Format.EXR and options.convention is Convention.GL
+                   else _png_bytes(encode_normal(result.normal, Convention.GL)))
+        color_png = read("color") if "color" in paths else None
+        if "ao" in paths:
+            textures["occlusion"] = read("ao") if paths["ao"].endswith(".png") else _png_bytes(result.images["ao"])
+        if "emissive" in paths:
+            textures["emissive"] = read("emissive")
+        if "roughness" in paths or "metallic" in paths:
+            shape = result.coverage.shape
+            rough = result.images.get("roughness", np.full(shape, 0.5, np.float32))
+            metal = result.images.get("metallic", np.zeros(shape, np.float32))
+            textures["metallic_roughness"] = _png_bytes(np.stack([np.zeros(shape, np.float32), rough, metal], axis=2),
+                                                        bits=8)
     save_glb(paths["low_glb"], mesh, tangents, png, color_png,
-             extras={"bakery": {"conventions": result.report["conventions"]}})
-    save_obj_with_material(paths["low_obj"], mesh, os.path.basename(paths["normal"]) if "normal" in paths else None,
-                           os.path.basename(paths["color"]) if "color" in paths else None)
+             extras={"bakery": {"conventions": result.report["conventions"]}}, textures=textures)
+    name = lambda key: os.path.basename(paths[key]) if key in paths else None  # noqa: E731
+    save_obj_with_material(paths["low_obj"], mesh, name("normal"), name("color"),
+                           extra={"map_Ke": name("emissive"), "map_Pr": name("roughness"), "map_Pm": name("metallic")})
 
 
 def write_json(path: str, data: dict) -> None:

@@ -63,6 +63,9 @@ class BakeResult:
     sign: Optional[np.ndarray] = None  # (F, 3)
     rebaked: Optional[list] = None  # per level >= 1: (images dict, coverage) baked at that size
     cage: Optional[np.ndarray] = None  # (F, 3, 3) the cage's corner positions, when asked to write it
+    # every image of the bake: (UDIM tile number or None, images, coverage, hit, rebaked); the
+    # fields above are the first one's
+    tiles: Optional[list] = None
 
     @property
     def normal(self) -> Optional[np.ndarray]:
@@ -89,6 +92,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     """
     timer = timer or Timer()
     warnings: list[str] = []
+    scale = options.curvature_scale
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise BakeryError(f"--curvature-scale is the mean curvature |H| curvature.png shows white, in 1/mesh units: "
+                          f"a number above 0, got {scale:g}")
     validate(high, what="high mesh")
     validate(low, need_uv=True, what="low mesh")
     if cage is not None:
@@ -176,6 +183,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
                                                    cage is not None)
     want_color = MapKind.COLOR in options.maps
     color_fn = _color_source(high, options) if want_color else None
+    surface = _surface(high, options, channels, timer)
     light = None
     if any(c.occlusion for c in channels):
         progress("occluders", 0, 1)
@@ -193,35 +201,57 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         low_corners = np.ascontiguousarray(np.concatenate(low_parts, axis=2))
     level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
                       front=front, rear=rear, channels=channels, color_fn=color_fn, light=light, options=options,
-                      timer=timer)
+                      timer=timer, surface=surface)
+    from .udim import tiles as udim_tiles
+
+    tiles = udim_tiles(low.uv[low.faces], options.udim)
+    if tiles[0].number is None:
+        from .udim import overshoot
+
+        over = overshoot(low.uv[low.faces])
+        if over:
+            warnings.append(f"{over:,} low triangles reach past the 0..1 UV square: their parts outside it are not "
+                            "in the maps")
+    baked = []  # per tile: [Tile, images, coverage, hit, rebaked]
+    overlaps = []
     short = None
     try:
-        images, coverage, hit_mask, overlap_faces = _bake_level(H, W, K, counts, progress=progress, **level_args)
+        for tile in tiles:
+            images, coverage, hit_mask, overlap = _bake_level(H, W, K, counts, progress=progress, tile=tile,
+                                                              **level_args)
+            if not coverage.any() and tile.number is None:
+                raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
+            overlaps.append(overlap)
+            rebaked = None
+            if options.mips and options.mip_mode == "rebake":
+                from .mips import level_sizes
+
+                rebaked = []
+                for lvl, (h, w) in enumerate(level_sizes(H, W)[1:], start=1):
+                    # supersampling that covers the level's texel footprint in level-0 samples:
+                    # every level costs about what level 0 did
+                    k_l = K * (1 << lvl)
+                    sub = dict.fromkeys(counts, 0)
+                    with timer.stage("rebake"):
+                        m, cov_l, hit_l, _ = _bake_level(h, w, k_l, sub, progress=no_progress, tile=tile,
+                                                         **level_args)
+                        rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
+            baked.append([tile, images, coverage, hit_mask, rebaked])
+        # the tiles' texels stacked (a blank row between tiles, so no chart runs into the next)
+        images, coverage, hit_mask = _stacked(baked)
         if not coverage.any():
-            raise BakeryError("the low mesh's UVs cover no texel of the map (are its UVs inside 0..1?)")
+            raise BakeryError("the low mesh's UVs cover no texel of the map")
         short, severe = _short_reach(coverage, hit_mask, high, low, source, scenes, matching, front, rear,
                                      cage is not None)
         if short is not None:
             if severe and (options.strict or not hit_mask.any()):
                 raise BakeryError(short)
             warnings.append(short)
-        rebaked = None
-        if options.mips and options.mip_mode == "rebake":
-            from .mips import level_sizes
-
-            rebaked = []
-            for lvl, (h, w) in enumerate(level_sizes(H, W)[1:], start=1):
-                # supersampling that covers the level's texel footprint in level-0 samples: every
-                # level costs about what level 0 did
-                k_l = K * (1 << lvl)
-                sub = dict.fromkeys(counts, 0)
-                with timer.stage("rebake"):
-                    m, cov_l, hit_l, _ = _bake_level(h, w, k_l, sub, progress=no_progress, **level_args)
-                    rebaked.append((_dilate(m, cov_l, hit_l, options.padding, channels), cov_l))
     finally:
         scenes.close()
         if light is not None:
             light.close()
+    overlap_faces = np.unique(np.concatenate(overlaps))
 
     counts["texels"] = int(coverage.sum())
     counts["miss_texels"] = int((coverage & ~hit_mask).sum())
@@ -244,11 +274,15 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             f"{n} texels of the {name} map" for name, n in bad.items()) + "): are the lights too bright or too close?")
     hvals = images["height"][hit_mask]
     height_stats = {"min": float(hvals.min()), "max": float(hvals.max()), "units": "mesh"}
+    extra = _map_records(images, hit_mask, high, options, surface)
 
     progress("dilate", 0, 1)
     with timer.stage("dilate"):
-        images = _dilate(images, coverage, hit_mask, options.padding, channels)
+        for entry in baked:
+            entry[1] = _dilate(entry[1], entry[2], entry[3], options.padding, channels)
     progress("dilate", 1, 1)
+    del images  # (the stacked copy: the tiles' own images are written)
+    first = baked[0]
 
     cast_s = timer.t["raycast"] - bvh_s
     report = {
@@ -265,7 +299,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
         "counts": counts,
         "height": height_stats,
         "warnings": warnings,
-    }
+    } | extra
+    if tiles[0].number is not None:
+        report["udim"] = {"tiles": [t.number for t in tiles],
+                          "texels": {str(e[0].number): int(e[2].sum()) for e in baked}}
     if MapKind.BUMP in options.maps:
         lo, hi = height_stats["min"], height_stats["max"]
         scale = hi - lo if hi > lo else 1.0
@@ -274,8 +311,28 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     if options.write_cage:
         cage_used = source.corners if cage is not None else pushed_cage(
             low, source, front[matching.group] if np.ndim(front) else front)
-    return BakeResult(images=images, coverage=coverage, hit=hit_mask, report=report, low=low, tangent=tangent,
-                      sign=sign, rebaked=rebaked, cage=cage_used)
+    return BakeResult(images=first[1], coverage=first[2], hit=first[3], report=report, low=low, tangent=tangent,
+                      sign=sign, rebaked=first[4], cage=cage_used,
+                      tiles=[(e[0].number, e[1], e[2], e[3], e[4]) for e in baked])
+
+
+def _map_records(images: dict, hit: np.ndarray, high: Mesh, options: BakeOptions, surface) -> dict:
+    """What the report says of the maps whose files need it: curvature's range and the scale of
+    its painter's map, position's box, the ID table."""
+    out = {}
+    if "curvature" in images:
+        from .curvature import painter_scale
+
+        h = images["curvature"][hit]
+        out["curvature"] = {"units": "1/mesh", "min": float(h.min()), "max": float(h.max()),
+                            "scale": float(options.curvature_scale or painter_scale(h)),
+                            "scale_from": "--curvature-scale" if options.curvature_scale else "p99 of |H|"}
+    if "position" in images:
+        lo, hi = high.bounds()
+        out["position"] = {"units": "mesh", "box": [[float(x) for x in lo], [float(x) for x in hi]]}
+    if "id" in images:
+        out["id"] = surface.ids.report()
+    return out
 
 
 def _overlap_warning(samples: int, faces: np.ndarray, low: Mesh, marked: bool) -> str:
@@ -440,16 +497,34 @@ def _light_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, diag: floa
     return LightSetup(occluders, whole, options.ao_rays, distance, options.seed, lights, tuple(owned))
 
 
+def _stacked(baked: list):
+    """The images, coverage and hit of every tile one under another, a blank row between two:
+    what the report's figures and the reach check see as one map."""
+    if len(baked) == 1:
+        return baked[0][1], baked[0][2], baked[0][3]
+    def gap(a):
+        return np.zeros((1,) + a.shape[1:], a.dtype)
+    rows = lambda arrays: np.concatenate([x for a in arrays for x in (a, gap(a))][:-1])  # noqa: E731
+    images = {name: rows([e[1][name] for e in baked]) for name in baked[0][1]}
+    return images, rows([e[2] for e in baked]), rows([e[3] for e in baked])
+
+
 def _bake_level(H, W, K, counts, *, low, low_corners, high, scenes, source, group, front, rear, channels, color_fn,
-                light, options, timer, progress):
-    """Cast and accumulate one map size: (channel images, coverage (H, W), hit (H, W))."""
+                light, options, timer, progress, surface=None, tile=None):
+    """Cast and accumulate one map size (of one UDIM tile: its triangles, their UVs moved into
+    0..1): (channel images, coverage (H, W), hit (H, W), overlapping low triangles)."""
     flat = {c.name: np.zeros((H * W, c.width), np.float32) for c in channels}
     coverage = np.zeros(H * W, bool)
     hit_mask = np.zeros(H * W, bool)
     with timer.stage("sample"):
-        raster = UVRaster(low.uv[low.faces], H, W, supersample=K, max_samples=options.tile_samples)
+        uv_tri = low.uv[low.faces]
+        if tile is not None and tile.number is not None:
+            uv_tri = uv_tri - np.asarray(tile.offset)
+        raster = UVRaster(uv_tri, H, W, supersample=K, max_samples=options.tile_samples,
+                          usable=None if tile is None else tile.faces)
     ctx = TileContext(low_corners, high.faces, np.ascontiguousarray(high.normals.T), high.vertices, scenes, source,
-                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, light)
+                      front, rear, channels, flat, coverage, hit_mask, W, K, color_fn, group, light,
+                      surface=surface)
     run_tiles(raster, ctx, options.threads, counts, timer, progress)
     images = {name: img.reshape(H, W) if img.shape[1] == 1 else img.reshape(H, W, -1) for name, img in flat.items()}
     overlap = np.unique(np.concatenate(ctx.overlap_faces)) if ctx.overlap_faces else np.zeros(0, np.int64)
@@ -472,18 +547,52 @@ def _dilate(images: dict, coverage: np.ndarray, hit: np.ndarray, padding: int, c
     return out
 
 
+def _surface(high: Mesh, options: BakeOptions, channels, timer: Timer):
+    """What the requested maps read of the high beyond its shape (surface.Surface), or None
+    (timed as the 'surface' stage when there is any)."""
+    from .surface import Surface, high_detail, id_table
+
+    names = {c.name for c in channels}
+    material_maps = names & {"roughness", "metallic", "emissive"}
+    if material_maps and high.material is None:
+        raise InputError(f"{high.name}: --maps {','.join(sorted(material_maps))} transfers the high's materials, "
+                         "and it has none (glTF materials, OBJ usemtl with an MTL)")
+    wants_detail = options.high_normal_maps and names & {"normal", "object_normal"}
+    if not (material_maps or wants_detail or names & {"curvature", "id"}):
+        return None
+    t0 = time.perf_counter()
+    detail = high_detail(high) if wants_detail else None
+    curvature = None
+    if "curvature" in names:
+        from .curvature import mean_curvature
+
+        curvature = mean_curvature(high.vertices, high.faces, high.normals)
+    ids = id_table(high, options.id_source) if "id" in names else None
+    if not (material_maps or detail is not None or curvature is not None or ids is not None):
+        return None
+    timer.add("surface", time.perf_counter() - t0)
+    return Surface(high, curvature=curvature, ids=ids, detail=detail)
+
+
 def _color_source(high: Mesh, options: BakeOptions):
     """A function (face (n,), bary (n, 3), point (n, 3)) -> linear RGB (n, 3) for the colour map."""
     from . import procedural
     from .config import ColorSource
 
     src = options.color_source
+    textured = high.uv is not None and (high.texture is not None
+                                        or any("base_color" in m.textures for m in high.materials))
     if src is ColorSource.AUTO:
-        src = ColorSource.TEXTURE if high.texture is not None and high.uv is not None else (
-            ColorSource.VERTEX if high.colors is not None else None)
+        src = ColorSource.TEXTURE if textured else ColorSource.VERTEX if high.colors is not None else (
+            ColorSource.TEXTURE if high.material is not None else None)  # materials' base colour factors
         if src is None:
             raise InputError(f"{high.name}: --maps color needs a base-colour texture with UVs, vertex colours, "
                              "or a procedural --color-source")
+    if src is ColorSource.TEXTURE and high.material is not None:
+        from .surface import Surface
+
+        surface = Surface(high)  # each face's material: its base colour factor times its texture
+        return lambda f, b, p: surface.material("color", f, b)
     if src is ColorSource.TEXTURE:
         if high.texture is None or high.uv is None:
             raise InputError(f"{high.name}: has no base-colour texture with UVs for --color-source texture")
@@ -533,9 +642,22 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         low, uv_report = make_low(high, low_options, resolution, timer, progress)
     elif low.uv is None:
         low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
+    from .udim import tiles as udim_tiles
+
+    numbers = [t.number for t in udim_tiles(low.uv[low.faces], options.udim)]
+    if numbers[0] is not None and options.preview:
+        options = dataclasses.replace(options, preview=False)
+        udim_note = "--preview skipped: the compare sheet reads one map, and this bake has UDIM tiles"
+    else:
+        udim_note = None
     # a low bakery changed (made, unwrapped, or given normals) is written with what the maps need
-    paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None or low.normals is None)
+    paths = check_outputs(outdir, options, overwrite, with_low=uv_report is not None or low.normals is None,
+                          tiles=numbers)
     result = bake_meshes(high, low, options, cage=cage, progress=progress, timer=timer)
+    if udim_note:
+        result.report["warnings"].append(udim_note)
+    if numbers[0] is not None and "low_glb" in paths:
+        result.report["warnings"].append("low.glb and low.obj name no maps: glTF and MTL have no UDIM tiles")
     if uv_report is None and low_options.uv != "xatlas":
         result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
     if uv_report is not None:

@@ -37,7 +37,8 @@ _PLY_UV = (("texture_u", "texture_v"), ("u", "v"), ("s", "t"))
 def read_plain(path: str) -> dict | None:
     """{'vertices', 'faces', 'normals', 'uv', 'colors' (sRGB 0..1)} of a plain PLY or OBJ, or
     None when the file is not one of the plain cases. An OBJ with `o` or `g` statements also
-    gives 'part' (F,) int, an index into 'part_names' (list of str, "" for faces above the first).
+    gives 'part' (F,) int, an index into 'part_names' (list of str, "" for faces above the first),
+    and one with `usemtl` statements 'material' and 'material_names' likewise.
     """
     suffix = os.path.splitext(path)[1].lower()
     with open(path, "rb") as fh:
@@ -148,7 +149,8 @@ def _read_obj(data: bytes) -> dict | None:
         b"vn": (c0 == ord("v")) & (c1 == ord("n")) & blank2, b"f": (c0 == ord("f")) & blank1,
     }
     known = kinds[b"v"] | kinds[b"vt"] | kinds[b"vn"] | kinds[b"f"]
-    groups: dict[bytes, list] = {b"o": [], b"g": []}  # (line, name) of the object and group statements
+    # (line, name) of the object, group and material statements
+    groups: dict[bytes, list] = {b"o": [], b"g": [], b"usemtl": []}
     for i in np.flatnonzero(~known & (ends > starts)):
         # comments, smoothing groups and materials are skipped; any other statement goes to trimesh
         words = data[starts[i]:ends[i]].split(None, 1)
@@ -202,11 +204,15 @@ def _read_obj(data: bytes) -> dict | None:
     # parts: the `o` objects, or the `g` groups of a file without objects; each face belongs to
     # the statement above it (faces above the first belong to an unnamed part "")
     named = groups[b"o"] or groups[b"g"]
+    face_line = np.flatnonzero(kinds[b"f"]) if named or groups[b"usemtl"] else None
     if named:
         names = [""] + [name for _, name in named]
-        face_line = np.flatnonzero(kinds[b"f"])
         of_line = np.searchsorted(np.array([ln for ln, _ in named]), face_line)  # 0: above the first
         out["part"], out["part_names"] = np.repeat(of_line, corners - 2), names
+    if groups[b"usemtl"]:  # each face's material: the usemtl statement above it ("" above the first)
+        used = groups[b"usemtl"]
+        of_line = np.searchsorted(np.array([ln for ln, _ in used]), face_line)
+        out["material"], out["material_names"] = np.repeat(of_line, corners - 2), [""] + [n for _, n in used]
     return out
 
 
@@ -341,7 +347,7 @@ def read_gltf(doc: dict, binary: bytes) -> list | None:
                 part = _primitive(doc, binary, prim)
                 if part is None:
                     return None
-                out.append((part | {"name": name}, world))
+                out.append((part | {"name": name, "gltf_material": prim.get("material")}, world))
         stack.extend((c, world) for c in node.get("children", []))
     return out
 

@@ -55,7 +55,9 @@ class HitSamples:
     @property
     def bary(self) -> np.ndarray:
         """(m, 3) float64 barycentrics of the hits (made when a channel asks for them)."""
-        return np.stack(self.weights, axis=1)
+        if "bary" not in self.cache:
+            self.cache["bary"] = np.stack(self.weights, axis=1)
+        return self.cache["bary"]
 
 
 @dataclasses.dataclass
@@ -69,14 +71,65 @@ class EverySample:
     overlapped: Optional[np.ndarray] = None
 
 
-def sample_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
-    c, singular = encode_mod.tangent_space(s.normal, s.N, s.frame[0:3], np.where(s.frame[3] >= 0, 1.0, -1.0))
+def _shading_normal(s: HitSamples, ctx) -> np.ndarray:
+    """(3, m) the high's normal at the hits, with its own normal maps applied when it has them
+    (the normal and object_normal maps record this one)."""
+    surface = ctx.surface
+    if surface is None or surface.detail is None:
+        return s.normal
+    if "mapped" not in s.cache:
+        s.cache["mapped"] = surface.mapped_normals(s.normal, s.face, s.bary)
+    return s.cache["mapped"]
+
+
+def _tangent(vectors: np.ndarray, s: HitSamples, counts: dict) -> np.ndarray:
+    """World unit vectors (3, m) in the low's tangent frames at the samples."""
+    c, singular = encode_mod.tangent_space(vectors, s.N, s.frame[0:3], np.where(s.frame[3] >= 0, 1.0, -1.0))
     counts["singular_frames"] = singular
     return c
 
 
+def sample_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    return _tangent(_shading_normal(s, ctx), s, counts)
+
+
 def sample_color(s: HitSamples, ctx, counts: dict) -> np.ndarray:
     return ctx.color_fn(s.face, s.bary, s.points.T).T  # at the hit points, object space
+
+
+def sample_curvature(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """The mean curvature of the high's triangle at each hit."""
+    return ctx.surface.curvature[s.face][None, :]
+
+
+def sample_position(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    return s.points
+
+
+def sample_id(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """The hit's label: its face's (material, part), or its nearest corner's (vertex colours)."""
+    ids = ctx.surface.ids
+    if ids.face is not None:
+        return ids.face[s.face].astype(np.float64)[None, :]
+    corner = np.argmax(np.stack(s.weights), axis=0)
+    return ids.vertex[ctx.high_faces[s.face, corner]].astype(np.float64)[None, :]
+
+
+def sample_opacity(e: "EverySample", ctx, counts: dict) -> np.ndarray:
+    return (~e.missed).astype(np.float64)[None, :]
+
+
+def _material(channel):
+    def sample(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+        return ctx.surface.material(channel, s.face, s.bary).T
+    sample.__name__ = f"sample_{channel}"
+    sample.__doc__ = f"The high's material {channel} at the hits (its textures at the hit's UV, times factors)."
+    return sample
+
+
+sample_roughness = _material("roughness")
+sample_metallic = _material("metallic")
+sample_emissive = _material("emissive")
 
 
 def sample_height(s: HitSamples, ctx, counts: dict) -> np.ndarray:
@@ -84,7 +137,7 @@ def sample_height(s: HitSamples, ctx, counts: dict) -> np.ndarray:
 
 
 def sample_object_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
-    return s.normal
+    return _shading_normal(s, ctx)
 
 
 def sample_distance(s: HitSamples, ctx, counts: dict) -> np.ndarray:
@@ -126,29 +179,44 @@ def _texel_ids(s: HitSamples, ctx):
     return np.stack([(row // K) * ctx.W + col // K, (row % K) * K + col % K])
 
 
-def _lobe(sampler, caster, s: HitSamples, ctx, counts: dict) -> np.ndarray:
+def _lobe(sampler, caster, s: HitSamples, ctx, counts: dict, **kw):
     lm = ctx.light
     points, geometric = _at_hits(s, ctx)
     K = ctx.supersample
     rays = rays_per_sample(lm.rays, K)
     counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * rays
     return sampler(caster, points, s.normal, geometric, _texel_ids(s, ctx), rays=rays, distance=lm.distance,
-                   seed=lm.seed, parallel=s.parallel, share=K * K)[None, :]
+                   seed=lm.seed, parallel=s.parallel, share=K * K, **kw)
+
+
+def _occlusion_rays(s: HitSamples, ctx, counts: dict):
+    """(AO (m,), bent direction (3, m) or None) at the hits, from one set of rays for both maps."""
+    if "ao" not in s.cache:
+        from .occlusion import ambient_occlusion
+
+        bent = any(ch.name == "bent_normal" for ch in ctx.channels)
+        out = _lobe(ambient_occlusion, ctx.light.occluders, s, ctx, counts, bent=bent)
+        s.cache["ao"] = out if bent else (out, None)
+    return s.cache["ao"]
 
 
 def sample_ao(s: HitSamples, ctx, counts: dict) -> np.ndarray:
     """Ambient occlusion at the hits (occlusion.py), the rays starting off the hit triangle;
     each texel's rays divided between its supersamples."""
-    from .occlusion import ambient_occlusion
+    return _occlusion_rays(s, ctx, counts)[0][None, :]
 
-    return _lobe(ambient_occlusion, ctx.light.occluders, s, ctx, counts)
+
+def sample_bent_normal(s: HitSamples, ctx, counts: dict) -> np.ndarray:
+    """The cosine-weighted mean unoccluded direction of the AO rays (the same rays when ao is
+    baked too), in the low's tangent frames; the shading normal where every ray is blocked."""
+    return _tangent(_occlusion_rays(s, ctx, counts)[1], s, counts)
 
 
 def sample_thickness(s: HitSamples, ctx, counts: dict) -> np.ndarray:
     """Thickness at the hits: how far rays travel inside the high (occlusion.py)."""
     from .occlusion import thickness
 
-    return _lobe(thickness, ctx.light.high, s, ctx, counts)
+    return _lobe(thickness, ctx.light.high, s, ctx, counts)[None, :]
 
 
 def sample_light(s: HitSamples, ctx, counts: dict) -> np.ndarray:

@@ -120,9 +120,10 @@ def uv_sphere(n_lon: int = 48, n_lat: int = 24, radius: float = 1.0) -> Mesh:
     T, Pp = np.meshgrid(theta, phi, indexing="ij")  # (n_lat+1, n_lon+1)
     dirs = np.stack([np.sin(T) * np.cos(Pp), np.sin(T) * np.sin(Pp), np.cos(T)], axis=-1).reshape(-1, 3)
     uv = np.stack([Pp / (2 * np.pi), 1.0 - T / np.pi], axis=-1).reshape(-1, 2)
-    # pole vertices take the u of the middle of their wedge so pole triangles keep UV area
+    # pole vertices take the u of the middle of their wedge so pole triangles keep UV area: the
+    # north pole triangle of wedge i uses pole vertex i, the south pole's vertex i + 1
     uv[: n_lon + 1, 0] += 0.5 / n_lon
-    uv[-(n_lon + 1):, 0] += 0.5 / n_lon
+    uv[-(n_lon + 1):, 0] -= 0.5 / n_lon
     j, i = np.meshgrid(np.arange(n_lat), np.arange(n_lon), indexing="ij")
     a = (j * (n_lon + 1) + i).ravel()
     b, c, d = a + n_lon + 1, a + n_lon + 2, a + 1
@@ -388,6 +389,67 @@ def two_parts(lift: float = 0.02, inset: float = 0.15) -> tuple[dict, dict]:
     a_low = _moved(hard_cube((1.0, 1.0, top)), uv_scale=(1.0, 0.75))
     b_low = _moved(hard_cube((0.4, 0.4, 0.04)), (0, 0, z_b), uv_scale=(0.45, 0.45), uv_offset=(0.0, 0.55))
     return {"A_high": a_high, "B_high": b_high}, {"A_low": a_low, "B_low": b_low}
+
+
+def param_grid(point, normal, nu: int, nv: int, name: str = "grid") -> Mesh:
+    """A surface given by point(s, t) and its unit normal(s, t) over (s, t) in [0, 1]^2 (arrays
+    in, arrays (..., 3) out), as an nu x nv grid of quads (two triangles each) with UV = (s, t):
+    the seams of a closed surface are duplicated columns, so every triangle's UVs lie in 0..1."""
+    s, t = np.meshgrid(np.linspace(0.0, 1.0, nu + 1), np.linspace(0.0, 1.0, nv + 1), indexing="ij")
+    v = point(s, t).reshape(-1, 3)
+    n = normal(s, t).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a = (i * (nv + 1) + j).ravel()
+    b, c, d = a + nv + 1, a + nv + 2, a + 1
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]).astype(np.int64)
+    uv = np.stack([s.ravel(), t.ravel()], axis=1)
+    return Mesh(vertices=v, faces=faces, normals=n, uv=uv, name=name)
+
+
+class Torus:
+    """The torus of radii R (to the tube's centre) and r around the z axis. Its mean curvature
+    at tube angle w (0 on the outer equator) is H = (R + 2 r cos w) / (2 r (R + r cos w)),
+    positive outside, negative on the inner side when R < 2 r."""
+
+    def __init__(self, R: float = 1.0, r: float = 0.6):
+        self.R, self.r = float(R), float(r)
+
+    def point(self, s, t):
+        u, w = 2 * np.pi * s, 2 * np.pi * t
+        rr = self.R + self.r * np.cos(w)
+        return np.stack([rr * np.cos(u), rr * np.sin(u), self.r * np.sin(w)], axis=-1)
+
+    def normal(self, s, t):
+        u, w = 2 * np.pi * s, 2 * np.pi * t
+        return np.stack([np.cos(w) * np.cos(u), np.cos(w) * np.sin(u), np.sin(w)], axis=-1)
+
+    def mesh(self, nu: int, nv: int) -> Mesh:
+        return param_grid(self.point, self.normal, nu, nv, name="torus")
+
+    def mean_curvature_at(self, p: np.ndarray) -> np.ndarray:
+        """H at points (n, 3) on (or near) the torus, from their tube angle."""
+        w = np.arctan2(p[:, 2], np.hypot(p[:, 0], p[:, 1]) - self.R)
+        return (self.R + 2 * self.r * np.cos(w)) / (2 * self.r * (self.R + self.r * np.cos(w)))
+
+
+def tube(radius: float = 1.0, length: float = 2.0, nu: int = 64, nv: int = 4) -> Mesh:
+    """An open cylinder of the radius around the z axis, z in [-length/2, length/2] (mean
+    curvature 1 / (2 radius)), UV = (angle / 2 pi, (z + length/2) / length)."""
+    def point(s, t):
+        a = 2 * np.pi * s
+        return np.stack([radius * np.cos(a), radius * np.sin(a), (t - 0.5) * length], axis=-1)
+
+    def normal(s, t):
+        a = 2 * np.pi * s
+        return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
+
+    return param_grid(point, normal, nu, nv, name="tube")
+
+
+def sphere(radius: float = 1.0, n: int = 128) -> Mesh:
+    """A sphere of the radius as a cube sphere (6 n^2 quads), exact radial normals, no UVs."""
+    d, f = cube_sphere(n)
+    return Mesh(vertices=d * radius, faces=f, normals=d.copy(), name="sphere")
 
 
 class Trench:

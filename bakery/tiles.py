@@ -43,6 +43,7 @@ class TileContext:
     group: Optional[np.ndarray] = None  # (F,) group (scene) of each low triangle; None: one group
     light: Optional[object] = None  # the occluders and lights of AO, light and thickness maps (pipeline.LightSetup)
     overlap_faces: list = dataclasses.field(default_factory=list)  # (k,) arrays: low triangles whose UVs overlap
+    surface: Optional[object] = None  # the high's curvature, IDs, materials and normal maps (surface.Surface)
 
     @property
     def interpolated(self) -> int:
@@ -227,6 +228,15 @@ def _accumulate(ch, values: np.ndarray, tex: np.ndarray, got: np.ndarray, nhit: 
         return
     out[...] = ch.empty
     size = len(out)
+    if ch.average is Average.MAJORITY:  # the label most samples of the texel hold (ties: the smaller)
+        lab = np.rint(values[0]).astype(np.int64)
+        n = int(lab.max()) + 2 if lab.size else 1
+        uniq, votes = np.unique(tex * n + (lab + 1), return_counts=True)
+        t, l = np.divmod(uniq, n)
+        order = np.lexsort((l, -votes, t))
+        first = order[np.r_[True, t[order][1:] != t[order][:-1]]]
+        out[t[first], 0] = l[first] - 1
+        return
     acc = np.empty((len(values), size))
     for k in range(len(values)):
         acc[k] = np.bincount(tex, weights=values[k], minlength=size)

@@ -15,9 +15,10 @@ import click
 SECTIONS = (
     ("Inputs and outputs", ("low", "cage", "outdir", "config", "name", "preview", "overwrite", "quiet", "as_json",
                             "verbose", "help")),
-    ("Maps", ("res", "maps", "fmt", "convention", "padding", "mips", "mip_mode", "mip_container", "normal_variance",
-              "ao_rays", "ao_distance", "ao_include_low", "lights", "light_dirs", "color_source", "color_frequency",
-              "color_amplitude", "color_phase", "seed")),
+    ("Maps", ("res", "maps", "fmt", "names", "udim", "convention", "padding", "mips", "mip_mode", "mip_container",
+              "normal_variance", "ao_rays", "ao_distance", "ao_include_low", "curvature_scale", "id_source",
+              "high_normal_maps", "lights", "light_dirs", "color_source", "color_frequency", "color_amplitude",
+              "color_phase", "seed")),
     ("Rays", ("front", "rear", "ray_normals", "match", "write_cage", "strict", "high_normals",
               "high_smooth_angle")),
     ("Quality", ("quality", "supersample")),
@@ -98,9 +99,26 @@ def bake_options(f=None, *, demo: bool = False):
                                                 "crate_low.glb, crate_report.json)."),
         click.option("--res", default="1024", show_default=True, help="Map size: N or WxH texels (1..16384)."),
         click.option("--maps", default="normal,height", show_default=True,
-                     help="Comma-separated maps: normal, height, bump, color, object_normal, ao (ambient occlusion), "
-                          "light (light.exr, with --light/--light-dir), thickness, and the diagnostics misses "
-                          "(misses.png: no hit red, back-face hits blue) and distance (distance.exr)."),
+                     help="Comma-separated maps: normal, height, bump, object_normal, ao (ambient occlusion), "
+                          "bent_normal, thickness, curvature, position, id, opacity, light (light.exr, with "
+                          "--light/--light-dir); the high's material: color, roughness, metallic, emissive; and the "
+                          "diagnostics misses (misses.png: no hit red, back-face hits blue, overlapping UVs yellow) "
+                          "and distance (distance.exr)."),
+        click.option("--curvature-scale", type=float, default=None,
+                     help="curvature.png: the mean curvature |H| (1/mesh units) shown white (convex) or black "
+                          "(concave). [default: the 99th percentile of the bake's |H|]"),
+        click.option("--id-source", type=click.Choice(["auto", "material", "part", "vertex"]), default="auto",
+                     show_default=True,
+                     help="id: colour the high's materials (glTF, OBJ usemtl), parts (OBJ objects, glTF nodes) or "
+                          "vertex colours; auto: the first of them it has."),
+        click.option("--high-normal-maps/--no-high-normal-maps", default=True, show_default=True,
+                     help="normal, object_normal: the high's own normal textures perturb its normal (a mid-poly "
+                          "high's detail baked in)."),
+        click.option("--udim", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
+                     help="UDIM tiles (MAP.1001.png ...): auto when the low's UVs leave 0..1; off refuses such a low."),
+        click.option("--names", type=click.Choice(["bakery", "painter"]), default="bakery", show_default=True,
+                     help="File names: bakery's (normal.png), or Substance 3D Painter's mesh-map names "
+                          "(TEXTURESET_normal_base.png; the texture set is --name, else DefaultMaterial)."),
         click.option("--front", default=None,
                      help="How far outside the low surface rays search (a distance). [default: measured: 1.5x the "
                           "largest low-to-high distance along the rays]"),
