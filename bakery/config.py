@@ -146,7 +146,10 @@ class BakeOptions:
     write_cage : also write cage.obj, the cage the bake used (the given one, or the low pushed out
         by `front` along the ray directions), to edit and bake with again.
     match : whether each low part is baked only against its own high parts, matched by name.
-    ao_rays : occlusion rays per sample of the ambient-occlusion map (K), >= 1.
+    ao_rays : occlusion rays per texel of the ambient-occlusion and bent-normal maps (K), >= 1,
+        divided between its supersamples.
+    thickness_rays : rays per texel of the thickness map; None: an eighth of ao_rays (at least
+        4): thickness is as accurate with an eighth of AO's rays (README, "Light maps").
     ao_distance : how far occluders count, as front and rear; None (the default): 10% of the
         high's bounding-box diagonal.
     ao_include_low : the low occludes too (else only the high; with matched parts, all of it).
@@ -196,6 +199,7 @@ class BakeOptions:
     write_cage: bool = False
     match: Match = Match.AUTO
     ao_rays: int = 64
+    thickness_rays: int | None = None
     ao_distance: tuple | None = None
     ao_include_low: bool = False
     lights: tuple = ()
@@ -230,6 +234,8 @@ class BakeOptions:
             raise OptionError("--light-dir needs a direction other than 0,0,0")
         if not 1 <= self.ao_rays <= 65536:
             raise OptionError(f"--ao-rays must be 1..65536, got {self.ao_rays}")
+        if self.thickness_rays is not None and not 1 <= self.thickness_rays <= 65536:
+            raise OptionError(f"--thickness-rays must be 1..65536, got {self.thickness_rays}")
         if self.high_normals not in ("file", "angle"):
             raise OptionError(f"--high-normals is file or angle, got {self.high_normals!r}")
         if not 0.0 <= self.high_smooth_angle <= 180.0:
@@ -246,6 +252,11 @@ class BakeOptions:
             spec = getattr(self, name)
             if spec is not None and not isinstance(spec, tuple):
                 object.__setattr__(self, name, parse_distance(spec))
+
+    @property
+    def thickness_rays_resolved(self) -> int:
+        """The thickness map's rays per texel: as given, else an eighth of ao_rays, at least 4."""
+        return self.thickness_rays if self.thickness_rays is not None else max(4, self.ao_rays // 8)
 
     def to_dict(self) -> dict:
         def dist(spec):
@@ -275,6 +286,7 @@ class BakeOptions:
              "normal_variance": self.normal_variance} if self.mips else {}) | (
             {"ao_rays": self.ao_rays, "ao_distance": dist(self.ao_distance) if self.ao_distance else "10%",
              "ao_include_low": self.ao_include_low}
+            | ({"thickness_rays": self.thickness_rays_resolved} if MapKind.THICKNESS in self.maps else {})
             if {MapKind.AO, MapKind.THICKNESS, MapKind.BENT_NORMAL} & self.maps else {}) | (
             {"lights": [list(p) for p in self.lights], "light_dirs": [list(d) for d in self.light_dirs]}
             if MapKind.LIGHT in self.maps else {}) | (

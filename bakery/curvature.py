@@ -44,23 +44,17 @@ def face_mean_curvature(vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     v = np.cross(fn, u)
     eu, ev = np.einsum("fkj,fj->fk", e, u), np.einsum("fkj,fj->fk", e, v)
     nu, nv = np.einsum("fkj,fj->fk", dn, u), np.einsum("fkj,fj->fk", dn, v)
-    # unknowns (a, b, c) of S = [[a, b], [b, c]]: a eu + b ev = nu, b eu + c ev = nv per edge
-    A = np.zeros((len(faces), 3, 3))
-    r = np.zeros((len(faces), 3))
-    A[:, 0, 0] = (eu * eu).sum(1)
-    A[:, 0, 1] = (eu * ev).sum(1)
-    A[:, 1, 1] = (eu * eu + ev * ev).sum(1)
-    A[:, 1, 2] = (eu * ev).sum(1)
-    A[:, 2, 2] = (ev * ev).sum(1)
-    A[:, 1, 0], A[:, 2, 1] = A[:, 0, 1], A[:, 1, 2]
-    r[:, 0] = (nu * eu).sum(1)
-    r[:, 1] = (nu * ev + nv * eu).sum(1)
-    r[:, 2] = (nv * ev).sum(1)
-    good = ok & (np.abs(np.linalg.det(A)) > 1e-300)
-    sol = np.zeros((len(faces), 3))
-    if good.any():
-        sol[good] = np.linalg.solve(A[good], r[good][:, :, None])[:, :, 0]
-    return np.where(good, 0.5 * (sol[:, 0] + sol[:, 2]), 0.0)
+    # unknowns (a, b, c) of S = [[a, b], [b, c]]: a eu + b ev = nu, b eu + c ev = nv per edge; the
+    # normal equations' matrix is [[p, q, 0], [q, p + s, q], [0, q, s]] (p = sum eu^2,
+    # q = sum eu ev, s = sum ev^2) with right side (r0, r1, r2), and by Cramer's rule the trace
+    # a + c = (s r0 + p r2 - q r1) / (p s - q^2)
+    p_, q_, s_ = (eu * eu).sum(1), (eu * ev).sum(1), (ev * ev).sum(1)
+    r0, r1, r2 = (nu * eu).sum(1), (nu * ev + nv * eu).sum(1), (nv * ev).sum(1)
+    det = p_ * s_ - q_ * q_
+    good = ok & (det > 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = 0.5 * (s_ * r0 + p_ * r2 - q_ * r1) / np.where(good, det, 1.0)
+    return np.where(good, h, 0.0)
 
 
 def vertex_mean_curvature(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray,

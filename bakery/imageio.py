@@ -115,7 +115,9 @@ def write_image(
     spec.attribute("Software", "bakery")
     spec.attribute("DateTime", "")  # no timestamp: same inputs, byte-identical files
     if suffix == ".exr":
-        spec.attribute("compression", "zip")
+        # zlib level 1: a quarter faster than the default level for 6 % larger files (measured
+        # by samples/bench_mapset.py, as the PNGs' level below)
+        spec.attribute("compression", "zip:1")
     if suffix == ".png":
         # zlib level 1 with the SUB filter: about 4x faster than the default level 6 on
         # normal maps, for files about 1.5x larger

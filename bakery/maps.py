@@ -272,7 +272,7 @@ MAP_FILES = (
     MapSpec(MapKind.THICKNESS, channel="thickness", stem="thickness", painter="thickness",
             suffix=lambda o: o.format.suffix, bits=_format_bits, linear=True,
             dither=_format_dither, mip=MipKind.HEIGHT, prepare=_same, finish=_plain,
-            metadata=lambda r, o: {"bakery:kind": "thickness", "bakery:rays": o.ao_rays,
+            metadata=lambda r, o: {"bakery:kind": "thickness", "bakery:rays": o.thickness_rays_resolved,
                                    "bakery:distance": r["settings"]["ao_distance_units"]}),
     MapSpec(MapKind.BENT_NORMAL, channel="bent_normal", stem="bent_normal", suffix=lambda o: o.format.suffix,
             bits=_format_bits, linear=True, dither=_format_dither, mip=MipKind.NORMAL, prepare=_same,

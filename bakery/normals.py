@@ -173,9 +173,19 @@ def looks_faceted(mesh: Mesh, angle_deg: float = DEFAULT_ANGLE) -> bool:
     (flat faces: smoothing by angle keeps the face normals too) or a smooth high is not."""
     if mesh.normals is None or mesh.n_faces == 0:
         return False
+    # the common case, a smooth high, told from 16,384 faces spread over the mesh
+    few = np.unique(np.linspace(0, mesh.n_faces - 1, min(mesh.n_faces, 1 << 14)).astype(np.int64))
+    some = dataclasses.replace(mesh, faces=mesh.faces[few])
+    if (~_far_corners(some, mesh.normals, np.cos(np.radians(0.5)))).mean() <= 0.9:
+        return False
+    # a faceted export splits every vertex per face (one normal each); one whose faces share
+    # their vertices shades smoothly across them, however fine its faces
+    uses = np.bincount(mesh.faces.reshape(-1), minlength=len(mesh.vertices))
+    if (uses[mesh.faces] > 1).mean() > 0.5:
+        return False
     n, area2 = face_normals(mesh.vertices, mesh.faces)
     flat = ~_far_corners(mesh, mesh.normals, np.cos(np.radians(0.5)))
-    if flat.mean() <= 0.9:  # the common case, a smooth high: one pass over the corners
+    if flat.mean() <= 0.9:
         return False
     smooth = angle_normals(dataclasses.replace(mesh, normals=None), angle_deg)
     curved = _far_corners(smooth, smooth.normals, np.cos(np.radians(0.5))) & (area2 > 0)[:, None]

@@ -63,10 +63,32 @@ def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([1.0 + s * x * x * a, s * b, -s * x]), np.stack([b, s + y * y * a, -y])
 
 
+def sobol2(n: int) -> np.ndarray:
+    """(n, 2) float64: the first n points of the two-dimensional Sobol' sequence (van der
+    Corput's radical inverse, and the dimension of the polynomial x + 1: Pascal's matrix), a
+    (0, 2)-sequence in base 2: every block of 2^m consecutive points aligned at a multiple of
+    2^m is a (0, m, 2)-net, as is their union."""
+    i = np.arange(n, dtype=np.uint64)
+    x1 = np.zeros(n, np.uint64)
+    x2 = np.zeros(n, np.uint64)
+    v = 1 << 31
+    for k in range(32):
+        bit = (i >> np.uint64(k)) & np.uint64(1)
+        x1 ^= bit * np.uint64(1 << (31 - k))
+        x2 ^= bit * np.uint64(v)
+        v ^= v >> 1
+    return np.stack([x1.astype(np.float64), x2.astype(np.float64)], axis=1) / 2.0 ** 32
+
+
 def texel_patterns(rays: int, share: int) -> np.ndarray:
-    """(share, rays, 2) float64: one Hammersley set of rays * share points dealt out to the
-    share samples of a texel, point q * share + j to sample j (share 1: the plain set of rays)."""
-    return hammersley(rays * share).reshape(rays, share, 2).transpose(1, 0, 2)
+    """(share, rays, 2) float64 the ray pattern of each of a texel's `share` samples: share 1,
+    the Hammersley set of rays points; more, consecutive blocks of rays points of the Sobol'
+    (0, 2)-sequence, so that each sample's rays are a low-discrepancy set of their own (a texel
+    on a chart's edge, some of whose samples miss, is not biased towards a part of the sky) and
+    the texel's rays together are one."""
+    if share == 1:
+        return hammersley(rays)[None]
+    return sobol2(rays * share).reshape(share, rays, 2)
 
 
 def _hemisphere(normals: np.ndarray, ids: np.ndarray, seed: int, pattern: np.ndarray,
@@ -140,12 +162,12 @@ def ambient_occlusion(caster, points: np.ndarray, normals: np.ndarray, geometric
     for lo, hi, o, d in _lobe_batches(caster, points, normals, geometric, ids, rays, seed, inward=False,
                                       share=share):
         blocked = caster.occluded_local(o, d, np.full(len(o), tfar, np.float32), parallel=parallel)
-        free = ~blocked.reshape(hi - lo, rays)
         out[lo:hi] = 1.0 - blocked.reshape(hi - lo, rays).mean(axis=1)
         if bent:
-            # (the directions are in mesh axes: the caster's local frame only moves and scales)
-            dirs = d.reshape(hi - lo, rays, 3).astype(np.float64)
-            mean[:, lo:hi] = np.einsum("mk,mkj->jm", free.astype(np.float64), dirs)
+            # the free directions summed per sample, one small matrix product each (the
+            # directions are in mesh axes: the caster's local frame only moves and scales)
+            free = (~blocked).reshape(hi - lo, 1, rays).astype(np.float32)
+            mean[:, lo:hi] = np.matmul(free, d.reshape(hi - lo, rays, 3))[:, 0, :].T
     if not bent:
         return out
     length = np.sqrt((mean * mean).sum(axis=0))

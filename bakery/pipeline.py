@@ -266,8 +266,10 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             warnings.append(f"{counts['cage_inward_samples']} samples have their cage point inside the low: their rays "
                             "start inside and run outward")
 
+    # (NaN and Inf propagate through min and max: two reductions tell a finite image, and only a
+    # map that is not one is counted texel by texel)
     bad = {name: int((~np.isfinite(img)).any(axis=-1).sum() if img.ndim == 3 else (~np.isfinite(img)).sum())
-           for name, img in images.items()}
+           for name, img in images.items() if not (np.isfinite(img.min()) and np.isfinite(img.max()))}
     bad = {name: n for name, n in bad.items() if n}
     if bad:  # checked before any file is written: a bake writes all of its files or none
         raise BakeryError("the bake does not fit in float32 (NaN or Inf at " + ", ".join(
@@ -462,7 +464,8 @@ class LightSetup:
     """What the AO, light and thickness samplers cast against: occluders (rays.RayCaster of the
     whole high, and the low with ao_include_low), high (of the whole high: thickness), rays per
     sample, distance (mesh units), seed, lights ((kind, (x, y, z), intensity), ...); owned:
-    the casters built for these maps alone (closed after the bake)."""
+    the casters built for these maps alone (closed after the bake); thickness_rays: the
+    thickness map's rays per texel."""
 
     occluders: object
     high: object
@@ -471,6 +474,7 @@ class LightSetup:
     seed: int
     lights: tuple
     owned: tuple
+    thickness_rays: int = 0
 
     def close(self) -> None:
         for caster in self.owned:
@@ -494,7 +498,8 @@ def _light_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, diag: floa
         owned.append(occluders)
     lights = tuple(("point", tuple(p[:3]), float(p[3])) for p in options.lights) + tuple(
         ("directional", tuple(d[:3]), float(d[3])) for d in options.light_dirs)
-    return LightSetup(occluders, whole, options.ao_rays, distance, options.seed, lights, tuple(owned))
+    return LightSetup(occluders, whole, options.ao_rays, distance, options.seed, lights, tuple(owned),
+                      options.thickness_rays_resolved)
 
 
 def _stacked(baked: list):

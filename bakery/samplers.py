@@ -179,11 +179,11 @@ def _texel_ids(s: HitSamples, ctx):
     return np.stack([(row // K) * ctx.W + col // K, (row % K) * K + col % K])
 
 
-def _lobe(sampler, caster, s: HitSamples, ctx, counts: dict, **kw):
+def _lobe(sampler, caster, s: HitSamples, ctx, counts: dict, texel_rays: int | None = None, **kw):
     lm = ctx.light
     points, geometric = _at_hits(s, ctx)
     K = ctx.supersample
-    rays = rays_per_sample(lm.rays, K)
+    rays = rays_per_sample(texel_rays or lm.rays, K)
     counts["ao_rays"] = counts.get("ao_rays", 0) + s.normal.shape[1] * rays
     return sampler(caster, points, s.normal, geometric, _texel_ids(s, ctx), rays=rays, distance=lm.distance,
                    seed=lm.seed, parallel=s.parallel, share=K * K, **kw)
@@ -216,7 +216,7 @@ def sample_thickness(s: HitSamples, ctx, counts: dict) -> np.ndarray:
     """Thickness at the hits: how far rays travel inside the high (occlusion.py)."""
     from .occlusion import thickness
 
-    return _lobe(thickness, ctx.light.high, s, ctx, counts)[None, :]
+    return _lobe(thickness, ctx.light.high, s, ctx, counts, texel_rays=ctx.light.thickness_rays)[None, :]
 
 
 def sample_light(s: HitSamples, ctx, counts: dict) -> np.ndarray:

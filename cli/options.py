@@ -16,7 +16,7 @@ SECTIONS = (
     ("Inputs and outputs", ("low", "cage", "outdir", "config", "name", "preview", "overwrite", "quiet", "as_json",
                             "verbose", "help")),
     ("Maps", ("res", "maps", "fmt", "names", "udim", "convention", "padding", "mips", "mip_mode", "mip_container",
-              "normal_variance", "ao_rays", "ao_distance", "ao_include_low", "curvature_scale", "id_source",
+              "normal_variance", "ao_rays", "thickness_rays", "ao_distance", "ao_include_low", "curvature_scale", "id_source",
               "high_normal_maps", "lights", "light_dirs", "color_source", "color_frequency", "color_amplitude",
               "color_phase", "seed")),
     ("Rays", ("front", "rear", "ray_normals", "match", "write_cage", "strict", "high_normals",
@@ -139,8 +139,11 @@ def bake_options(f=None, *, demo: bool = False):
                           "or X_lo against X, X_high, X_hi, X_high*. auto: by name when both meshes have more than "
                           "one named part."),
         click.option("--ao-rays", type=click.IntRange(1, 65536), default=64, show_default=True,
-                     help="ao and thickness: rays per texel (cosine-weighted, low-discrepancy, seeded per texel; "
+                     help="ao and bent_normal: rays per texel (cosine-weighted, low-discrepancy, seeded per texel; "
                           "spread over the texel's supersamples)."),
+        click.option("--thickness-rays", type=click.IntRange(1, 65536), default=None,
+                     help="thickness: rays per texel. [default: an eighth of --ao-rays, at least 4: thickness is as "
+                          "accurate with an eighth of the rays AO needs]"),
         click.option("--ao-distance", default=None,
                      help="ao: how far occluders count; thickness: its normalizing distance (a distance). "
                           "[default: 10%]"),

@@ -75,6 +75,30 @@ def trade(res: int = 256) -> None:
     print()
 
 
+def thickness_trade(res: int = 32) -> None:
+    """Thickness against rays on a slab (0.2 thick), RMS against an 8192-ray bake, next to AO's
+    RMS on the trench at the same counts: why thickness takes an eighth of --ao-rays."""
+    from bakery.config import BakeOptions, MapKind
+    from bakery.pipeline import bake_meshes
+    from bakery.scenes import Slab
+
+    slab = Slab(0.2)
+
+    def bake(rays):
+        return bake_meshes(slab.high(), slab.low(), BakeOptions(
+            width=res, height=res, maps=frozenset({MapKind.THICKNESS}), front=(0.01, False), rear=(0.01, False),
+            thickness_rays=rays, ao_distance=(1.0, False))).images["thickness"]
+
+    ref = bake(8192)
+    print(f"## Thickness against rays: a slab 0.2 thick, {res}^2, RMS against 8192 rays\n")
+    print("| thickness rays | RMS | max error |")
+    print("|---|---|---|")
+    for rays in (4, 8, 16, 32, 64, 256):
+        e = bake(rays) - ref
+        print(f"| {rays} | {np.sqrt((e ** 2).mean()):.4f} | {np.abs(e).max():.4f} |")
+    print()
+
+
 def _run(cmd: list, repeat: int) -> tuple[float, float]:
     """Best all-in wall seconds of `repeat` runs of the command, and that run's peak MiB."""
     best = None
@@ -142,6 +166,7 @@ def main() -> None:
     args = ap.parse_args()
     if not args.speed_only:
         trade()
+        thickness_trade()
     speed(args.repeat)
 
 

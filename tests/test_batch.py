@@ -241,6 +241,16 @@ def test_low_glb_from_every_path_passes_the_khronos_validator(tmp_path):
                                     str(tmp_path / "unwrapped"), "--res", "64", "--front", "0.1", "--rear", "0.1",
                                     "--quiet"], check=True, capture_output=True)
     glbs.append(tmp_path / "unwrapped" / "low.glb")
+    # a low that carries occlusion, emissive and metallic-roughness textures from a material high
+    (tmp_path / "mat").mkdir()
+    (tmp_path / "mat" / "high.obj").write_text(
+        "mtllib high.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0.2\nvn 0 -0.196 0.98\nusemtl Lamp\n"
+        "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n")
+    (tmp_path / "mat" / "high.mtl").write_text("newmtl Lamp\nKd 0.5 0.5 0.5\nKe 1 0.8 0.2\nPr 0.4\nPm 0.9\n")
+    subprocess.run(_bakery_exe() + ["bake", str(tmp_path / "mat" / "high.obj"), "-o", str(tmp_path / "full"), "--res",
+                                    "64", "--faces", "4", "--maps", "normal,ao,emissive,roughness,metallic,color",
+                                    "--ao-rays", "4", "--quiet"], check=True, capture_output=True)
+    glbs.append(tmp_path / "full" / "low.glb")
     script = ("const v = require('gltf-validator'); const fs = require('fs');"
               "(async () => { for (const f of process.argv.slice(1)) {"
               " const r = await v.validateBytes(new Uint8Array(fs.readFileSync(f)));"
