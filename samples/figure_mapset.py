@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The README's picture of the texturing map set on a real asset: Keenan Crane's spot (its own
 5,856-triangle mesh and UVs as the low; the mesh welded and Loop-subdivided twice as the high,
-with spot's texture and two materials, head and body), every map of one bake in a labelled sheet.
+with spot's texture and two materials, a rough body and a metal, glowing head), every map of one
+bake in a labelled sheet.
 
 Run by hand: python samples/figure_mapset.py [OUT.png]   (default samples/figures/mapset_spot.png)
 """
@@ -20,7 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, ".."))
 
 MAPS = ["normal", "object_normal", "ao", "bent_normal", "curvature", "thickness", "position", "id", "color",
-        "opacity"]
+        "opacity", "roughness", "metallic", "emissive"]
 
 
 def main() -> None:
@@ -68,7 +69,8 @@ def main() -> None:
             fh.write("\n".join(lines) + "\n")
         shutil.copy(os.path.join(data, "spot_texture.png"), os.path.join(tmp, "spot_texture.png"))
         with open(os.path.join(tmp, "high.mtl"), "w") as fh:
-            fh.write("newmtl body\nmap_Kd spot_texture.png\nnewmtl head\nmap_Kd spot_texture.png\n")
+            fh.write("newmtl body\nmap_Kd spot_texture.png\nPr 0.8\nPm 0\n"
+                     "newmtl head\nmap_Kd spot_texture.png\nPr 0.25\nPm 1\nKe 0.9 0.5 0.1\n")
         save_obj(os.path.join(tmp, "low.obj"), spot)
         exe = shutil.which("bakery")
         cmd = ([exe] if exe else [sys.executable, "-m", "cli"]) + [
@@ -86,6 +88,8 @@ def main() -> None:
             panel = np.full((cell + 24, cell, 3), 0.08, np.float32)
             panel[24:] = img
             panels.append(panel)
+        while len(panels) % 5:  # a full last row
+            panels.append(np.full_like(panels[0], 0.08))
         rows = [np.concatenate(panels[i:i + 5], axis=1) for i in range(0, len(panels), 5)]
         import OpenImageIO as oiio
 
