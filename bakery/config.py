@@ -8,9 +8,9 @@ import re
 
 import numpy as np
 
-from .conventions import Convention, parse_distance
-from .errors import OptionError
-from .imageio import Format
+from bakery.conventions import Convention, parse_distance
+from bakery.errors import OptionError
+from bakery.io.imageio import Format
 
 
 class MapKind(enum.Enum):
@@ -312,7 +312,7 @@ class LowOptions:
     faces : target triangle count; None: `ratio` of the high's.
     ratio : target fraction of the high's triangles (default 0.02 when neither is set).
     order : simplify-first or uv-first.
-    uv : parameterization method (see bakery.uv.UVMethod).
+    uv : parameterization method (see bakery.low.uv.UVMethod).
     texels_per_unit : xatlas texel density in texels per mesh unit; 0 lets xatlas choose.
     chart_padding : texels between charts in the atlas.
     uv_timeout : seconds xatlas may run before the box-projection fallback is used.

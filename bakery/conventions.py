@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-from .errors import OptionError
+from bakery.errors import OptionError
 
 
 class Convention(enum.Enum):

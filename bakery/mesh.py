@@ -17,8 +17,8 @@ from typing import Optional
 
 import numpy as np
 
-from .errors import InputError
-from .mips import srgb_to_linear
+from bakery.bake.mips import srgb_to_linear
+from bakery.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -430,7 +430,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         else:
             name = part.get("material_name")
             if part.get("gltf_material") is not None and gltf is not None:
-                from .materials import gltf_materials
+                from bakery.io.materials import gltf_materials
 
                 gltf_mats = gltf_mats if gltf_mats is not None else gltf_materials(*gltf, path)
                 k = part["gltf_material"]
@@ -466,7 +466,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
 def _materials(path: str, names: dict, gltf_mats) -> tuple:
     """The Material of each name (in index order): from the glTF document, or the OBJ's MTL
     files (a name they do not define is a plain white material)."""
-    from .materials import Material, mtl_materials
+    from bakery.io.materials import Material, mtl_materials
 
     if gltf_mats is not None:
         by_name = {m.name: m for m in gltf_mats}
@@ -480,7 +480,7 @@ def _materials(path: str, names: dict, gltf_mats) -> tuple:
 def _read_plain(path: str, gltf: tuple | None):
     """[(part, transform)] of a plain binary PLY, OBJ or glTF read without trimesh (see
     readers.py), or None."""
-    from . import readers
+    from bakery.io import readers
 
     try:
         if gltf is not None:
@@ -523,7 +523,7 @@ def _gltf_document(path: str) -> tuple[dict, bytes]:
 
 def _gltf_tangents(gltf: tuple) -> list[tuple[np.ndarray, np.ndarray]]:
     """(POSITION (n, 3) float32, TANGENT (n, 4) float64) of every glTF primitive that has TANGENT."""
-    from .readers import gltf_accessor
+    from bakery.io.readers import gltf_accessor
 
     doc, binary = gltf
     found = []
@@ -546,7 +546,7 @@ def file_texture(path: str, slot: str = "baseColorTexture", *, gltf: tuple | Non
     keys = {"baseColorTexture": ("map_Kd",), "normalTexture": ("norm", "map_Bump", "bump")}[slot]
     import tempfile
 
-    from .imageio import read_image
+    from bakery.io.imageio import read_image
 
     suffix = os.path.splitext(path)[1].lower()
     folder = os.path.dirname(os.path.abspath(path))
@@ -665,7 +665,7 @@ def save_obj(path: str | os.PathLike, mesh: Mesh, *, mtllib: str | None = None, 
         return buf.getvalue()
 
     if mesh.colors is not None:  # the common `v x y z r g b` extension, colours in sRGB 0..1
-        from .mips import linear_to_srgb
+        from bakery.bake.mips import linear_to_srgb
 
         parts.append(block("v", np.concatenate([mesh.vertices, linear_to_srgb(mesh.colors)], axis=1)))
     else:

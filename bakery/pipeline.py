@@ -12,75 +12,34 @@ import dataclasses
 import logging
 import os
 import time
-from typing import Optional
 
 import numpy as np
 
-from . import __version__
-from .config import BakeOptions, LowOptions, MapKind, Match, RayNormals
-from .conventions import describe as describe_conventions
-from .conventions import resolve_distance
-from .dilate import FillPlan
-from .errors import BakeryError, InputError
-from .mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
-from .normals import high_normals
-from .rays import RayCaster, SceneSet
-from .parts import match_parts
-from .raysource import make_ray_source, pushed_cage
-from .raysource import deviation as measure_deviation
-from .raysource import reach as measure_reach
-from .sampling import sample_bilinear
-from .stages import Progress, Timer, no_progress
-from .tangents import mesh_tangents
-from .texels import UVRaster
-from .texels import interpolate as _interp
-from .lowgen import make_low, unwrap_low
-from .maps import channels_for
-from .outputs import check_outputs, write_result
-from .tiles import TileContext, run_tiles
+from bakery import __version__
+from bakery.bake.dilate import FillPlan
+from bakery.bake.maps import channels_for
+from bakery.bake.normals import high_normals
+from bakery.bake.parts import match_parts
+from bakery.bake.rays import RayCaster, SceneSet
+from bakery.bake.raysource import deviation as measure_deviation
+from bakery.bake.raysource import make_ray_source, pushed_cage
+from bakery.bake.raysource import reach as measure_reach
+from bakery.bake.result import BakeResult
+from bakery.bake.sampling import sample_bilinear
+from bakery.bake.tangents import mesh_tangents
+from bakery.bake.texels import UVRaster
+from bakery.bake.texels import interpolate as _interp
+from bakery.bake.tiles import TileContext, run_tiles
+from bakery.config import BakeOptions, LowOptions, MapKind, Match, RayNormals
+from bakery.conventions import describe as describe_conventions
+from bakery.conventions import resolve_distance
+from bakery.errors import BakeryError, InputError
+from bakery.io.outputs import check_outputs, write_result
+from bakery.low.lowgen import make_low, unwrap_low
+from bakery.mesh import Mesh, face_normals, load_mesh, validate, with_normals, zero_area_faces
+from bakery.stages import Progress, Timer, no_progress
 
 log = logging.getLogger(__name__)
-
-
-@dataclasses.dataclass
-class BakeResult:
-    """Maps and diagnostics of a bake (arrays row 0 = top of the image).
-
-    images : channel name (maps.CHANNELS) -> (H, W) or (H, W, k) float32, padded, not encoded:
-        "normal" tangent-space unit vectors, "height" signed distance in mesh units, "color"
-        linear light
-    coverage : (H, W) bool texels inside a chart
-    hit : (H, W) bool texels with at least one ray hit
-    report : dict, the JSON report
-    """
-
-    images: dict
-    coverage: np.ndarray
-    hit: np.ndarray
-    report: dict
-    low: Optional[Mesh] = None  # the low as baked (with its normals)
-    tangent: Optional[np.ndarray] = None  # (F, 3, 3) MikkTSpace tangents the map encodes
-    sign: Optional[np.ndarray] = None  # (F, 3)
-    rebaked: Optional[list] = None  # per level >= 1: (images dict, coverage) baked at that size
-    cage: Optional[np.ndarray] = None  # (F, 3, 3) the cage's corner positions, when asked to write it
-    # every image of the bake: (UDIM tile number or None, images, coverage, hit, rebaked); the
-    # fields above are the first one's
-    tiles: Optional[list] = None
-
-    @property
-    def normal(self) -> Optional[np.ndarray]:
-        """(H, W, 3) tangent-space unit vectors, when a normal map was baked."""
-        return self.images.get("normal")
-
-    @property
-    def height(self) -> np.ndarray:
-        """(H, W) signed distance along the low normal, mesh units."""
-        return self.images["height"]
-
-    @property
-    def color(self) -> Optional[np.ndarray]:
-        """(H, W, 3) linear-light colour, when a colour map was baked."""
-        return self.images.get("color")
 
 
 def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | None = None,
@@ -202,11 +161,11 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
     level_args = dict(low=low, low_corners=low_corners, high=high, scenes=scenes, source=source, group=matching.group,
                       front=front, rear=rear, channels=channels, color_fn=color_fn, light=light, options=options,
                       timer=timer, surface=surface)
-    from .udim import tiles as udim_tiles
+    from bakery.bake.udim import tiles as udim_tiles
 
     tiles = udim_tiles(low.uv[low.faces], options.udim)
     if tiles[0].number is None:
-        from .udim import overshoot
+        from bakery.bake.udim import overshoot
 
         over = overshoot(low.uv[low.faces])
         if over:
@@ -224,7 +183,7 @@ def bake_meshes(high: Mesh, low: Mesh, options: BakeOptions, *, cage: Mesh | Non
             overlaps.append(overlap)
             rebaked = None
             if options.mips and options.mip_mode == "rebake":
-                from .mips import level_sizes
+                from bakery.bake.mips import level_sizes
 
                 rebaked = []
                 for lvl, (h, w) in enumerate(level_sizes(H, W)[1:], start=1):
@@ -323,7 +282,7 @@ def _map_records(images: dict, hit: np.ndarray, high: Mesh, options: BakeOptions
     its painter's map, position's box, the ID table."""
     out = {}
     if "curvature" in images:
-        from .curvature import painter_scale
+        from bakery.bake.curvature import painter_scale
 
         h = images["curvature"][hit]
         out["curvature"] = {"units": "1/mesh", "min": float(h.min()), "max": float(h.max()),
@@ -555,7 +514,7 @@ def _dilate(images: dict, coverage: np.ndarray, hit: np.ndarray, padding: int, c
 def _surface(high: Mesh, options: BakeOptions, channels, timer: Timer):
     """What the requested maps read of the high beyond its shape (surface.Surface), or None
     (timed as the 'surface' stage when there is any)."""
-    from .surface import Surface, high_detail, id_table
+    from bakery.bake.surface import Surface, high_detail, id_table
 
     names = {c.name for c in channels}
     material_maps = names & {"roughness", "metallic", "emissive"}
@@ -569,7 +528,7 @@ def _surface(high: Mesh, options: BakeOptions, channels, timer: Timer):
     detail = high_detail(high) if wants_detail else None
     curvature = None
     if "curvature" in names:
-        from .curvature import mean_curvature
+        from bakery.bake.curvature import mean_curvature
 
         curvature = mean_curvature(high.vertices, high.faces, high.normals)
     ids = id_table(high, options.id_source) if "id" in names else None
@@ -581,8 +540,8 @@ def _surface(high: Mesh, options: BakeOptions, channels, timer: Timer):
 
 def _color_source(high: Mesh, options: BakeOptions):
     """A function (face (n,), bary (n, 3), point (n, 3)) -> linear RGB (n, 3) for the colour map."""
-    from . import procedural
-    from .config import ColorSource
+    from bakery.config import ColorSource
+    from bakery.scenes import procedural
 
     src = options.color_source
     textured = high.uv is not None and (high.texture is not None
@@ -594,14 +553,14 @@ def _color_source(high: Mesh, options: BakeOptions):
             raise InputError(f"{high.name}: --maps color needs a base-colour texture with UVs, vertex colours, "
                              "or a procedural --color-source")
     if src is ColorSource.TEXTURE and high.material is not None:
-        from .surface import Surface
+        from bakery.bake.surface import Surface
 
         surface = Surface(high)  # each face's material: its base colour factor times its texture
         return lambda f, b, p: surface.material("color", f, b)
     if src is ColorSource.TEXTURE:
         if high.texture is None or high.uv is None:
             raise InputError(f"{high.name}: has no base-colour texture with UVs for --color-source texture")
-        from .mips import srgb_to_linear
+        from bakery.bake.mips import srgb_to_linear
 
         tex = srgb_to_linear(high.texture).astype(np.float32)
         uvc = high.uv[high.faces]
@@ -647,7 +606,7 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         low, uv_report = make_low(high, low_options, resolution, timer, progress)
     elif low.uv is None:
         low, uv_report = unwrap_low(low, low_options, resolution, timer, progress)
-    from .udim import tiles as udim_tiles
+    from bakery.bake.udim import tiles as udim_tiles
 
     numbers = [t.number for t in udim_tiles(low.uv[low.faces], options.udim)]
     if numbers[0] is not None and options.preview:
@@ -666,7 +625,7 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     if uv_report is None and low_options.uv != "xatlas":
         result.report["warnings"].append(f"--uv {low_options.uv} ignored: the low has UVs and they are used as they are")
     if uv_report is not None:
-        from .uv import uv_stats
+        from bakery.low.uv import uv_stats
 
         with timer.stage("parameterize"):
             uv_report.update(uv_stats(result.low, resolution=resolution))

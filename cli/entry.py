@@ -1,7 +1,7 @@
 """The `bakery` console script. Ctrl-C (SIGINT) and SIGTERM are taken over before anything heavy
 is imported, so an interruption at any moment, the first tenth of a second included, ends the
 run with one line and the shell's exit code (130 for Ctrl-C, 143 for SIGTERM) and writes
-nothing (bakery.staging)."""
+nothing (bakery.io.staging)."""
 
 import os
 import signal
@@ -14,7 +14,7 @@ def install_interrupts() -> None:
     with its worker."""
     from bakery import interrupts
 
-    # (a batch's worker processes ignore SIGINT, and so would its bakes: bakery.batch)
+    # (a batch's worker processes ignore SIGINT, and so would its bakes: bakery.batch.runner)
     interrupts.install(sigint=signal.getsignal(signal.SIGINT) is not signal.SIG_IGN
                        or bool(os.environ.get("BAKERY_BATCH_PARENT")))
     _die_with_parent()
@@ -48,14 +48,37 @@ def interrupted(exc) -> int:
 
 
 def main() -> None:
+    """The `bakery` command. A run that ends with only the main thread left ends the process
+    at once, with its streams flushed: every output is already in place (staged and moved), and
+    the interpreter's teardown would only unload the compiled loops, about 0.16 s of a
+    preview's two seconds."""
     from bakery import interrupts
 
     install_interrupts()
     try:
-        from cli.main import main as run
+        from cli.main import cli
+
+        cli(prog_name="bakery")
+        code = 0
+    except SystemExit as exc:
+        if exc.code is not None and not isinstance(exc.code, int):
+            raise
+        code = exc.code or 0
     except interrupts.Interrupted as exc:
-        sys.exit(interrupted(exc))
-    run()
+        code = interrupted(exc)
+    import threading
+
+    if threading.active_count() > 1:  # somebody else's threads (a Dask client): a normal exit
+        sys.exit(code)
+    import logging
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -30,9 +30,9 @@ ASSET_KEYS = ("name", "high", "out", "prefix")
 
 
 def load(path: str, bake_command: click.Command):
-    """The manifest's assets (bakery.batch.Asset, in order). Raises click.BadParameter naming
+    """The manifest's assets (bakery.batch.runner.Asset, in order). Raises click.BadParameter naming
     the file, the asset and the key for anything wrong in it."""
-    from bakery.batch import Asset
+    from bakery.batch.runner import Asset
 
     data = read_toml(path)
     folder = os.path.dirname(os.path.abspath(path))

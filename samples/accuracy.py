@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from bakery.verify import angle_deg
+from bakery.bake.verify import angle_deg
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "..", "tests", "data")
@@ -27,7 +27,7 @@ DATA = os.path.join(HERE, "..", "tests", "data")
 
 
 def tangents_table():
-    from bakery.tangents import mikktspace
+    from bakery.bake.tangents import mikktspace
 
     print("| mesh | corners | max angle (deg) | corners < 0.1 deg | sign mismatches |")
     print("|---|---|---|---|---|")
@@ -65,11 +65,11 @@ def plane_table():
 def sphere_table():
     import trimesh
 
+    from bakery.bake.verify import decode_map, flat_map, texel_frames
     from bakery.config import BakeOptions
     from bakery.mesh import load_mesh, with_normals
     from bakery.pipeline import bake_meshes
     from bakery.scenes import BumpySphere
-    from bakery.verify import decode_map, flat_map, texel_frames
 
     surface = BumpySphere()
     ico = trimesh.creation.icosphere(subdivisions=7)

@@ -52,8 +52,8 @@ def raw_embree(high: str, res: int) -> tuple[float, float, int]:
     The bake casts each texel's ray outward (up to --front) and then inward, only as far as
     the outward hit (or --rear); the same two batches are cast here with bare embreex calls.
     """
+    from bakery.bake.rays import RayCaster
     from bakery.mesh import load_mesh
-    from bakery.rays import RayCaster
 
     mesh = load_mesh(high)
     caster = RayCaster(mesh.vertices, mesh.faces)

@@ -8,7 +8,7 @@ error where |H| > 0.1 / r, the vertices whose sign is wrong, the largest |H| on 
 the time, for:
 
 - bakery's per-triangle shape operator fitted to the change of the shading normals
-  (bakery.curvature, with the mesh's normals as a high file would store them, and with
+  (bakery.bake.curvature, with the mesh's normals as a high file would store them, and with
   angle-weighted normals computed from the positions, as for a high without normals);
 - pymeshlab's `compute_scalar_by_discrete_curvature_per_vertex` (Mean Curvature: the cotangent
   formula) and `compute_curvature_principal_directions_per_vertex` (Quadric Fitting, Taubin
@@ -74,7 +74,7 @@ def _pymeshlab(mesh, method):
 
 
 def main() -> None:
-    from bakery.curvature import mean_curvature
+    from bakery.bake.curvature import mean_curvature
     from bakery.mesh import smooth_vertex_normals
 
     print("| surface | triangles | estimator | mean rel. error (|H| > 0.1/r) | wrong sign | max |H| on flat faces | s |")

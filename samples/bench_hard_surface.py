@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from bakery.verify import angle_deg
+from bakery.bake.verify import angle_deg
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIGURES = os.path.join(HERE, "figures")
@@ -55,9 +55,9 @@ def view_directions():
 def analytic_map(box, low, res, padding=16):
     """The smooth-projection bake done analytically, as a padded map: (map (res, res, 3), the
     projection at the texels)."""
-    from bakery import bake as enc
-    from bakery.dilate import FillPlan
-    from bakery.verify import smooth_projection
+    from bakery.bake import encode as enc
+    from bakery.bake.dilate import FillPlan
+    from bakery.bake.verify import smooth_projection
 
     p = smooth_projection(low, box, res, res)
     fr = p.frames
@@ -88,13 +88,13 @@ def seam_excess(fr, face, world, truth, texel):
 
 
 def hard_edges(res, figures):
+    from bakery.bake.maps import miss_colors
+    from bakery.bake.verify import decode_map
     from bakery.config import BakeOptions, MapKind, RayNormals
-    from bakery.maps import miss_colors
     from bakery.pipeline import bake_meshes
     from bakery.preview.camera import look_from
     from bakery.preview.render import Maps, RenderOptions, compare_sheet
     from bakery.scenes import RoundedBox, hard_cube
-    from bakery.verify import decode_map
 
     box = RoundedBox((1.0, 1.0, 1.0), 0.2)
     high, low = box.mesh(96, 32), hard_cube()
@@ -138,7 +138,7 @@ def hard_edges(res, figures):
                     sheets[name] = sheet
             table[(set_name, name)] = float(np.mean(errs))
     if figures:
-        from bakery.imageio import write_image
+        from bakery.io.imageio import write_image
 
         os.makedirs(FIGURES, exist_ok=True)
         h, w = opts.height, opts.width

@@ -62,7 +62,7 @@ def trade(res: int = 256) -> None:
     print(f"## AO with supersampling: the same trench, {res}^2, a texel's rays divided between its samples\n")
     print("| --supersample | --ao-rays | rays a sample | RMS vs closed form | bake s |")
     print("|---|---|---|---|---|")
-    from bakery.samplers import rays_per_sample
+    from bakery.bake.samplers import rays_per_sample
 
     for k, rays in ((1, 64), (2, 64), (4, 64), (1, 256), (4, 256)):
         t0 = time.perf_counter()

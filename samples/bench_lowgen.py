@@ -16,17 +16,16 @@ import time
 
 import numpy as np
 
-
 SIZES = {"100k": 92, "300k": 159, "1m": 289}  # cube-sphere n: 12 n^2 triangles
 
 
 def round_trip(out: str, res: int, surface) -> tuple[np.ndarray, np.ndarray]:
     """Angles (degrees) at every texel between the analytic normals and the written map decoded
     with the written low's frames, and the same for a flat map."""
+    from bakery.bake.verify import decode_map, flat_map, texel_frames
     from bakery.conventions import decode_normal
-    from bakery.imageio import read_image
+    from bakery.io.imageio import read_image
     from bakery.mesh import load_mesh
-    from bakery.verify import decode_map, flat_map, texel_frames
 
     low = load_mesh(os.path.join(out, "low.obj"))
     img, _ = read_image(os.path.join(out, "normal.exr"))
@@ -42,7 +41,7 @@ def round_trip(out: str, res: int, surface) -> tuple[np.ndarray, np.ndarray]:
 
 def main() -> None:
     from bakery.config import BakeOptions, LowOptions, Order
-    from bakery.imageio import Format
+    from bakery.io.imageio import Format
     from bakery.mesh import save_ply
     from bakery.pipeline import bake_files
     from bakery.scenes import BumpySphere, cube_sphere
@@ -89,7 +88,7 @@ def main() -> None:
 def sweep(args) -> None:
     """Low triangle count against time, deviation and accuracy, on one high."""
     from bakery.config import BakeOptions, LowOptions
-    from bakery.imageio import Format
+    from bakery.io.imageio import Format
     from bakery.mesh import save_ply
     from bakery.pipeline import bake_files
     from bakery.scenes import BumpySphere, cube_sphere

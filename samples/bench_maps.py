@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from bakery.verify import angle_deg
+from bakery.bake.verify import angle_deg
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -26,11 +26,11 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def mips_table(res: int = 1024) -> None:
+    from bakery.bake.mips import MipKind, build_chain
     from bakery.config import BakeOptions, MapKind
     from bakery.mesh import load_mesh
-    from bakery.mips import MipKind, build_chain
     from bakery.pipeline import bake_meshes
-    from bakery.samples import write_demo_scene
+    from bakery.scenes.demo import write_demo_scene
 
     with tempfile.TemporaryDirectory() as tmp:
         high_p, low_p = write_demo_scene(tmp)
@@ -59,8 +59,9 @@ def mips_table(res: int = 1024) -> None:
 
 def height_table() -> None:
     sys.path.insert(0, os.path.join(HERE, "..", "tests"))
-    from bakery.heightmap import Kernel, height_to_normal
     from test_maps import field
+
+    from bakery.bake.heightmap import Kernel, height_to_normal
 
     print("| kernel | res | mean (deg) | max (deg) | ms per call |")
     print("|---|---|---|---|---|")

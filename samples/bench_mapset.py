@@ -101,7 +101,7 @@ def plane(tmp: str, repeat: int) -> None:
 def compression(tmp: str) -> None:
     import OpenImageIO as oiio
 
-    from bakery.imageio import quantize
+    from bakery.io.imageio import quantize
     from bakery.scenes import HeightField
 
     f = HeightField()

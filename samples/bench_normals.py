@@ -54,8 +54,8 @@ def _highs():
 
 
 def main() -> None:
+    from bakery.bake.normals import DEFAULT_ANGLE, angle_normals, crease_edges
     from bakery.mesh import face_normals, smooth_vertex_normals
-    from bakery.normals import DEFAULT_ANGLE, angle_normals, crease_edges
 
     print(f"| high | kind | triangles | largest face angle at an edge (deg) | edges split at 30 | edges split at "
           f"{DEFAULT_ANGLE:g} (default) | by angle s | plain s |")

@@ -20,8 +20,8 @@ import numpy as np
 def main() -> None:
     from bakery.preview.camera import orbit
     from bakery.preview.render import Maps, RenderOptions, prepare, render
-    from bakery.procedural import fbm
     from bakery.scenes import uv_sphere
+    from bakery.scenes.procedural import fbm
 
     rng = np.random.default_rng(0)
     n = np.zeros((1024, 1024, 3), np.float32)
@@ -78,7 +78,7 @@ def cli_table(normal, color) -> None:
     import sys
     import tempfile
 
-    from bakery.imageio import write_image
+    from bakery.io.imageio import write_image
     from bakery.mesh import save_obj
     from bakery.scenes import uv_sphere
 
@@ -111,9 +111,9 @@ def cli_table(normal, color) -> None:
         print(f"| first run (empty numba cache: compiles) | {runs(1).split(' / ')[0]} |", flush=True)
         print(f"| cache written: 8 runs, min / median / max | {runs(8)} |", flush=True)
         # the same mesh as bake writes its low: a .glb with MikkTSpace TANGENTs (no tangents to make)
-        from bakery.export import save_glb, split_for_tangents
+        from bakery.bake.tangents import mesh_tangents
+        from bakery.io.export import save_glb, split_for_tangents
         from bakery.mesh import load_mesh, with_normals
-        from bakery.tangents import mesh_tangents
 
         mesh, _ = with_normals(load_mesh(os.path.join(tmp, "m.obj")))
         frames = mesh_tangents(mesh)

@@ -24,7 +24,7 @@ GOALS = {1600: "<= 1/3 of Blender's time, < 2 GB", 3200: "< 8 GB"}
 
 
 def bake(high: str, low: str, out: str, res: int) -> tuple[float, float, dict]:
-    from bakery.bench import timed_run
+    from bakery.scenes.bench import timed_run
 
     wall, peak = timed_run(["bake", high, "--low", low, "-o", out, "--res", res, "--front", "0.1", "--rear", "0.1",
                             "--overwrite", "--quiet"], scratch=os.path.dirname(out))

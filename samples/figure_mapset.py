@@ -27,7 +27,7 @@ MAPS = ["normal", "object_normal", "ao", "bent_normal", "curvature", "thickness"
 def main() -> None:
     import trimesh
 
-    from bakery.imageio import read_image, write_image
+    from bakery.io.imageio import read_image, write_image
     from bakery.mesh import load_mesh, save_obj
     from bakery.preview.render import _text
 
@@ -41,8 +41,8 @@ def main() -> None:
         # the high keeps spot's texture: each triangle takes the UV map of the spot triangle its
         # centre's normal line meets (continued past that triangle's edges), so no triangle of
         # the high spans a seam of the texture
+        from bakery.bake.rays import RayCaster
         from bakery.mesh import face_normals
-        from bakery.rays import RayCaster
 
         centre = v[f].mean(axis=1)
         fn, _ = face_normals(v, f)

@@ -13,8 +13,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def main(folder: str) -> None:
     from bakery.mesh import save_obj, save_ply
-    from bakery.samples import write_demo_scene
     from bakery.scenes import heightfield_high, unit_quad
+    from bakery.scenes.demo import write_demo_scene
 
     os.makedirs(folder, exist_ok=True)
     # a noise-displaced sphere over a UV sphere (the demo scene)

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from conftest import angle_deg
 
 from bakery.config import BakeOptions
 from bakery.conventions import texel_centers_uv
 from bakery.pipeline import bake_meshes
 from bakery.scenes import HeightField, unit_quad
-from conftest import angle_deg
 
 FIELD = HeightField()
 
@@ -38,7 +38,7 @@ def test_heightfield_accuracy(high_plane, res, mirror):
 
 def test_mirrored_green_is_right_on_both_halves(high_plane):
     """Decoding the mirrored bake with its own frames gives the world normals on both charts."""
-    from bakery import bake as enc
+    from bakery.bake import encode as enc
 
     res = 256
     r = bake_meshes(high_plane, unit_quad(mirror_left=True), _opts(res))

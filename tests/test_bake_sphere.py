@@ -11,13 +11,13 @@ import os
 import numpy as np
 import pytest
 import trimesh
+from conftest import DATA, angle_deg
 
+from bakery.bake.verify import decode_map, flat_map, texel_frames
 from bakery.config import BakeOptions
 from bakery.mesh import load_mesh, with_normals
 from bakery.pipeline import bake_meshes
 from bakery.scenes import BumpySphere
-from bakery.verify import decode_map, flat_map, texel_frames
-from conftest import DATA, angle_deg
 
 SURFACE = BumpySphere()
 

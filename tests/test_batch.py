@@ -169,10 +169,10 @@ def test_a_broken_asset_fails_alone_and_reruns_bake_only_what_changed(tmp_path):
     assert status["crate"]["status"] == "failed" and "b/high.ply" in status["crate"]["error"]
     assert not (tmp_path / "out" / "crate").exists()
     # the others are correct: the plane's normals against the analytic field
+    from bakery.bake.verify import angle_deg
     from bakery.conventions import decode_normal
-    from bakery.imageio import read_image
+    from bakery.io.imageio import read_image
     from bakery.scenes import HeightField
-    from bakery.verify import angle_deg
 
     n = decode_normal(read_image(tmp_path / "out" / "plain" / "normal.png")[0])
     truth, _ = HeightField().texel_truth(48, 48)
@@ -269,7 +269,7 @@ def test_low_glb_from_every_path_passes_the_khronos_validator(tmp_path):
 def test_a_bake_process_that_dies_is_one_failed_asset(tmp_path, monkeypatch, sig, words):
     """A native crash or the kernel's out-of-memory kill ends the asset's own process: the task
     reports it (the worker, and the other assets, go on)."""
-    from bakery import batch
+    from bakery.batch import runner as batch
 
     fake = tmp_path / "python"
     fake.write_text(f"#!/bin/sh\nkill -{sig} $$\n")

@@ -7,15 +7,15 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import angle_deg
 
 from bakery.config import BakeOptions, MapKind, RayNormals
 from bakery.conventions import texel_centers_uv
-from bakery.imageio import read_image
+from bakery.io.imageio import read_image
 from bakery.mesh import save_obj, save_ply
 from bakery.pipeline import bake_files, bake_meshes
 from bakery.scenes import HeightField, RoundedBox, hard_cube, heightfield_high, unit_quad
 from cli.main import cli
-from conftest import angle_deg
 
 GREY, RED, BLUE = (0.5, 0.5, 0.5), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -55,7 +55,7 @@ def box():
 
 
 def test_misses_map_shows_where_rays_found_nothing(box):
-    from bakery.maps import miss_colors
+    from bakery.bake.maps import miss_colors
 
     high, low = box
     r = bake_meshes(high, low, _opts(maps=frozenset({MapKind.MISSES, MapKind.NORMAL}), ray_normals=RayNormals.LOW))
@@ -72,7 +72,7 @@ def test_misses_map_shows_where_rays_found_nothing(box):
 
 
 def test_misses_map_shows_back_face_hits_in_blue_and_fractions_with_supersampling(box):
-    from bakery.maps import miss_colors
+    from bakery.bake.maps import miss_colors
 
     high, low = box
     inside_out = dataclasses.replace(high, normals=-high.normals)  # every hit's normal faces away

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from bakery.conventions import decode_normal, encode_normal, parse_distance, texel_centers_uv, Convention
-from bakery.dilate import FillPlan
-from bakery.texels import iter_tiles
+from bakery.bake.dilate import FillPlan
+from bakery.bake.texels import iter_tiles
+from bakery.conventions import Convention, decode_normal, encode_normal, parse_distance, texel_centers_uv
 
 
 def test_padding_reaches_exactly_the_radius():

@@ -8,9 +8,9 @@ import itertools
 import numpy as np
 from click.testing import CliRunner
 
-from bakery.imageio import read_image
+from bakery.bake.mips import srgb_to_linear
+from bakery.io.imageio import read_image
 from bakery.mesh import Mesh, save_obj
-from bakery.mips import srgb_to_linear
 from bakery.preview.envmap import FACE_NAMES, envmap
 from bakery.preview.shade import cube_lookup
 from bakery.scenes import uv_sphere

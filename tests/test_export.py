@@ -4,11 +4,11 @@ import json
 import struct
 
 import numpy as np
-
-from bakery.export import save_glb, save_obj_with_material, split_for_tangents
-from bakery.mesh import load_mesh, with_normals
-from bakery.tangents import mesh_tangents, mikktspace
 from conftest import DATA, angle_deg
+
+from bakery.bake.tangents import mesh_tangents, mikktspace
+from bakery.io.export import save_glb, save_obj_with_material, split_for_tangents
+from bakery.mesh import load_mesh, with_normals
 
 
 def read_glb(path):

@@ -5,12 +5,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import angle_deg
 
 from bakery.config import BakeOptions
 from bakery.mesh import Mesh
 from bakery.pipeline import bake_meshes
 from bakery.scenes import HeightField, heightfield_high, unit_quad
-from conftest import angle_deg
 
 
 def transformed(mesh, scale, offset):

@@ -8,14 +8,14 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import angle_deg
 from scipy.spatial import cKDTree
 
+from bakery.bake.raysource import smooth_corner_normals
+from bakery.bake.verify import decode_map, smooth_projection
 from bakery.config import BakeOptions, RayNormals
 from bakery.pipeline import bake_meshes
-from bakery.raysource import smooth_corner_normals
 from bakery.scenes import RoundedBox, hard_cube, heightfield_high, unit_quad
-from bakery.verify import decode_map, smooth_projection
-from conftest import angle_deg
 
 RES = 192
 BOXES = {"cube": ((1.0, 1.0, 1.0), 0.2), "brick": ((1.2, 0.6, 0.8), 0.15)}
@@ -182,7 +182,7 @@ def _cli(*args):
 def test_cli_writes_the_cage_it_used_and_bakes_the_same_with_it(box_files, tmp_path):
     import json
 
-    from bakery.imageio import read_image
+    from bakery.io.imageio import read_image
 
     base = ["bake", box_files / "high.ply", "--low", box_files / "low.obj", "--res", 64, "--rear", 0.3, "-q"]
     r = _cli(*base, "--front", 0.1, "--write-cage", "-o", tmp_path / "a")

@@ -94,7 +94,7 @@ def test_an_interrupt_during_the_commit_finishes_it():
     import tempfile
 
     from bakery.interrupts import Interrupted, clear, install
-    from bakery.staging import Staging
+    from bakery.io.staging import Staging
 
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     install()

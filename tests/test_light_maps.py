@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from bakery.config import BakeOptions, MapKind
 from bakery.conventions import texel_centers_uv
-from bakery.imageio import read_image
+from bakery.io.imageio import read_image
 from bakery.mesh import save_obj, save_ply
 from bakery.pipeline import bake_meshes
 from bakery.scenes import Trench
@@ -144,7 +144,7 @@ def test_thickness_is_the_mean_distance_inside_divided_by_the_distance():
 
 
 def test_preview_shades_with_the_baked_ao_and_light_map(tmp_path):
-    from bakery.mips import srgb_to_linear
+    from bakery.bake.mips import srgb_to_linear
     from bakery.preview.camera import Camera
     from bakery.preview.render import Maps, RenderOptions, render
     from bakery.preview.shade import Material

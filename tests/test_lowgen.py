@@ -4,15 +4,15 @@
 import numpy as np
 import pytest
 import trimesh
+from conftest import angle_deg
 
+from bakery.bake.verify import decode_map, flat_map, texel_frames
 from bakery.config import BakeOptions, LowOptions, Order
-from bakery.imageio import Format
+from bakery.io.imageio import Format
+from bakery.low.uv import UVMethod, UVOptions, parameterize, uv_stats
 from bakery.mesh import Mesh, load_mesh, save_ply, smooth_vertex_normals
 from bakery.pipeline import bake_files
 from bakery.scenes import BumpySphere, cube_sphere, heightfield_high, uv_sphere
-from bakery.uv import UVMethod, UVOptions, parameterize, uv_stats
-from bakery.verify import decode_map, flat_map, texel_frames
-from conftest import angle_deg
 
 SURFACE = BumpySphere()
 
@@ -69,7 +69,7 @@ def test_xatlas_crash_falls_back_to_valid_charts():
 
 
 def test_overlap_repair_keeps_every_triangle_in_place():
-    from bakery.uv import make_overlap_free
+    from bakery.low.uv import make_overlap_free
 
     mesh = uv_sphere(24, 12)
     uv = mesh.uv.copy()
@@ -112,8 +112,8 @@ def _round_trip_errors(low, normal_map, res):
 
 @pytest.mark.parametrize("order", [Order.SIMPLIFY_FIRST, Order.UV_FIRST])
 def test_both_orders_make_a_low_that_bakes_well(bumpy_sphere_ply, tmp_path, order):
-    from bakery.imageio import read_image
     from bakery.conventions import decode_normal
+    from bakery.io.imageio import read_image
 
     out = tmp_path / order.value
     res, faces = 512, 2000
@@ -186,7 +186,7 @@ def test_cli_survives_the_xatlas_crash(tmp_path):
 
 
 def test_shelf_packing_never_overlaps_and_fits():
-    from bakery.uv import pack_charts
+    from bakery.low.uv import pack_charts
 
     rng = np.random.default_rng(5)
     n = 300

@@ -7,18 +7,18 @@ import shutil
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
-from bakery.config import BakeOptions, ColorSource, MapKind
-from bakery.conventions import decode_normal, texel_centers_uv
-from bakery.heightmap import Kernel, height_to_normal
-from bakery.imageio import read_image, read_mip_levels, write_image
-from bakery.mesh import load_mesh, save_obj
-from bakery.mips import level_sizes
-from bakery.pipeline import bake_files, bake_meshes
-from bakery.procedural import solid_color
-from bakery.scenes import heightfield_high, unit_quad, write_plane_scene
-from cli.main import cli
 from conftest import DATA, angle_deg
+
+from bakery.bake.heightmap import Kernel, height_to_normal
+from bakery.bake.mips import level_sizes
+from bakery.config import BakeOptions, MapKind
+from bakery.conventions import decode_normal, texel_centers_uv
+from bakery.io.imageio import read_image, read_mip_levels, write_image
+from bakery.mesh import load_mesh, save_obj
+from bakery.pipeline import bake_files, bake_meshes
+from bakery.scenes import heightfield_high, unit_quad, write_plane_scene
+from bakery.scenes.procedural import solid_color
+from cli.main import cli
 
 
 def field(res):

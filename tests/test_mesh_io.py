@@ -4,10 +4,10 @@ import os
 
 import numpy as np
 import trimesh
-
-from bakery.mesh import load_mesh
-from bakery.tangents import mesh_tangents
 from conftest import DATA, angle_deg
+
+from bakery.bake.tangents import mesh_tangents
+from bakery.mesh import load_mesh
 
 
 def test_glb_uv_is_converted_to_the_obj_convention():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from bakery.imageio import read_image
+from bakery.io.imageio import read_image
 from bakery.mesh import Mesh, save_obj, save_ply
 from bakery.scenes import heightfield_high, unit_quad, uv_sphere, write_plane_scene
 from cli.main import cli

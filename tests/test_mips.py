@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bakery.imageio import read_mip_levels, write_mipmapped_exr
-from bakery.mips import MipKind, build_chain, level_sizes, linear_to_srgb, padding_levels
+from bakery.bake.mips import MipKind, build_chain, level_sizes, linear_to_srgb, padding_levels
+from bakery.io.imageio import read_mip_levels, write_mipmapped_exr
 
 
 @pytest.mark.parametrize("shape,count,last_before", [((1, 1), 1, None), ((3, 5), 3, (1, 2)), ((600, 1000), 10, (2, 3)),
@@ -93,7 +93,7 @@ def test_padding_levels():
 def test_direct_halving_equals_the_sparse_box_filter():
     """downsample's halving and identity steps, done without the sparse matrices, give the
     sparse product's values to the bit (signed zeros, partial and full coverage)."""
-    from bakery import mips
+    from bakery.bake import mips
 
     rng = np.random.default_rng(0)
     for H, W in ((64, 64), (32, 8), (7, 9), (6, 1), (1, 6), (2, 2), (33, 64)):

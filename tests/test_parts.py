@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import angle_deg
 
+from bakery.bake.parts import base_name, match_parts, matches
 from bakery.config import BakeOptions, Match
 from bakery.mesh import load_mesh, save_obj
-from bakery.parts import base_name, match_parts, matches
 from bakery.pipeline import bake_meshes
 from bakery.scenes import join_parts, two_parts
 from cli.main import cli
-from conftest import angle_deg
 
 RES = 256
 
@@ -148,8 +148,8 @@ def test_gltf_nodes_are_parts_named_by_node_or_mesh(tmp_path):
     m = load_mesh(path)
     assert m.part_names == ("Crate_high", "Lid_high") and np.bincount(m.part).tolist() == [12, 12]
     # a node without a name: its mesh's name
+    from bakery.io.readers import read_gltf
     from bakery.mesh import _gltf_document
-    from bakery.readers import read_gltf
 
     doc, binary = _gltf_document(str(path))
     for node in doc["nodes"]:

@@ -7,18 +7,18 @@ import os
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import DATA
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from bakery.conventions import Convention, decode_normal
-from bakery.imageio import read_image
+from bakery.io.imageio import read_image
 from bakery.mesh import Mesh, file_texture, load_mesh, save_obj, weld_positions
 from bakery.preview.camera import Camera
 from bakery.preview.raster import rasterize
 from bakery.preview.render import Maps, RenderOptions, render
 from bakery.preview.shade import Material
 from cli.main import cli
-from conftest import DATA
 
 
 def quad(z0=0.0, z1=0.0, size=1.0, uv=True):

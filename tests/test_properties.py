@@ -7,16 +7,16 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import angle_deg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from bakery.bake.tangents import mesh_tangents
 from bakery.config import BakeOptions
 from bakery.conventions import Convention, decode_normal, encode_normal, texel_centers_uv, uv_to_pixel
 from bakery.mesh import Mesh, smooth_vertex_normals
 from bakery.pipeline import bake_meshes
 from bakery.scenes import grid, heightfield_high, unit_quad
-from bakery.tangents import mesh_tangents
-from conftest import angle_deg
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 SLOW = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])

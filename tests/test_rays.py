@@ -2,7 +2,7 @@
 
 import numpy as np
 
-import bakery.rays as rays
+import bakery.bake.rays as rays
 from bakery.scenes import displaced_sphere
 
 

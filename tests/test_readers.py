@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import bakery.mesh as mesh_mod
-from bakery.mesh import Mesh, load_mesh, save_obj, save_ply
-from bakery.readers import read_plain
+from bakery.io.readers import read_plain
+from bakery.mesh import Mesh, load_mesh, save_ply
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
@@ -203,8 +203,8 @@ def test_truncated_ply_is_a_clear_error(tmp_path):
 @pytest.mark.parametrize("name", ["NormalTangentTest.glb", "NormalTangentMirrorTest.glb"])
 def test_khronos_glb_matches_trimesh(monkeypatch, name):
     path = os.path.join(DATA, name)
+    from bakery.io.readers import read_gltf
     from bakery.mesh import _gltf_document
-    from bakery.readers import read_gltf
 
     assert read_gltf(*_gltf_document(path)) is not None
     fast = load_mesh(path, texture=False)
@@ -259,8 +259,8 @@ def test_gltf_node_transforms_match_trimesh(tmp_path, monkeypatch):
         {"mesh": 0, "translation": [0.0, 3.0, 0.0]},
     ]
     path = _gltf_scene(tmp_path, nodes)
+    from bakery.io.readers import read_gltf
     from bakery.mesh import _gltf_document
-    from bakery.readers import read_gltf
 
     assert len(read_gltf(*_gltf_document(str(path)))) == 2
     fast = load_mesh(path)
@@ -269,8 +269,8 @@ def test_gltf_node_transforms_match_trimesh(tmp_path, monkeypatch):
 
 
 def test_gltf_with_required_extension_goes_to_trimesh(tmp_path):
+    from bakery.io.readers import read_gltf
     from bakery.mesh import _gltf_document
-    from bakery.readers import read_gltf
 
     path = _gltf_scene(tmp_path, [{"mesh": 0}], extra={"extensionsRequired": ["KHR_draco_mesh_compression"],
                                                         "extensionsUsed": ["KHR_draco_mesh_compression"]})

@@ -4,10 +4,10 @@ import os
 
 import numpy as np
 import pytest
-
-from bakery.mesh import load_mesh
-from bakery.tangents import mesh_tangents, mikktspace
 from conftest import DATA, angle_deg
+
+from bakery.bake.tangents import mesh_tangents, mikktspace
+from bakery.mesh import load_mesh
 
 ORACLES = ["NormalTangentTest", "xatlas_sphere_low", "spot_triangulated"]
 
@@ -73,7 +73,7 @@ def test_corner_groups_match_scipy_components():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from bakery.tangents import _fan_components
+    from bakery.bake.tangents import _fan_components
 
     rng = np.random.default_rng(3)
     cases = [(rng.integers(0, 5000, 4000), rng.integers(0, 5000, 4000), 5000)]

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from bakery.config import BakeOptions, MapKind
 from bakery.conventions import texel_centers_uv
-from bakery.imageio import read_image
+from bakery.io.imageio import read_image
 from bakery.mesh import Mesh, load_mesh, save_obj, save_ply
 from bakery.pipeline import bake_meshes
 from bakery.scenes import RoundedBox, Torus, Trench, hard_cube, sphere, tube, uv_sphere
@@ -151,7 +151,7 @@ def _two_material_scene(folder, ext="obj"):
 
 
 def test_id_is_one_flat_colour_per_material_never_a_blend(tmp_path):
-    from bakery.surface import name_color
+    from bakery.bake.surface import name_color
 
     _two_material_scene(tmp_path)
     for src in ("material", "part"):
@@ -170,7 +170,7 @@ def test_id_is_one_flat_colour_per_material_never_a_blend(tmp_path):
     gltf = _glb_plane(tmp_path / "other.glb", material_name="Steel")
     m = load_mesh(gltf)
     assert m.materials[0].name == "Steel"
-    from bakery.surface import id_table
+    from bakery.bake.surface import id_table
 
     assert id_table(m, "material").table[0]["color"] == list(name_color("Steel"))
 
@@ -192,7 +192,7 @@ def test_opacity_is_the_fraction_of_samples_that_hit(tmp_path):
 
 
 def _png(path, img, bits=8):
-    from bakery.imageio import write_image
+    from bakery.io.imageio import write_image
 
     write_image(path, img, bits=bits, linear=True)
     return path.read_bytes()
@@ -200,7 +200,7 @@ def _png(path, img, bits=8):
 
 def _glb_plane(path, *, material_name="plane", normal_png=None, mr_png=None, uv_rotated=False):
     """A unit plane z = 0 as a GLB with a material (UV = xy, or turned 90 degrees)."""
-    from bakery.export import save_glb
+    from bakery.io.export import save_glb
 
     n = 8
     x, y = np.meshgrid(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1), indexing="ij")
@@ -234,7 +234,7 @@ def _quad_low():
 
 
 def test_roughness_and_metallic_are_the_high_materials(tmp_path):
-    from bakery.sampling import sample_bilinear
+    from bakery.bake.sampling import sample_bilinear
 
     size = 32
     yy, xx = np.meshgrid((np.arange(size) + 0.5) / size, (np.arange(size) + 0.5) / size, indexing="ij")
@@ -255,8 +255,8 @@ def test_roughness_and_metallic_are_the_high_materials(tmp_path):
 def test_the_high_normal_map_is_baked_in(tmp_path, rotated):
     """A flat high with a normal texture (its UVs turned 90 degrees or not): the low's map is the
     texture's normals carried from the high's tangent frame into the low's."""
+    from bakery.bake.sampling import sample_bilinear
     from bakery.conventions import decode_normal
-    from bakery.sampling import sample_bilinear
 
     size = 32
     yy, xx = np.meshgrid((np.arange(size) + 0.5) / size, (np.arange(size) + 0.5) / size, indexing="ij")
@@ -359,7 +359,7 @@ def test_creases_of_a_high_without_normals_stay_sharp(tmp_path):
                       else tmp_path / "o" / "object_normal.png")
     p, _ = read_image(tmp_path / "o" / "position.exr")
     low = load_mesh(tmp_path / "o" / "low.obj")
-    from bakery.texels import UVRaster
+    from bakery.bake.texels import UVRaster
 
     cov = np.zeros((256, 256), bool)
     raster = UVRaster(low.uv[low.faces], 256, 256)
@@ -375,7 +375,6 @@ def test_creases_of_a_high_without_normals_stay_sharp(tmp_path):
     got /= np.linalg.norm(got, axis=1, keepdims=True)
     err = np.degrees(np.arccos(np.clip((want * got).sum(1), -1, 1)))
     # within a texel of a crease: where a neighbouring texel lies on another face of the solid
-    from scipy import ndimage
 
     fid = np.full((256, 256), -1)
     fid[cov] = np.argmax(np.abs(want) @ np.eye(3), 1) * 10 + np.sign(want[np.arange(len(want)),

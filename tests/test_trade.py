@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from bakery.bake.verify import angle_deg
 from bakery.config import BakeOptions
 from bakery.pipeline import bake_meshes
 from bakery.presets import PRESETS
 from bakery.scenes import TradeScene, write_plane_scene
-from bakery.verify import angle_deg
 from cli.main import cli
 
 

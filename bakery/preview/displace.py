@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from ..mesh import Mesh, with_normals
+from bakery.mesh import Mesh, with_normals
 
 MAX_TRIANGLES = 4_000_000  # `auto` stops splitting here (the rasterizer's memory)
 
@@ -52,9 +52,9 @@ def displace(low: Mesh, height: np.ndarray, *, segments: int, scale: float = 1.0
     """The low tessellated (`segments` per edge) and displaced by height (H, W) mesh units along
     its smooth ray normals. Returns the mesh (with per-vertex TANGENT from the low's frames) and
     counts for the summary."""
-    from ..raysource import smooth_corner_normals
-    from ..sampling import sample_bilinear
-    from ..tangents import mesh_tangents
+    from bakery.bake.raysource import smooth_corner_normals
+    from bakery.bake.sampling import sample_bilinear
+    from bakery.bake.tangents import mesh_tangents
 
     if low.uv is None:
         raise ValueError("displacement needs UVs")

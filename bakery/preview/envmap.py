@@ -9,11 +9,11 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import InputError
-from ..mesh import Mesh
-from .camera import Camera
-from .render import RenderOptions, prepare, render
-from .shade import _FACES
+from bakery.errors import InputError
+from bakery.mesh import Mesh
+from bakery.preview.camera import Camera
+from bakery.preview.cube import FACES as _FACES
+from bakery.preview.render import RenderOptions, prepare, render
 
 FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
 

@@ -6,13 +6,13 @@ import os
 
 import numpy as np
 
-from ..conventions import Convention, decode_normal
-from ..errors import InputError, OptionError, OutputError
-from ..imageio import read_image, write_image
-from ..mesh import Mesh, load_mesh
-from ..outputs import write_json
-from .camera import Camera, orbit
-from .render import Maps, RenderOptions, compare_sheet, prepare, render
+from bakery.conventions import Convention, decode_normal
+from bakery.errors import InputError, OptionError, OutputError
+from bakery.io.imageio import read_image, write_image
+from bakery.io.outputs import write_json
+from bakery.mesh import Mesh, load_mesh
+from bakery.preview.camera import Camera, orbit
+from bakery.preview.render import Maps, RenderOptions, compare_sheet, prepare, render
 
 AOVS = ("normal", "depth", "uv", "mip-level")
 
@@ -106,8 +106,8 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
     summary: dict = {"outputs": outputs}
     shown = mesh
     if displace is not None:
-        from .displace import auto_segments
-        from .displace import displace as displaced
+        from bakery.preview.displace import auto_segments
+        from bakery.preview.displace import displace as displaced
 
         if mesh.uv is None:
             raise InputError(f"{mesh_path}: has no UVs to displace it with")
@@ -124,7 +124,7 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
         paths = [f"{stem}_{i:03d}{ext}" for i in range(turntable)]
     stats_paths = [os.path.splitext(p)[0] + ".json" for p in paths] if compare else []
     _refuse(paths + stats_paths, overwrite)
-    from ..staging import Staging
+    from bakery.io.staging import Staging
 
     # every frame (and sheet) staged, all of them moved into place at the end, or none
     with Staging(os.path.dirname(os.path.abspath(out))) as stage:

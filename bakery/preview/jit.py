@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .shade import _FACES
+from bakery.preview.cube import FACES as _FACES
 
 try:  # numba is a dependency; without it (an odd platform) the numpy path runs
     from numba import get_num_threads, njit, prange

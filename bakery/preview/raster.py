@@ -9,8 +9,8 @@ import dataclasses
 
 import numpy as np
 
-from ..texels import TriangleScanner
-from . import jit
+from bakery.bake.texels import TriangleScanner
+from bakery.preview import jit
 
 
 @dataclasses.dataclass(frozen=True)

@@ -7,14 +7,23 @@ import functools
 
 import numpy as np
 
-from ..mesh import Mesh, face_normals, with_normals
-from ..mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
-from ..sampling import MipAtlas, sample_nearest
-from ..texels import interpolate
-from .camera import Camera
-from .raster import rasterize, to_screen
-from .shade import (Light, MappedTexture, Material, bump_normal, cube_lookup, decode_normal_map, lod_from_uv, phong,
-                    sky_cube)
+from bakery.bake.mips import MipKind, build_chain, linear_to_srgb, srgb_to_linear
+from bakery.bake.sampling import MipAtlas, sample_nearest
+from bakery.bake.texels import interpolate
+from bakery.mesh import Mesh, face_normals, with_normals
+from bakery.preview.camera import Camera
+from bakery.preview.raster import rasterize, to_screen
+from bakery.preview.shade import (
+    Light,
+    MappedTexture,
+    Material,
+    bump_normal,
+    cube_lookup,
+    decode_normal_map,
+    lod_from_uv,
+    phong,
+    sky_cube,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,7 +95,7 @@ def _frames(mesh: Mesh):
     if mesh.tangents is not None:
         t = mesh.tangents[mesh.faces]
         return t[..., :3], np.where(t[..., 3] >= 0, 1.0, -1.0)
-    from ..tangents import mesh_tangents
+    from bakery.bake.tangents import mesh_tangents
 
     fr = mesh_tangents(mesh)
     return fr.tangent, fr.sign
@@ -247,7 +256,7 @@ def _aov_texture(prep: Prepared) -> MappedTexture | None:
 def _compiled_shading(prep: Prepared, options: RenderOptions) -> bool:
     """Whether the frame can take the compiled path (render in bands, jit.shade): everything but
     reflections in cube faces other than float32 RGB images, which take the numpy passes."""
-    from . import jit
+    from bakery.preview import jit
 
     _corners(prep)
     if not jit.enabled():
@@ -270,7 +279,7 @@ def _render_bands(prep, camera, options, screen, eye, H, W, K) -> Frame:
     (colour, bump, AO, light) is shaded in float64 in every band once any band's lookups in it mix two
     mip levels, as one lookup of the whole frame would (the bands shaded before with it in
     float32 are shaded again)."""
-    from . import jit
+    from bakery.preview import jit
 
     h, w = options.height, options.width
     rows = max(K, BAND_SAMPLES // max(W, 1) // K * K)
@@ -310,7 +319,7 @@ def _render_band(prep, options, screen, boxes, drawable, d_lo, d_hi, buf, out, s
     """Sample rows r0..r1-1 of the frame into `out` (its pixel rows r0 / K .. r1 / K). Adds to
     `mixed` the maps whose lookups here mixed mip levels; returns the set of maps it shaded in
     float32 (see _render_bands)."""
-    from . import jit
+    from bakery.preview import jit
 
     area, jmin, jmax, imin, imax = boxes
     a0, a1 = max(0, r0 - LOD_MARGIN), min(H, r1 + LOD_MARGIN)

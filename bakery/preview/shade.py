@@ -8,7 +8,8 @@ import functools
 
 import numpy as np
 
-from ..sampling import MipAtlas, sample_bilinear, sample_nearest, sample_trilinear
+from bakery.bake.sampling import MipAtlas, sample_bilinear, sample_nearest, sample_trilinear
+from bakery.preview.cube import FACES as _FACES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,7 +51,7 @@ class MappedTexture:
     def sample64(self, uv: np.ndarray, lod: np.ndarray) -> tuple[np.ndarray, bool]:
         """The trilinear lookups compiled, as float64 (exact float32 values where one level is
         read), and whether any lookup mixed two levels (sample gives float64 then, else float32)."""
-        from . import jit
+        from bakery.preview import jit
 
         at = self.atlas
         lod64 = np.ascontiguousarray(lod, dtype=np.float64)
@@ -116,7 +117,7 @@ def lod_from_uv(uv_img: np.ndarray, face_img: np.ndarray, tex_h: int, tex_w: int
 
 def decode_normal_map(c: np.ndarray, N: np.ndarray, T: np.ndarray, sign: np.ndarray) -> np.ndarray:
     """n = normalize(c.x T + c.y B + c.z N), B = sign cross(N, T), N and T interpolated, unnormalized."""
-    from ..bake import decode
+    from bakery.bake.encode import decode
 
     return decode(c, N, T, sign)
 
@@ -159,9 +160,6 @@ def phong(P, n, eye, color, lights, mat: Material, *, ambient_scale: np.ndarray 
 
 # -- environment ---------------------------------------------------------------------------
 
-# face order +X, -X, +Y, -Y, +Z, -Z (OpenGL); for each: (major axis, sc axis and sign, tc axis and sign)
-_FACES = [(0, 1, (2, -1), (1, -1)), (0, -1, (2, 1), (1, -1)), (1, 1, (0, 1), (2, 1)), (1, -1, (0, 1), (2, -1)),
-          (2, 1, (0, 1), (1, -1)), (2, -1, (0, -1), (1, -1))]
 
 
 def cube_lookup(faces: list[np.ndarray], d: np.ndarray) -> np.ndarray:

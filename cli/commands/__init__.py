@@ -1,0 +1,1 @@
+"""The commands of `bakery`, one module each (cli/main.py registers them)."""
