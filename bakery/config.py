@@ -339,3 +339,53 @@ class LowOptions:
     def to_dict(self) -> dict:
         return {"faces": self.faces, "ratio": self.ratio, "order": self.order.value, "uv": self.uv,
                 "texels_per_unit": self.texels_per_unit, "chart_padding": self.chart_padding}
+
+
+@dataclasses.dataclass(frozen=True)
+class LightmapOptions:
+    """How to bake a scene's light map (`bakery lightmap`).
+
+    res : the map's size in texels (square); None with texels_per_unit: the atlas's own size.
+    texels_per_unit : texel density of a made atlas, texels per mesh unit (0: packed into res).
+    samples : paths per texel, spread over its footprint (the points of its 4 x 4 grid that lie
+        on its own triangle).
+    bounces : reflections traced in full; roulette : then on with Russian roulette (unbiased:
+        every bounce counted), else stop there.
+    sky : (r, g, b) linear radiance of a uniform sky, or None; env : a folder of six cube faces
+        (px nx py ny pz nz, bakery envmap's), or None.
+    denoise : Intel Open Image Denoise on the map (albedo and normal guides, chart-aware).
+    seed : the random numbers' seed. padding : texels of edge padding.
+    allow_overlap : a TEXCOORD_1 whose charts overlap is baked anyway (else an error).
+    chart_padding : texels between the charts of a made atlas.
+    """
+
+    res: int | None = 512
+    texels_per_unit: float = 0.0
+    samples: int = 256
+    bounces: int = 3
+    roulette: bool = True
+    sky: tuple | None = None
+    env: str | None = None
+    denoise: bool = False
+    seed: int = 0
+    padding: int = 4
+    allow_overlap: bool = False
+    chart_padding: int = 4
+
+    def __post_init__(self):
+        if self.res is not None and not 1 <= self.res <= 16384:
+            raise OptionError(f"--res must be 1..16384 texels, got {self.res}")
+        if self.res is None and not self.texels_per_unit > 0:
+            raise OptionError("give --res N or --texels-per-unit T")
+        if not 1 <= self.samples <= 1 << 20:
+            raise OptionError(f"--samples must be 1..1048576, got {self.samples}")
+        if not 0 <= self.bounces <= 64:
+            raise OptionError(f"--bounces must be 0..64, got {self.bounces}")
+        if self.sky is not None and (len(self.sky) != 3 or not all(np.isfinite(self.sky)) or min(self.sky) < 0):
+            raise OptionError(f"--sky is R,G,B radiance >= 0, got {self.sky}")
+
+    def to_dict(self) -> dict:
+        return {"res": self.res, "texels_per_unit": self.texels_per_unit, "samples": self.samples,
+                "bounces": self.bounces, "roulette": self.roulette, "sky": None if self.sky is None else list(self.sky),
+                "env": self.env, "denoise": self.denoise, "seed": self.seed, "padding": self.padding,
+                "allow_overlap": self.allow_overlap}

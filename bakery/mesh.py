@@ -47,6 +47,7 @@ class Mesh:
     material : (F,) int64 each face's material (an index into materials), or None when the
         file names none: glTF materials, OBJ `usemtl`
     materials : tuple of materials.Material
+    uv1 : (V, 2) float64 a second UV set (glTF TEXCOORD_1: light-map UVs), OBJ convention, or None
     """
 
     vertices: np.ndarray
@@ -61,6 +62,7 @@ class Mesh:
     part_names: tuple = ()
     material: Optional[np.ndarray] = None
     materials: tuple = ()
+    uv1: Optional[np.ndarray] = None
 
     @property
     def n_faces(self) -> int:
@@ -380,12 +382,12 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         except (KeyError, IndexError, TypeError, ValueError):
             tangents = []  # a malformed document: trimesh says what is wrong with it
         parts = _trimesh_parts(path, tangents)
-    verts, faces, norms, uvs, tans, cols, labels, mats = [], [], [], [], [], [], [], []
+    verts, faces, norms, uvs, uv1s, tans, cols, labels, mats = [], [], [], [], [], [], [], [], []
     names: dict[str, int] = {}  # part name -> index, in the order first seen
     mat_names: dict[str, int] = {}  # material name -> index, likewise
     gltf_mats = None
     offset = 0
-    have = dict.fromkeys(("normals", "uv", "tangents", "colors"), True)
+    have = dict.fromkeys(("normals", "uv", "uv1", "tangents", "colors"), True)
     for part, transform in parts:
         v, f = part["vertices"], part["faces"]
         if f.size == 0:
@@ -393,7 +395,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         if f.min() < 0 or f.max() >= len(v):
             raise InputError(f"{what} {path}: face indices out of range [0, {len(v)})")
         for key in have:  # an attribute is kept when every part has it
-            have[key] &= part[key] is not None and len(part[key]) == len(v)
+            have[key] &= part.get(key) is not None and len(part[key]) == len(v)
         lin = transform[:3, :3]
         moved = not np.array_equal(transform, np.eye(4))
         if moved:
@@ -403,6 +405,8 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
             norms.append(part["normals"] @ np.linalg.inv(lin) if moved else part["normals"])  # inverse-transpose
         if have["uv"]:
             uvs.append(part["uv"])
+        if have["uv1"]:
+            uv1s.append(part["uv1"])
         if have["tangents"]:
             t = np.asarray(part["tangents"], dtype=np.float64).copy()
             t[:, :3] = t[:, :3] @ lin.T
@@ -450,6 +454,7 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         faces=join(faces),
         normals=_normalize_rows(join(norms))[0] if have["normals"] else None,
         uv=join(uvs) if have["uv"] else None,
+        uv1=join(uv1s) if have["uv1"] else None,
         tangents=join(tans) if have["tangents"] else None,
         colors=join(cols) if have["colors"] else None,
         # (a file with materials gives its textures through them, decoded when asked for)

@@ -160,7 +160,7 @@ def _with(mesh: Mesh, normals: np.ndarray, faces: np.ndarray | None = None, src:
     if faces is None:
         return dataclasses.replace(mesh, normals=normals)
     extra = {}
-    for name in ("vertices", "uv", "tangents", "colors"):
+    for name in ("vertices", "uv", "uv1", "tangents", "colors"):
         a = getattr(mesh, name)
         if a is not None:
             extra[name] = np.concatenate([a, a[src]])

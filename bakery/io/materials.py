@@ -73,6 +73,7 @@ class Material:
     emissive: tuple = (0.0, 0.0, 0.0)
     normal_scale: float = 1.0
     textures: dict = dataclasses.field(default_factory=dict)
+    double_sided: bool = False  # glTF doubleSided: both sides are the surface (light maps)
 
     def has(self, channel: str) -> bool:
         """Whether the material gives this channel anything beyond glTF's defaults."""
@@ -173,7 +174,7 @@ def gltf_materials(doc: dict, binary: bytes, path: str) -> list[Material]:
                             roughness=float(pbr.get("roughnessFactor", 1.0)),
                             emissive=tuple(float(x) * float(strength) for x in m.get("emissiveFactor", (0, 0, 0))),
                             normal_scale=float(m.get("normalTexture", {}).get("scale", 1.0)),
-                            textures=textures))
+                            textures=textures, double_sided=bool(m.get("doubleSided", False))))
     return out
 
 

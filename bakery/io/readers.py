@@ -307,7 +307,7 @@ def _faces(text: bytes | None):
 _GLTF_COMPONENTS = {5121: np.uint8, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _GLTF_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
 # the attributes bakery reads, with the accessor type each must have (float components)
-_GLTF_ATTRIBUTES = {"POSITION": "VEC3", "NORMAL": "VEC3", "TEXCOORD_0": "VEC2", "TANGENT": "VEC4"}
+_GLTF_ATTRIBUTES = {"POSITION": "VEC3", "NORMAL": "VEC3", "TEXCOORD_0": "VEC2", "TEXCOORD_1": "VEC2", "TANGENT": "VEC4"}
 
 
 def read_gltf(doc: dict, binary: bytes) -> list | None:
@@ -390,14 +390,18 @@ def _primitive(doc: dict, binary: bytes, prim: dict) -> dict | None:
         if len(v) % 3:
             return None
         faces = np.arange(len(v), dtype=np.int64).reshape(-1, 3)
-    uv = None
+    uv = uv1 = None
     if "TEXCOORD_0" in data:
         uv = data["TEXCOORD_0"].astype(np.float64)
         uv[:, 1] = 1.0 - uv[:, 1]
+    if "TEXCOORD_1" in data:
+        uv1 = data["TEXCOORD_1"].astype(np.float64)
+        uv1[:, 1] = 1.0 - uv1[:, 1]
     return {
         "vertices": v, "faces": faces,
         "normals": data["NORMAL"].astype(np.float64) if "NORMAL" in data else None,
-        "uv": uv, "tangents": data["TANGENT"].astype(np.float64) if "TANGENT" in data else None, "colors": None,
+        "uv": uv, "uv1": uv1, "tangents": data["TANGENT"].astype(np.float64) if "TANGENT" in data else None,
+        "colors": None,
     }
 
 

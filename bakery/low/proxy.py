@@ -91,7 +91,7 @@ def carry_charts(high: Mesh, charted_proxy: Mesh) -> tuple[Mesh, dict]:
     tri = charted_proxy.vertices[charted_proxy.faces[pf_of[out_]]]
     uv[out_] = np.einsum("nk,nkj->nj", _plane_barycentrics(high.vertices[v_of[out_]], tri), puv[pf_of[out_]])
     mesh = dataclasses.replace(high, vertices=high.vertices[v_of], faces=label.reshape(-1, 3).astype(np.int64),
-                               normals=normals[v_of], uv=uv, tangents=None, colors=None,
+                               normals=normals[v_of], uv=uv, tangents=None, colors=None, uv1=None,
                                part=high.part)
     counts = {"proxy_triangles": int(charted_proxy.n_faces), "charts": int(chart.max()) + 1,
               "faces_without_ray_hit": int(lost.sum()), "vertices_extended": int(out_.sum())}

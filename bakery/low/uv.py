@@ -138,7 +138,8 @@ def repack(mesh: Mesh, options: "UVOptions") -> tuple[Mesh, dict]:
     except XatlasFailed as exc:
         return mesh, {"repack_failed": str(exc)}
     return dataclasses.replace(mesh, vertices=mesh.vertices[vmap], faces=faces,
-                               normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv), info
+                               normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv,
+                               uv1=None if mesh.uv1 is None else mesh.uv1[vmap]), info
 
 
 def overlapping_faces(mesh: Mesh, resolution: int = 1024) -> np.ndarray:
@@ -214,6 +215,7 @@ def _split_corners(mesh: Mesh, corner_uv: np.ndarray) -> Mesh:
         faces=inverse.reshape(F, 3).astype(np.int64),
         normals=None if mesh.normals is None else mesh.normals[vmap],
         uv=corner_uv.reshape(-1, 2)[first],
+        uv1=None if mesh.uv1 is None else mesh.uv1[vmap],
         tangents=None,
     )
 
@@ -490,7 +492,8 @@ def parameterize(mesh: Mesh, options: UVOptions) -> tuple[Mesh, dict]:
             return make_overlap_free(box(mesh, padding_uv=pad_uv), options, info)
         info.update(xinfo)
         out = dataclasses.replace(mesh, vertices=mesh.vertices[vmap], faces=faces,
-                                  normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv, tangents=None)
+                                  normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv, tangents=None,
+                                  uv1=None if mesh.uv1 is None else mesh.uv1[vmap])
         return make_overlap_free(out, options, info)
     if options.method is UVMethod.PLANAR:
         return planar(mesh, margin=pad_uv), info

@@ -77,6 +77,6 @@ def displace(low: Mesh, height: np.ndarray, *, segments: int, scale: float = 1.0
     tangents = np.concatenate([tan, np.where(sgn >= 0, 1.0, -1.0)[:, None]], axis=1)
     faces = (np.arange(F)[:, None, None] * P + sub[None]).reshape(-1, 3)
     mesh = dataclasses.replace(low, vertices=pos, faces=faces, normals=nrm, uv=uv, tangents=tangents, colors=None,
-                               part=None, part_names=(), name=f"{low.name} (displaced)")
+                               uv1=None, material=None, part=None, part_names=(), name=f"{low.name} (displaced)")
     return mesh, {"segments": int(segments), "triangles": int(len(faces)), "height_range": [float(h.min()),
                                                                                              float(h.max())]}

@@ -1,0 +1,717 @@
+"""The path tracer's per-ray work, compiled with numba (cached on disk after the first run);
+Embree does the rays themselves between two kernels.
+
+`prepare` makes, for every live path at its current vertex, the shadow rays of next-event
+estimation (one per punctual light, one to a point of the emitters) with what each adds if it
+is free, and the bounce ray (cosine-weighted); `resolve` follows the bounce rays' hits: the sky
+where they miss, the emission they find (weighted against next-event estimation's chance of the
+same point: multiple importance sampling, balance heuristic), the albedo, Russian roulette, and
+the next vertex. The arrays the kernels read are bundled in named tuples (Geometry, Shading,
+Lights, Emitters, Sky) built by tracer.py.
+
+Random numbers: at a texel's own point (the first vertex) its paths take low-discrepancy
+numbers (the bounce the Sobol' (0, 2)-sequence, the emitter sample Halton's in bases 3, 5 and
+7, over the texel's path index, shifted per texel), deeper vertices a hash of (texel, path,
+vertex, dimension): the same bytes on every run and machine, however the work is split.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit, prange
+
+Geometry = namedtuple("Geometry", "V F VN FN two_sided emits row center inv_scale offset")
+Shading = namedtuple("Shading", "material albedo emission color_tex emission_tex tex_flat tex_off tex_w tex_h uv")
+Lights = namedtuple("Lights", "kind pos dir col cos_out cos_in far")
+Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start centre radius axis cos_b sin_b "
+                      "c_power c_two cluster coarse size cum")
+Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
+
+SOLID_MIN = 1e-3  # sr: a triangle covering less is sampled by area (emitters.py)
+_FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
+                       [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
+_K1 = np.uint64(0x9E3779B97F4A7C15)
+_K2 = np.uint64(0xC2B2AE3D27D4EB4F)
+_K3 = np.uint64(0x165667B19E3779F9)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+# -- numbers -------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _mix(z):
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, inline="always")
+def hash3(a, b, c):
+    """A uniform number in [0, 1) from three non-negative integers."""
+    z = _mix(np.uint64(a) * _K1 + _mix(np.uint64(b) * _K2 + np.uint64(c) * _K3))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def sobol2(j):
+    """The j-th point of the 2D Sobol' sequence (van der Corput, then Pascal's matrix)."""
+    x1 = 0
+    x2 = 0
+    v = 1 << 31
+    for k in range(32):
+        if (j >> k) & 1:
+            x1 ^= 1 << (31 - k)
+            x2 ^= v
+        v ^= v >> 1
+    return x1 * (1.0 / 4294967296.0), x2 * (1.0 / 4294967296.0)
+
+
+@njit(cache=True)
+def radical_inverse(j, base):
+    out = 0.0
+    f = 1.0 / base
+    while j > 0:
+        out += f * (j % base)
+        j //= base
+        f /= base
+    return out
+
+
+@njit(cache=True, inline="always")
+def _frac(x):
+    return x - math.floor(x)
+
+
+# -- small vector helpers ------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _dot(a0, a1, a2, b0, b1, b2):
+    return a0 * b0 + a1 * b1 + a2 * b2
+
+
+@njit(cache=True, inline="always")
+def _basis(n0, n1, n2):
+    """Two unit tangents completing a unit normal (Duff et al. 2017)."""
+    s = 1.0 if n2 >= 0 else -1.0
+    a = -1.0 / (s + n2)
+    b = n0 * n1 * a
+    return 1.0 + s * n0 * n0 * a, s * b, -s * n0, b, s + n1 * n1 * a, -n1
+
+
+@njit(cache=True, inline="always")
+def _cosine(n0, n1, n2, u1, u2):
+    t0, t1, t2, s0, s1, s2 = _basis(n0, n1, n2)
+    r = math.sqrt(u1)
+    phi = 2.0 * math.pi * u2
+    lx, ly, lz = r * math.cos(phi), r * math.sin(phi), math.sqrt(max(1.0 - u1, 0.0))
+    return lx * t0 + ly * s0 + lz * n0, lx * t1 + ly * s1 + lz * n1, lx * t2 + ly * s2 + lz * n2
+
+
+# -- the emitters ------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def solid_angle(a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    """The solid angle of a triangle seen from the origin, vertices relative to it (Van Oosterom
+    and Strackee 1983)."""
+    la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    num = abs(a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0))
+    den = la * lb * lc + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
+        + _dot(b0, b1, b2, c0, c1, c2) * la
+    return 2.0 * math.atan2(num, den)
+
+
+@njit(cache=True, inline="always")
+def _cluster_weight(em, c, x0, x1, x2, n0, n1, n2):
+    """A cluster's importance from x (normal n): its power times bounds of the cosines at both
+    ends over its squared distance; 0 only where nothing of it can light x."""
+    v0 = em.centre[c, 0] - x0
+    v1 = em.centre[c, 1] - x1
+    v2 = em.centre[c, 2] - x2
+    d2 = v0 * v0 + v1 * v1 + v2 * v2
+    d = math.sqrt(d2)
+    r = em.radius[c]
+    if d <= r:
+        return em.c_power[c] / max(r * r, 1e-300)
+    sin_a = min(r / d, 1.0)
+    cos_a = math.sqrt(1.0 - sin_a * sin_a)
+    w0, w1, w2 = v0 / d, v1 / d, v2 / d
+    cos_t = _dot(w0, w1, w2, n0, n1, n2)
+    if cos_t >= cos_a:
+        horizon = 1.0
+    else:
+        horizon = cos_t * cos_a + math.sqrt(max(1.0 - cos_t * cos_t, 0.0)) * sin_a
+    if horizon <= -1e-9:
+        return 0.0
+    facing = 1.0
+    if not em.c_two[c]:
+        cos_p = -_dot(w0, w1, w2, em.axis[c, 0], em.axis[c, 1], em.axis[c, 2])
+        cb = em.cos_b[c]
+        if cos_p >= cb:
+            cos_pb, sin_pb = 1.0, 0.0
+        else:
+            cos_pb = cos_p * cb + math.sqrt(max(1.0 - cos_p * cos_p, 0.0)) * em.sin_b[c]
+            sin_pb = math.sqrt(max(1.0 - cos_pb * cos_pb, 0.0))
+        facing = 1.0 if cos_pb >= cos_a else cos_pb * cos_a + sin_pb * sin_a
+        if facing <= -1e-9:
+            return 0.0
+    base = em.c_power[c] / max(d2, r * r)
+    return max(base * max(horizon, 0.0) * max(facing, 0.0), 1e-12 * base)
+
+
+@njit(cache=True, inline="always")
+def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
+    """(weight, solid angle) of emitter row t from x (normal n): its radiance x its solid angle
+    x (its largest vertex cosine at x + 1e-3); 0 where x is behind it or it is below x's
+    horizon."""
+    a0, a1, a2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
+    if not em.two[t] and -_dot(a0, a1, a2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2]) <= 0:
+        return 0.0, 0.0  # x is behind it
+    b0, b1, b2 = em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2
+    c0, c1, c2 = em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2
+    la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    if la <= 0 or lb <= 0 or lc <= 0:
+        return 0.0, 0.0
+    up = max(max(_dot(a0, a1, a2, n0, n1, n2) / la, _dot(b0, b1, b2, n0, n1, n2) / lb),
+             _dot(c0, c1, c2, n0, n1, n2) / lc)
+    if up <= 0:
+        return 0.0, 0.0  # below x's horizon
+    num = abs(a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0))
+    den = la * lb * lc + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
+        + _dot(b0, b1, b2, c0, c1, c2) * la
+    om = 2.0 * math.atan2(num, den)
+    return em.rad[t] * om * (up + 1e-3), om
+
+
+@njit(cache=True, inline="always")
+def _corner(p0, p1, p2, q0, q1, q2, r0, r1, r2):
+    """The angle at p of the spherical triangle p q r (unit vectors)."""
+    pq = _dot(p0, p1, p2, q0, q1, q2)
+    pr = _dot(p0, p1, p2, r0, r1, r2)
+    a0, a1, a2 = q0 - pq * p0, q1 - pq * p1, q2 - pq * p2
+    b0, b1, b2 = r0 - pr * p0, r1 - pr * p1, r2 - pr * p2
+    la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    if la <= 0 or lb <= 0:
+        return 0.0
+    return math.acos(min(max(_dot(a0, a1, a2, b0, b1, b2) / (la * lb), -1.0), 1.0))
+
+
+@njit(cache=True, inline="always")
+def _unit3(a0, a1, a2):
+    ln = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if ln <= 0:
+        return 0.0, 0.0, 0.0
+    return a0 / ln, a1 / ln, a2 / ln
+
+
+@njit(cache=True, inline="always")
+def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, u1, u2):
+    """A direction uniform over the spherical triangle of unit vectors a, b, c (Arvo 1995)."""
+    alpha = _corner(a0, a1, a2, b0, b1, b2, c0, c1, c2)
+    beta = _corner(b0, b1, b2, c0, c1, c2, a0, a1, a2)
+    gamma = _corner(c0, c1, c2, a0, a1, a2, b0, b1, b2)
+    area = max(alpha + beta + gamma - math.pi, 0.0)
+    part = u1 * area
+    s, t = math.sin(part - alpha), math.cos(part - alpha)
+    u = t - math.cos(alpha)
+    v = s + math.sin(alpha) * _dot(a0, a1, a2, b0, b1, b2)
+    den = (v * s + u * t) * math.sin(alpha)
+    if abs(den) < 1e-300:
+        den = 1e-300
+    q = min(max(((v * t - u * s) * math.cos(alpha) - v) / den, -1.0), 1.0)
+    ca = _dot(c0, c1, c2, a0, a1, a2)
+    e0, e1, e2 = _unit3(c0 - ca * a0, c1 - ca * a1, c2 - ca * a2)
+    sq = math.sqrt(max(1.0 - q * q, 0.0))
+    h0, h1, h2 = q * a0 + sq * e0, q * a1 + sq * e1, q * a2 + sq * e2
+    hb = _dot(h0, h1, h2, b0, b1, b2)
+    z = min(max(1.0 - u2 * (1.0 - hb), -1.0), 1.0)
+    f0, f1, f2 = _unit3(h0 - hb * b0, h1 - hb * b1, h2 - hb * b2)
+    sz = math.sqrt(max(1.0 - z * z, 0.0))
+    return z * b0 + sz * f0, z * b1 + sz * f1, z * b2 + sz * f2
+
+
+@njit(cache=True, inline="always")
+def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
+    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
+    (3), pdf per solid angle); row -1 when nothing can light x. W, O (m, size): scratch rows i
+    for the triangle weights and solid angles."""
+    C = len(em.start) - 1
+    cl = 0
+    p_c = 1.0
+    if C > 1:
+        total = 0.0
+        for c in range(C):
+            total += _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+        if total <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        target = u0 * total
+        acc = 0.0
+        cl = C - 1
+        wc = 0.0
+        for c in range(C):
+            wc = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+            if acc + wc > target or c == C - 1:
+                cl = c
+                break
+            acc += wc
+        if wc <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        p_c = wc / total
+        u0 = min(max((target - acc) / wc, 0.0), 1.0 - 1e-16)
+    lo, hi = em.start[cl], em.start[cl + 1]
+    if em.coarse:  # by power: a binary search in the cumulative power
+        target = em.cum[lo] + u0 * (em.cum[hi] - em.cum[lo])
+        a, b = lo, hi - 1
+        while a < b:
+            mid = (a + b) // 2
+            if em.cum[mid + 1] > target:
+                b = mid
+            else:
+                a = mid + 1
+        row = a
+        p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
+        wt, om = _triangle_weight(em, row, x0, x1, x2, n0, n1, n2)
+        if wt <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    else:
+        tt = 0.0
+        for t in range(lo, hi):
+            w, o = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
+            W[i, t - lo] = w
+            O[i, t - lo] = o
+            tt += w
+        if tt <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        target = u0 * tt
+        acc = 0.0
+        row = hi - 1
+        wt = 0.0
+        for t in range(lo, hi):
+            wt = W[i, t - lo]
+            if acc + wt > target or t == hi - 1:
+                row = t
+                break
+            acc += wt
+        if wt <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        p_t = wt / tt
+        om = O[i, row - lo]
+    A0, A1, A2 = em.tri[row, 0, 0], em.tri[row, 0, 1], em.tri[row, 0, 2]
+    B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
+    C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
+    nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
+    if om >= SOLID_MIN:
+        a0, a1, a2 = _unit3(A0 - x0, A1 - x1, A2 - x2)
+        b0, b1, b2 = _unit3(B0 - x0, B1 - x1, B2 - x2)
+        c0, c1, c2 = _unit3(C0 - x0, C1 - x1, C2 - x2)
+        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, u1, u2)
+        wn = _dot(w0, w1, w2, nf0, nf1, nf2)
+        if abs(wn) < 1e-300:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        tpl = _dot(A0 - x0, A1 - x1, A2 - x2, nf0, nf1, nf2) / wn
+        if tpl <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        y0, y1, y2 = x0 + tpl * w0, x1 + tpl * w1, x2 + tpl * w2
+        pdf = p_c * p_t / om
+        dist = tpl
+    else:
+        su = math.sqrt(u1)
+        g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
+        y0 = g0 * A0 + g1 * B0 + g2 * C0
+        y1 = g0 * A1 + g1 * B1 + g2 * C1
+        y2 = g0 * A2 + g1 * B2 + g2 * C2
+        dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
+        if dist <= 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        w0, w1, w2 = (y0 - x0) / dist, (y1 - x1) / dist, (y2 - x2) / dist
+        cos_y = abs(_dot(w0, w1, w2, nf0, nf1, nf2))
+        if cos_y <= 1e-12:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        pdf = p_c * p_t * dist * dist / (em.area[row] * cos_y)
+    g0, g1, g2 = _barycentric(em.tri, row, y0, y1, y2)
+    return row, w0, w1, w2, dist, g0, g1, g2, pdf
+
+
+@njit(cache=True, inline="always")
+def emitter_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
+    """The density per solid angle with which emitter_sample from x gives the point at
+    direction d, distance dist, on emitter row."""
+    C = len(em.start) - 1
+    cl = em.cluster[row]
+    p_c = 1.0
+    if C > 1:
+        total = 0.0
+        for c in range(C):
+            total += _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+        if total <= 0:
+            return 0.0
+        p_c = _cluster_weight(em, cl, x0, x1, x2, n0, n1, n2) / total
+    lo, hi = em.start[cl], em.start[cl + 1]
+    if em.coarse:
+        wt, om = _triangle_weight(em, row, x0, x1, x2, n0, n1, n2)
+        if wt <= 0:
+            return 0.0
+        p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
+    else:
+        tt = 0.0
+        wt, om = 0.0, 0.0
+        for t in range(lo, hi):
+            w, o = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
+            tt += w
+            if t == row:
+                wt, om = w, o
+        if tt <= 0 or wt <= 0:
+            return 0.0
+        p_t = wt / tt
+    if om >= SOLID_MIN:
+        return p_c * p_t / om
+    cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
+    return p_c * p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
+
+
+@njit(cache=True, inline="always")
+def _barycentric(tri, row, y0, y1, y2):
+    A0, A1, A2 = tri[row, 0, 0], tri[row, 0, 1], tri[row, 0, 2]
+    e10, e11, e12 = tri[row, 1, 0] - A0, tri[row, 1, 1] - A1, tri[row, 1, 2] - A2
+    e20, e21, e22 = tri[row, 2, 0] - A0, tri[row, 2, 1] - A1, tri[row, 2, 2] - A2
+    p0, p1, p2 = y0 - A0, y1 - A1, y2 - A2
+    d11 = _dot(e10, e11, e12, e10, e11, e12)
+    d12 = _dot(e10, e11, e12, e20, e21, e22)
+    d22 = _dot(e20, e21, e22, e20, e21, e22)
+    q1 = _dot(p0, p1, p2, e10, e11, e12)
+    q2 = _dot(p0, p1, p2, e20, e21, e22)
+    den = d11 * d22 - d12 * d12
+    if abs(den) < 1e-300:
+        return 1.0 / 3, 1.0 / 3, 1.0 / 3
+    b1 = min(max((d22 * q1 - d12 * q2) / den, 0.0), 1.0)
+    b2 = min(max((d11 * q2 - d12 * q1) / den, 0.0), 1.0)
+    b0 = max(1.0 - b1 - b2, 0.0)
+    s = b0 + b1 + b2
+    return b0 / s, b1 / s, b2 / s
+
+
+# -- materials and the sky -------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _texel(sh, tex, u, v):
+    """Bilinear lookup (repeat) in texture tex at (u, v), v up (sampling.sample_bilinear)."""
+    W = sh.tex_w[tex]
+    H = sh.tex_h[tex]
+    off = sh.tex_off[tex]
+    u = u - math.floor(u)
+    v = 1.0 - v
+    v = v - math.floor(v)
+    x = u * W - 0.5
+    y = v * H - 0.5
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    fx = x - x0
+    fy = y - y0
+    i0 = int(x0)
+    j0 = int(y0)
+    c0 = W - 1 if i0 < 0 else i0
+    c1 = 0 if i0 + 1 >= W else i0 + 1
+    ra = H - 1 if j0 < 0 else j0
+    rb = 0 if j0 + 1 >= H else j0 + 1
+    f = sh.tex_flat
+    out0 = ((f[off + ra * W + c0, 0] * (1 - fx) + f[off + ra * W + c1, 0] * fx) * (1 - fy)
+            + (f[off + rb * W + c0, 0] * (1 - fx) + f[off + rb * W + c1, 0] * fx) * fy)
+    out1 = ((f[off + ra * W + c0, 1] * (1 - fx) + f[off + ra * W + c1, 1] * fx) * (1 - fy)
+            + (f[off + rb * W + c0, 1] * (1 - fx) + f[off + rb * W + c1, 1] * fx) * fy)
+    out2 = ((f[off + ra * W + c0, 2] * (1 - fx) + f[off + ra * W + c1, 2] * fx) * (1 - fy)
+            + (f[off + rb * W + c0, 2] * (1 - fx) + f[off + rb * W + c1, 2] * fx) * fy)
+    return out0, out1, out2
+
+
+@njit(cache=True, inline="always")
+def _face_uv(geo, sh, f, g0, g1, g2):
+    a, b, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
+    return (g0 * sh.uv[a, 0] + g1 * sh.uv[b, 0] + g2 * sh.uv[c, 0],
+            g0 * sh.uv[a, 1] + g1 * sh.uv[b, 1] + g2 * sh.uv[c, 1])
+
+
+@njit(cache=True, inline="always")
+def albedo(geo, sh, f, g0, g1, g2):
+    """The linear albedo (base colour, factor x texture, clamped to 0..1) at a point of face f."""
+    m = sh.material[f]
+    r, g, b = sh.albedo[m, 0], sh.albedo[m, 1], sh.albedo[m, 2]
+    t = sh.color_tex[m]
+    if t >= 0:
+        u, v = _face_uv(geo, sh, f, g0, g1, g2)
+        t0, t1, t2 = _texel(sh, t, u, v)
+        r, g, b = r * t0, g * t1, b * t2
+    return min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0)
+
+
+@njit(cache=True, inline="always")
+def emission(geo, sh, f, g0, g1, g2):
+    """The linear emitted radiance (factor x strength x texture) at a point of face f."""
+    m = sh.material[f]
+    r, g, b = sh.emission[m, 0], sh.emission[m, 1], sh.emission[m, 2]
+    t = sh.emission_tex[m]
+    if t >= 0:
+        u, v = _face_uv(geo, sh, f, g0, g1, g2)
+        t0, t1, t2 = _texel(sh, t, u, v)
+        r, g, b = r * t0, g * t1, b * t2
+    return r, g, b
+
+
+@njit(cache=True, inline="always")
+def sky_radiance(sky, d0, d1, d2):
+    if sky.mode == 0:
+        return 0.0, 0.0, 0.0
+    if sky.mode == 1:
+        return sky.color[0], sky.color[1], sky.color[2]
+    d = (d0, d1, d2)
+    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+    major = 0 if (a0 >= a1 and a0 >= a2) else (1 if a1 >= a2 else 2)
+    pos = d[major] > 0
+    face = major * 2 + (0 if pos else 1)
+    ax = _FACE_AXES[face]
+    mg = abs(d[major])
+    sc = ax[3] * d[ax[2]] / mg
+    tc = ax[5] * d[ax[4]] / mg
+    img = sky.cube[face]
+    h, w = img.shape[0], img.shape[1]
+    # s right, t down the face image; clamped at the face's edges (preview.shade.cube_lookup)
+    x = min(max((sc + 1) / 2, 0.5 / w), 1 - 0.5 / w) * w - 0.5
+    y = min(max((tc + 1) / 2, 0.5 / w), 1 - 0.5 / w) * h - 0.5
+    x0 = int(math.floor(x))
+    y0 = int(math.floor(y))
+    fx = x - x0
+    fy = y - y0
+    x1 = min(x0 + 1, w - 1)
+    y1 = min(y0 + 1, h - 1)
+    out = np.empty(3)
+    for k in range(3):
+        out[k] = ((img[y0, x0, k] * (1 - fx) + img[y0, x1, k] * fx) * (1 - fy)
+                  + (img[y1, x0, k] * (1 - fx) + img[y1, x1, k] * fx) * fy)
+    return out[0], out[1], out[2]
+
+
+# -- the kernels ------------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _local(geo, x0, x1, x2, n0, n1, n2):
+    s = geo.inv_scale
+    o = geo.offset
+    return ((x0 - geo.center[0]) * s + o * n0, (x1 - geo.center[1]) * s + o * n1,
+            (x2 - geo.center[2]) * s + o * n2)
+
+
+@njit(cache=True, parallel=True)
+def prepare(X, N, NG, BETA, key, jj, vertex, seed, ld, geo, sh, lights, em, W, O,
+            ray_o, ray_d, ray_t, D, cosp, sh_o, sh_d, sh_t, sh_c):
+    """Shadow and bounce rays of every live path at its current vertex (module docstring).
+
+    X, N, NG (m, 3) the vertices, their shading and geometric normals (on the path's side);
+    BETA (m, 3) the throughput; key (m,) the texel, jj (m,) the path's number in it; vertex
+    0 at the texel's point. Writes ray_o, ray_d (m, 3) float32 local, ray_t (m,) (0: not
+    cast), D (m, 3) the bounce's direction, cosp (m,) its cosine; shadow slots s = i * ns +
+    l (ns = lights + 1): sh_o, sh_d (m * ns, 3) float32, sh_t (m * ns,) float32 (0: unused),
+    sh_c (m * ns, 3) what the slot adds if free."""
+    m = len(X)
+    nl = len(lights.kind)
+    ns = nl + 1
+    first = vertex == 0
+    for i in prange(m):
+        x0, x1, x2 = X[i, 0], X[i, 1], X[i, 2]
+        n0, n1, n2 = N[i, 0], N[i, 1], N[i, 2]
+        ng0, ng1, ng2 = NG[i, 0], NG[i, 1], NG[i, 2]
+        b0, b1, b2 = BETA[i, 0], BETA[i, 1], BETA[i, 2]
+        o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
+        for s in range(ns):
+            sh_t[i * ns + s] = 0.0
+        # next-event estimation: every punctual light
+        for l in range(nl):
+            kind = lights.kind[l]
+            if kind == 2:  # directional
+                t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
+                dist = lights.far
+                fall = 1.0
+            else:
+                v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
+                s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
+                dist = math.sqrt(s2)
+                t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
+                fall = 1.0 / s2
+                if kind == 1:  # spot: glTF's smooth falloff between the cone angles
+                    cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
+                    co, ci = lights.cos_out[l], lights.cos_in[l]
+                    k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
+                    fall *= k * k
+            cos = _dot(n0, n1, n2, t0, t1, t2)
+            if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
+                continue
+            s = i * ns + l
+            sh_o[s, 0], sh_o[s, 1], sh_o[s, 2] = o0, o1, o2
+            sh_d[s, 0], sh_d[s, 1], sh_d[s, 2] = t0, t1, t2
+            sh_t[s] = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+            w = cos * fall
+            sh_c[s, 0] = b0 * lights.col[l, 0] * w
+            sh_c[s, 1] = b1 * lights.col[l, 1] * w
+            sh_c[s, 2] = b2 * lights.col[l, 2] * w
+        # next-event estimation: one point of the emitters
+        j = jj[i]
+        if first:
+            q0 = _frac(ld[j, 2] + hash3(key[i], seed, 2))
+            q1 = _frac(ld[j, 3] + hash3(key[i], seed, 3))
+            q2 = _frac(ld[j, 4] + hash3(key[i], seed, 4))
+        else:
+            q0 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 2)
+            q1 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 3)
+            q2 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 4)
+        if em.k > 0:
+            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, q0, q1, q2)
+            if row >= 0 and p_n > 0:
+                f = em.faces[row]
+                cos_x = _dot(n0, n1, n2, w0, w1, w2)
+                cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
+                if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                    e0, e1, e2 = emission(geo, sh, f, g0, g1, g2)
+                    p_b = cos_x / math.pi
+                    wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
+                    s = i * ns + nl
+                    sh_o[s, 0], sh_o[s, 1], sh_o[s, 2] = o0, o1, o2
+                    sh_d[s, 0], sh_d[s, 1], sh_d[s, 2] = w0, w1, w2
+                    sh_t[s] = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+                    sh_c[s, 0] = b0 * e0 * wgt
+                    sh_c[s, 1] = b1 * e1 * wgt
+                    sh_c[s, 2] = b2 * e2 * wgt
+        # the bounce
+        if first:
+            u1 = _frac(ld[j, 0] + hash3(key[i], seed, 0))
+            u2 = _frac(ld[j, 1] + hash3(key[i], seed, 1))
+        else:
+            u1 = hash3(key[i], j, (seed * 64 + vertex) * 8)
+            u2 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 1)
+        d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
+        D[i, 0], D[i, 1], D[i, 2] = d0, d1, d2
+        cosp[i] = _dot(d0, d1, d2, n0, n1, n2)
+        ray_o[i, 0], ray_o[i, 1], ray_o[i, 2] = o0, o1, o2
+        ray_d[i, 0], ray_d[i, 1], ray_d[i, 2] = d0, d1, d2
+        ray_t[i] = 4.0 if _dot(d0, d1, d2, ng0, ng1, ng2) > 0 else 0.0  # not into its own surface
+
+
+@njit(cache=True)
+def add_shadows(E, path, slots, ns, blocked, sh_c):
+    """E[path of slot] += what each free shadow ray brings; slots[k] the slot of blocked[k]
+    (serial: slots share paths)."""
+    for k in range(len(slots)):
+        if not blocked[k]:
+            s = slots[k]
+            p = path[s // ns]
+            E[p, 0] += sh_c[s, 0]
+            E[p, 1] += sh_c[s, 1]
+            E[p, 2] += sh_c[s, 2]
+
+
+@njit(cache=True)
+def compact(alive, path, key, jj, Xn, Nn, NGn, BETAn, X, N, NG, BETA):
+    """Keep the paths that go on: their rows moved to the front of path, key, jj (in place)
+    and of X, N, NG, BETA (from the next vertex's Xn, Nn, NGn, BETAn). Returns their count."""
+    c = 0
+    for i in range(len(alive)):
+        if alive[i]:
+            path[c] = path[i]
+            key[c] = key[i]
+            jj[c] = jj[i]
+            for q in range(3):
+                X[c, q] = Xn[i, q]
+                N[c, q] = Nn[i, q]
+                NG[c, q] = NGn[i, q]
+                BETA[c, q] = BETAn[i, q]
+            c += 1
+    return c
+
+
+def ld_table(n: int) -> np.ndarray:
+    """(n, 5) the first-vertex numbers of a texel's paths 0..n-1: the Sobol' (0, 2)-sequence
+    (the bounce), Halton's radical inverses in bases 3, 5 and 7 (the emitter sample)."""
+    out = np.empty((n, 5))
+    for j in range(n):
+        out[j, 0], out[j, 1] = sobol2(j)
+        out[j, 2] = radical_inverse(j, 3)
+        out[j, 3] = radical_inverse(j, 5)
+        out[j, 4] = radical_inverse(j, 7)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def resolve(prim, hu, hv, X, N, D, cosp, ray_t, BETA, key, jj, path, vertex, bounces, roulette, seed,
+            geo, sh, em, sky, E, inside, alive, Xn, Nn, NGn, BETAn):
+    """Follow the bounce rays (module docstring): E[path[i]] gains the sky or the emission found;
+    alive[i] and the next vertex (Xn, Nn, NGn, BETAn) where the path goes on; inside[path[i]]
+    where the texel's own first bounce left through the back of a single-sided surface."""
+    m = len(X)
+    depth = vertex + 1  # reflections at the hit
+    for i in prange(m):
+        alive[i] = False
+        if ray_t[i] <= 0:
+            continue
+        p = path[i]
+        d0, d1, d2 = D[i, 0], D[i, 1], D[i, 2]
+        b0, b1, b2 = BETA[i, 0], BETA[i, 1], BETA[i, 2]
+        f = prim[i]
+        if f < 0:
+            if sky.mode != 0:
+                r, g, b = sky_radiance(sky, d0, d1, d2)
+                E[p, 0] += b0 * math.pi * r
+                E[p, 1] += b1 * math.pi * g
+                E[p, 2] += b2 * math.pi * b
+            continue
+        cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
+        if cos_in > 0 and not geo.two_sided[f]:
+            if vertex == 0:
+                inside[p] = True
+            continue
+        g1, g2 = float(hu[i]), float(hv[i])
+        g0 = 1.0 - g1 - g2
+        a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
+        y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
+        y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
+        y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
+        x0, x1, x2 = X[i, 0], X[i, 1], X[i, 2]
+        if geo.emits[f]:
+            dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
+            e0, e1, e2 = emission(geo, sh, f, g0, g1, g2)
+            p_n = emitter_pdf(em, x0, x1, x2, N[i, 0], N[i, 1], N[i, 2], geo.row[f], d0, d1, d2, dist)
+            p_b = cosp[i] / math.pi
+            w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
+            E[p, 0] += b0 * e0 * w
+            E[p, 1] += b1 * e1 * w
+            E[p, 2] += b2 * e2 * w
+        if depth > bounces and not roulette:
+            continue
+        r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
+        b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
+        if depth > bounces:  # Russian roulette: go on with the albedo's largest part
+            q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
+            if hash3(key[i], jj[i], (seed * 64 + vertex) * 8 + 5) >= q:
+                continue
+            b0, b1, b2 = b0 / q, b1 / q, b2 / q
+        if b0 <= 0 and b1 <= 0 and b2 <= 0:
+            continue
+        sgn = -1.0 if cos_in > 0 else 1.0
+        gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
+        s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
+        s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
+        s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
+        s0, s1, s2 = _unit3(s0, s1, s2)
+        if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
+            s0, s1, s2 = -s0, -s1, -s2
+        if s0 == 0 and s1 == 0 and s2 == 0:
+            s0, s1, s2 = gy0, gy1, gy2
+        Xn[i, 0], Xn[i, 1], Xn[i, 2] = y0, y1, y2
+        Nn[i, 0], Nn[i, 1], Nn[i, 2] = s0, s1, s2
+        NGn[i, 0], NGn[i, 1], NGn[i, 2] = gy0, gy1, gy2
+        BETAn[i, 0], BETAn[i, 1], BETAn[i, 2] = b0, b1, b2
+        alive[i] = True

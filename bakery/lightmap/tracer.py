@@ -1,0 +1,259 @@
+"""Irradiance at surface points by Monte Carlo path tracing on Embree: what a light map holds.
+
+E(p) = integral over the hemisphere of L_in(p, w) cos(theta) dw, in the units of the lights
+(a point light of intensity I: I cos / s^2; an emitter of radiance L: the integral of L cos over
+the solid angle it covers). Paths are traced as a wavefront: every path of a batch advances one
+vertex per step, each step one Embree call for the bounce rays and one for the shadow rays, the
+work between them compiled (kernels.py).
+
+At each vertex x (the texel's point first):
+
+- next-event estimation to every punctual light (point, spot, directional: a shadow ray each)
+  and to one point of the emissive triangles (emitters.py: chosen by their importance from x,
+  uniform over the chosen one's solid angle), that one weighted against the bounce's own
+  chance of finding it (multiple importance sampling, balance heuristic);
+- a cosine-weighted bounce: its hit adds its emission (weighted the other way), a miss the sky;
+- the throughput is multiplied by the albedo at the hit (Lambertian: its base colour, factor x
+  texture); after `bounces` reflections a path ends, or, with Russian roulette, goes on with the
+  chance of its albedo's largest component (at most 0.95), so that every bounce is counted
+  without bias.
+
+A ray that leaves the texel's point through a single-sided surface's back (the point is inside
+a wall, or under a mesh that intersects its surface) counts against the point: bake.py keeps
+only the points that are not inside anything.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+_OFFSET = 1e-5  # ray origins off the surface, in units of the scene's half-diagonal
+
+
+@dataclasses.dataclass(frozen=True)
+class TraceOptions:
+    """bounces : reflections traced in full (0: direct light only); roulette : then go on with
+    Russian roulette (unbiased), else stop; max_depth : the paths' hard limit; sky : (3,) linear
+    radiance of a uniform sky, or None; env : six cube faces (linear RGB, OpenGL order) or None;
+    seed : the random numbers' seed."""
+
+    bounces: int = 3
+    roulette: bool = True
+    max_depth: int = 64
+    sky: tuple | None = None
+    env: list | None = None
+    seed: int = 0
+
+
+class Tracer:
+    """The scene made ready for tracing: its Embree scene and the kernels' arrays.
+
+    scene : lightmap.scene.LightScene; options : TraceOptions.
+    """
+
+    def __init__(self, scene, options: TraceOptions, *, threads: int | None = None):
+        from bakery.bake.rays import RayCaster
+        from bakery.bake.surface import Surface
+        from bakery.lightmap import kernels as K
+        from bakery.mesh import face_normals
+
+        self.scene = scene
+        self.options = options
+        mesh = scene.mesh
+        self.mesh = mesh
+        self.caster = RayCaster(mesh.vertices, mesh.faces, threads=threads)
+        self.fn, area2 = face_normals(mesh.vertices, mesh.faces)
+        self.area = 0.5 * area2
+        self.two_sided = scene.double_sided()
+        self.surface = Surface(mesh)
+        self.rays = 0
+        c = np.ascontiguousarray
+        self.shading = self._shading()
+        emitters = self._emitters()
+        self.emitters = emitters
+        row = np.full(mesh.n_faces, -1, np.int64) if emitters is None else emitters.row
+        self.emits = row >= 0
+        self.geo = K.Geometry(c(mesh.vertices, np.float64), c(mesh.faces, np.int64), c(mesh.normals, np.float64),
+                              c(self.fn), c(self.two_sided), c(self.emits), c(row),
+                              c(self.caster.center, np.float64), float(1.0 / self.caster.scale), _OFFSET)
+        self.em = emitters.kernel_tuple() if emitters is not None else _no_emitters()
+        self.lights = self._lights()
+        self.sky = self._sky()
+
+    def close(self) -> None:
+        self.caster.close()
+
+    # -- the kernels' arrays --------------------------------------------------------------------
+
+    def _shading(self):
+        """Per material: albedo and emission factors, texture indices into one flat table."""
+        from bakery.bake.mips import srgb_to_linear
+        from bakery.io.materials import Material
+        from bakery.lightmap.kernels import Shading
+
+        mesh = self.mesh
+        mats = list(mesh.materials) or [Material(name="")]
+        material = mesh.material if mesh.material is not None else np.zeros(mesh.n_faces, np.int64)
+        albedo = np.array([m.base_color[:3] for m in mats], np.float64).reshape(-1, 3)
+        emission = np.array([m.emissive for m in mats], np.float64).reshape(-1, 3)
+        tables, off, ws, hs = [], [], [], []
+        color_tex = np.full(len(mats), -1, np.int64)
+        emission_tex = np.full(len(mats), -1, np.int64)
+        total = 0
+        if mesh.uv is not None:
+            for i, m in enumerate(mats):
+                for slot, index in (("base_color", color_tex), ("emissive", emission_tex)):
+                    if slot not in m.textures:
+                        continue
+                    img = srgb_to_linear(m.textures[slot].image()[:, :, :3]).astype(np.float32)
+                    h, w = img.shape[:2]
+                    index[i] = len(tables)
+                    tables.append(img.reshape(-1, 3))
+                    off.append(total)
+                    ws.append(w)
+                    hs.append(h)
+                    total += h * w
+        flat = np.concatenate(tables) if tables else np.zeros((1, 3), np.float32)
+        uv = mesh.uv if mesh.uv is not None else np.zeros((len(mesh.vertices), 2))
+        c = np.ascontiguousarray
+        return Shading(c(material, np.int64), albedo, emission, color_tex, emission_tex, c(flat, np.float32),
+                       np.array(off or [0], np.int64), np.array(ws or [1], np.int64), np.array(hs or [1], np.int64),
+                       c(uv, np.float64))
+
+    def _emitters(self):
+        """The emissive triangles (emitters.EmitterSet), each with its mean emitted luminance."""
+        from bakery.lightmap.emitters import EmitterSet
+
+        faces = self.scene.emissive_faces
+        if not len(faces):
+            return None
+        mats = self.mesh.materials
+        mat = self.mesh.material[faces]
+        mean = np.zeros((len(faces), 3))
+        for m in np.unique(mat).tolist():
+            mm = mats[m]
+            e = np.asarray(mm.emissive, np.float64)
+            if "emissive" in mm.textures and self.mesh.uv is not None:
+                from bakery.bake.mips import srgb_to_linear
+
+                e = e * srgb_to_linear(mm.textures["emissive"].image()[:, :, :3]).reshape(-1, 3).mean(axis=0)
+            mean[mat == m] = e
+        lum = np.maximum(mean @ np.array([0.2126, 0.7152, 0.0722]), 0.0)
+        em = EmitterSet(self.mesh.vertices, self.mesh.faces, self.fn, self.area, faces, lum, self.two_sided)
+        return em if em.k else None
+
+    def _lights(self):
+        from bakery.lightmap.kernels import Lights
+
+        kinds = {"point": 0, "spot": 1, "directional": 2}
+        L = self.scene.lights
+        kind = np.array([kinds[x.kind] for x in L], np.int64)
+        pos = np.array([x.position for x in L], np.float64).reshape(-1, 3)
+        d = np.array([x.direction for x in L], np.float64).reshape(-1, 3)
+        col = np.array([np.asarray(x.color, np.float64) * x.intensity for x in L]).reshape(-1, 3)
+        cos_out = np.array([np.cos(x.outer) for x in L], np.float64)
+        cos_in = np.array([np.cos(x.inner) for x in L], np.float64)
+        return Lights(kind, pos, d, col, cos_out, cos_in, 4.0 * float(self.caster.scale))
+
+    def _sky(self):
+        from bakery.lightmap.kernels import Sky
+
+        o = self.options
+        if o.env is not None:
+            size = max(f.shape[0] for f in o.env)
+            faces = [_resize(f, size) for f in o.env]
+            return Sky(2, np.zeros(3), np.ascontiguousarray(np.stack(faces), np.float32))
+        if o.sky is not None:
+            return Sky(1, np.asarray(o.sky, np.float64), np.zeros((6, 1, 1, 3), np.float32))
+        return Sky(0, np.zeros(3), np.zeros((6, 1, 1, 3), np.float32))
+
+    def visible(self, a: np.ndarray, to: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """(n,) bool: nothing between points a (n, 3) and a + dist to (to unit, n, 3)."""
+        if not len(a):
+            return np.zeros(0, bool)
+        self.rays += len(a)
+        tfar = np.maximum(dist / self.caster.scale * (1.0 - 1e-4), 0.0).astype(np.float32)
+        return ~self.caster.occluded_local(self.caster.to_local(a), to.astype(np.float32), tfar)
+
+    # -- paths ----------------------------------------------------------------------------------------
+
+    def irradiance(self, x: np.ndarray, n: np.ndarray, ng: np.ndarray, key: np.ndarray, j: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Irradiance estimates at points, one path each.
+
+        x (m, 3) points; n (m, 3) unit shading normals; ng (m, 3) unit geometric normals on the
+        same side; key (m,) int64 each path's texel, j (m,) int64 its number among the texel's
+        paths (they seed it, and pick its low-discrepancy numbers at the first vertex).
+
+        Returns (E (m, 3) float64, inside (m,) bool: the first bounce left through the back of a
+        single-sided surface, the point is inside something)."""
+        from bakery.lightmap import kernels as K
+
+        o = self.options
+        m = len(x)
+        E = np.zeros((m, 3))
+        inside = np.zeros(m, bool)
+        ns = len(self.lights.kind) + 1
+        path = np.arange(m, dtype=np.int64)
+        X, N, NG = (np.ascontiguousarray(a, np.float64) for a in (x, n, ng))
+        BETA = np.ones((m, 3))
+        key = np.ascontiguousarray(key, np.int64)
+        jj = np.ascontiguousarray(j, np.int64)
+        # buffers for the largest wave; each step uses their first k rows
+        ray_o, ray_d = np.empty((m, 3), np.float32), np.empty((m, 3), np.float32)
+        ray_t = np.empty(m, np.float32)
+        D, cosp = np.empty((m, 3)), np.empty(m)
+        sh_o, sh_d = np.empty((m * ns, 3), np.float32), np.empty((m * ns, 3), np.float32)
+        sh_t, sh_c = np.empty(m * ns, np.float32), np.empty((m * ns, 3))
+        alive = np.empty(m, bool)
+        width = 1 if self.em.coarse else self.em.size
+        W, O = np.empty((m, width)), np.empty((m, width))
+        Xn, Nn, NGn, BETAn = np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
+        ld = K.ld_table(int(jj.max()) + 1 if m else 1)
+        Xb, Nb, NGb, Bb = X.copy(), N.copy(), NG.copy(), BETA
+        path, key, jj = path.copy(), key.copy(), jj.copy()
+        k = m
+        for vertex in range(o.max_depth):
+            if not k:
+                break
+            K.prepare(Xb[:k], Nb[:k], NGb[:k], Bb[:k], key[:k], jj[:k], vertex, o.seed, ld, self.geo, self.shading,
+                      self.lights, self.em, W, O, ray_o[:k], ray_d[:k], ray_t[:k], D[:k], cosp[:k], sh_o[:k * ns],
+                      sh_d[:k * ns], sh_t[:k * ns], sh_c[:k * ns])
+            used = sh_t[:k * ns] > 0
+            if used.mean() < 0.5:
+                slots = np.flatnonzero(used)
+                blocked = self.caster.occluded_local(sh_o[slots], sh_d[slots], sh_t[slots])
+                self.rays += len(slots)
+            else:  # most slots are rays: cast them all (the unused ones have tfar 0)
+                slots = np.arange(k * ns)
+                blocked = self.caster.occluded_local(sh_o[:k * ns], sh_d[:k * ns], sh_t[:k * ns])
+                self.rays += int(used.sum())
+            K.add_shadows(E, path, slots, ns, blocked, sh_c)
+            prim, _, hu, hv, _ = self.caster.raw(ray_o[:k], ray_d[:k], ray_t[:k])
+            self.rays += int(np.count_nonzero(ray_t[:k]))
+            K.resolve(prim, hu, hv, Xb[:k], Nb[:k], D[:k], cosp[:k], ray_t[:k], Bb[:k], key[:k], jj[:k], path[:k],
+                      vertex, o.bounces, o.roulette, o.seed, self.geo, self.shading, self.em, self.sky, E, inside,
+                      alive[:k], Xn[:k], Nn[:k], NGn[:k], BETAn[:k])
+            k = K.compact(alive[:k], path, key, jj, Xn, Nn, NGn, BETAn, Xb, Nb, NGb, Bb)
+        return E, inside
+
+
+def _no_emitters():
+    from bakery.lightmap.kernels import Emitters
+
+    z3 = np.zeros((0, 3))
+    return Emitters(0, np.zeros(0, np.int64), np.zeros((0, 3, 3)), z3, np.zeros(0), np.zeros(0), np.zeros(0, bool),
+                    np.zeros(0), np.zeros(1, np.int64), z3, np.zeros(0), z3, np.zeros(0), np.zeros(0), np.zeros(0),
+                    np.zeros(0, bool), np.zeros(0, np.int64), False, 1, np.zeros(1))
+
+
+def _resize(img: np.ndarray, size: int) -> np.ndarray:
+    """A cube face at size x size (nearest), so the six stack into one array."""
+    h, w = img.shape[:2]
+    if h == size and w == size:
+        return img[:, :, :3]
+    i = (np.arange(size) * h // size).clip(0, h - 1)
+    jx = (np.arange(size) * w // size).clip(0, w - 1)
+    return img[i][:, jx, :3]
