@@ -156,6 +156,9 @@ class BakeOptions:
     lights : point lights of the light map, ((x, y, z, intensity), ...), mesh units.
     light_dirs : directional lights of the light map, ((x, y, z, intensity), ...), (x, y, z)
         the direction towards the light.
+    bounces : the light map's bounces between the high's surfaces (bakery lightmap's path
+        tracer: ao_rays paths per texel, Russian roulette after the bounces; albedo the high's
+        base colour, 0.8 without materials); 0: direct light only, exact.
     strict : a chart whose texels mostly found no surface is an error, not a warning.
     name : a prefix for every output file (NAME_normal.png, NAME_low.glb), "" for none.
     high_normals : the high's shading normals: the file's as stored ("file"; smoothed by angle
@@ -204,6 +207,7 @@ class BakeOptions:
     ao_include_low: bool = False
     lights: tuple = ()
     light_dirs: tuple = ()
+    bounces: int = 0
     strict: bool = False
     name: str = ""
     high_normals: str = "file"
@@ -227,6 +231,10 @@ class BakeOptions:
             raise OptionError(f"--padding must be 0..4096 texels, got {self.padding}")
         if MapKind.LIGHT in self.maps and not (self.lights or self.light_dirs):
             raise OptionError("--maps light needs lights: --light X,Y,Z[,I] or --light-dir X,Y,Z[,I]")
+        if not 0 <= self.bounces <= 64:
+            raise OptionError(f"--bounces must be 0..64, got {self.bounces}")
+        if self.bounces and MapKind.LIGHT not in self.maps:
+            raise OptionError("--bounces is for the light map: add light to --maps")
         for spec in tuple(self.lights) + tuple(self.light_dirs):
             if len(spec) != 4 or not all(np.isfinite(spec)) or spec[3] < 0:
                 raise OptionError(f"a light is X,Y,Z,INTENSITY with a finite position and intensity >= 0, got {spec}")
@@ -289,6 +297,7 @@ class BakeOptions:
             | ({"thickness_rays": self.thickness_rays_resolved} if MapKind.THICKNESS in self.maps else {})
             if {MapKind.AO, MapKind.THICKNESS, MapKind.BENT_NORMAL} & self.maps else {}) | (
             {"lights": [list(p) for p in self.lights], "light_dirs": [list(d) for d in self.light_dirs]}
+            | ({"bounces": self.bounces, "light_paths": self.ao_rays} if self.bounces else {})
             if MapKind.LIGHT in self.maps else {}) | (
             {"curvature_scale": self.curvature_scale or "auto"} if MapKind.CURVATURE in self.maps else {}) | (
             {"id_source": self.id_source} if MapKind.ID in self.maps else {}) | (
@@ -361,7 +370,7 @@ class LightmapOptions:
 
     res: int | None = 512
     texels_per_unit: float = 0.0
-    samples: int = 256
+    samples: int = 1024
     bounces: int = 3
     roulette: bool = True
     sky: tuple | None = None

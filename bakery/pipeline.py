@@ -434,10 +434,13 @@ class LightSetup:
     lights: tuple
     owned: tuple
     thickness_rays: int = 0
+    tracer: object = None  # lightmap.tracer.Tracer of the high, for a light map with bounces
 
     def close(self) -> None:
         for caster in self.owned:
             caster.close()
+        if self.tracer is not None:
+            self.tracer.close()
 
 
 def _light_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, diag: float) -> LightSetup:
@@ -457,8 +460,32 @@ def _light_setup(high: Mesh, low: Mesh, options: BakeOptions, scenes, diag: floa
         owned.append(occluders)
     lights = tuple(("point", tuple(p[:3]), float(p[3])) for p in options.lights) + tuple(
         ("directional", tuple(d[:3]), float(d[3])) for d in options.light_dirs)
+    tracer = _light_tracer(high, lights, options) if options.bounces and MapKind.LIGHT in options.maps else None
     return LightSetup(occluders, whole, options.ao_rays, distance, options.seed, lights, tuple(owned),
-                      options.thickness_rays_resolved)
+                      options.thickness_rays_resolved, tracer)
+
+
+def _light_tracer(high: Mesh, lights: tuple, options: BakeOptions):
+    """The light map's path tracer (bakery lightmap's) on the high: its materials' base colour
+    the albedo (0.8 without materials), the bake's lights."""
+    from bakery.io.materials import Material
+    from bakery.lightmap.scene import Light, LightScene
+    from bakery.lightmap.tracer import TraceOptions, Tracer
+
+    mesh = high
+    if mesh.material is None or not mesh.materials:
+        mesh = dataclasses.replace(high, material=np.zeros(high.n_faces, np.int64),
+                                   materials=(Material(name="default", base_color=(0.8, 0.8, 0.8, 1.0)),))
+    scene_lights = []
+    for kind, where, intensity in lights:
+        w = np.asarray(where, np.float64)
+        if kind == "point":
+            scene_lights.append(Light("point", tuple(w), (0.0, 0.0, -1.0), (1.0, 1.0, 1.0), intensity))
+        else:  # towards the light -> the way it shines
+            scene_lights.append(Light("directional", (0.0, 0.0, 0.0), tuple(-w / np.linalg.norm(w)), (1.0, 1.0, 1.0),
+                                      intensity))
+    return Tracer(LightScene(mesh=mesh, lights=scene_lights, path=high.name or "high"),
+                  TraceOptions(bounces=options.bounces, roulette=True, seed=options.seed), threads=options.threads)
 
 
 def _stacked(baked: list):

@@ -12,6 +12,18 @@ low = "crate/low.obj"   # optional, as are cage, out, prefix and any option over
 res = 2048
 ```
 
+An asset with `scene` instead of `high` is a light-map scene: `bakery lightmap SCENE` with the
+asset's own keys as its options (`res`, `samples`, `bounces`, `sky`, `denoise`, ...; the
+[defaults] are bake options and do not apply to it):
+
+```toml
+[[asset]]
+name = "atrium"
+scene = "levels/atrium.glb"
+samples = 512
+sky = "0.8,0.9,1.0"
+```
+
 Paths are relative to the manifest's folder. `prefix` names the files (`prefix = "crate"`, or
 `prefix = true` for the asset's name: crate_normal.png); the bake option `--name` has that job on
 a command line, and `name` is the asset's own here.
@@ -26,7 +38,13 @@ import click
 
 from .settings import flags_of, from_table, read_toml
 
-ASSET_KEYS = ("name", "high", "out", "prefix")
+ASSET_KEYS = ("name", "high", "scene", "out", "prefix")
+
+
+def _lightmap_command() -> click.Command:
+    from cli.commands.lightmap import lightmap
+
+    return lightmap
 
 
 def load(path: str, bake_command: click.Command):
@@ -57,8 +75,12 @@ def load(path: str, bake_command: click.Command):
             raise click.BadParameter(f"{where}: the name {name!r} is used twice")
         seen.add(name)
         where = f"{path} asset {name!r}"
+        if "scene" in entry:
+            assets.append(_scene_asset(entry, name, where, folder))
+            continue
         if not isinstance(entry.get("high"), str):
-            raise click.BadParameter(f"{where}: `high` (the high mesh's path) is required")
+            raise click.BadParameter(f"{where}: `high` (the high mesh's path) is required, or `scene` (a light-map "
+                                     "scene's)")
         high = os.path.normpath(os.path.join(folder, entry["high"]))
         out = os.path.normpath(os.path.join(folder, entry.get("out", os.path.join("out", name))))
         prefix = entry.get("prefix", default_prefix)
@@ -75,6 +97,27 @@ def load(path: str, bake_command: click.Command):
         report = os.path.join(out, f"{prefix}_report.json" if prefix else "report.json")
         assets.append(Asset(name=name, args=args, inputs=inputs, report=report))
     return assets
+
+
+def _scene_asset(entry: dict, name: str, where: str, folder: str):
+    """A light-map asset: `bakery lightmap SCENE -o OUT` with the entry's other keys as options."""
+    from bakery.batch.runner import Asset
+
+    command = _lightmap_command()
+    if not isinstance(entry["scene"], str):
+        raise click.BadParameter(f"{where}: `scene` is the scene file's path")
+    if "high" in entry or "prefix" in entry:
+        raise click.BadParameter(f"{where}: a light-map asset (`scene`) takes no `{'high' if 'high' in entry else 'prefix'}`")
+    scene = os.path.normpath(os.path.join(folder, entry["scene"]))
+    out = os.path.normpath(os.path.join(folder, entry.get("out", os.path.join("out", name))))
+    options = from_table({k: v for k, v in entry.items() if k not in ASSET_KEYS}, command, table=None, where=where,
+                         folder=folder)
+    flags = {o.name: o for o in flags_of(command).values()}
+    args = [scene, "-o", out]
+    for pname, value in options.items():
+        args += _flag_args(flags[pname], value)
+    inputs = [scene]
+    return Asset(name=name, args=args, inputs=inputs, report=os.path.join(out, "report.json"), command="lightmap")
 
 
 def _flag_args(option: click.Option, value) -> list[str]:
@@ -94,8 +137,9 @@ def _flag_args(option: click.Option, value) -> list[str]:
 def check(asset, bake_command: click.Command) -> str | None:
     """Parse the asset's command line as `bakery bake` would (types, ranges, choices): None, or
     the one-line problem."""
+    command = bake_command if asset.command == "bake" else _lightmap_command()
     try:
-        bake_command.make_context("bake", [str(a) for a in asset.args], resilient_parsing=False)
+        command.make_context(asset.command, [str(a) for a in asset.args], resilient_parsing=False)
     except click.ClickException as exc:
         return exc.format_message()
     return None

@@ -17,7 +17,7 @@ SECTIONS = (
                             "verbose", "help")),
     ("Maps", ("res", "maps", "fmt", "names", "udim", "convention", "padding", "mips", "mip_mode", "mip_container",
               "normal_variance", "ao_rays", "thickness_rays", "ao_distance", "ao_include_low", "curvature_scale", "id_source",
-              "high_normal_maps", "lights", "light_dirs", "color_source", "color_frequency", "color_amplitude",
+              "high_normal_maps", "lights", "light_dirs", "bounces", "color_source", "color_frequency", "color_amplitude",
               "color_phase", "seed")),
     ("Rays", ("front", "rear", "ray_normals", "match", "write_cage", "strict", "high_normals",
               "high_smooth_angle")),
@@ -152,6 +152,9 @@ def bake_options(f=None, *, demo: bool = False):
                      help="light: a point light X,Y,Z[,INTENSITY] (mesh units; repeatable)."),
         click.option("--light-dir", "light_dirs", multiple=True,
                      help="light: a directional light X,Y,Z[,INTENSITY], towards the light (repeatable)."),
+        click.option("--bounces", type=click.IntRange(0, 64), default=0, show_default=True,
+                     help="light: bounces between the high's surfaces (path tracing, --ao-rays paths per texel, "
+                          "albedo the high's base colour); 0: direct light only."),
         click.option("--write-cage", is_flag=True,
                      help="Also write cage.obj: the cage the bake used (--cage, or the low pushed out by --front "
                           "along the ray directions), to edit and bake with again."),

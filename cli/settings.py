@@ -19,7 +19,7 @@ import click
 # the options of a generated low: the [low] table
 LOW_PARAMS = ("faces", "ratio", "order", "uv_method", "texels_per_unit", "chart_padding", "uv_timeout")
 # options whose values are paths (relative ones resolve against the settings file's folder)
-PATH_PARAMS = ("low", "cage", "outdir")
+PATH_PARAMS = ("low", "cage", "outdir", "env")
 # what an option left unset means, for the comments of `bakery config --print`
 UNSET = {"low": "not set: bakery makes the low", "cage": "not set: no cage", "outdir": "not set: given per run",
          "front": "not set: measured", "rear": "not set: measured", "ao_distance": "not set: 10% of the diagonal",

@@ -71,7 +71,7 @@ CHANNELS = {c.name: c for c in (
     # the cosine-weighted open fraction of the hemisphere at the hit, 1 = open
     Channel("ao", 1, Average.MEAN, (1.0,), samplers.sample_ao, occlusion=True, seeded=True),
     # irradiance from the bake's lights, shadowed, in the units of their intensity
-    Channel("light", 1, Average.MEAN, (0.0,), samplers.sample_light, occlusion=True),
+    Channel("light", 1, Average.MEAN, (0.0,), samplers.sample_light, occlusion=True, seeded=True),
     # mean distance rays travel inside the high, / ao_distance: 0 thin, 1 thick
     Channel("thickness", 1, Average.MEAN, (0.0,), samplers.sample_thickness, occlusion=True, seeded=True),
     # the mean unoccluded direction of the AO rays, tangent space (the same rays as ao)

@@ -225,5 +225,26 @@ def sample_light(s: HitSamples, ctx, counts: dict) -> np.ndarray:
 
     lm = ctx.light
     points, geometric = _at_hits(s, ctx)
+    if lm.tracer is not None:
+        return _bounced_light(s, ctx, counts, points, geometric)
     counts["shadow_rays"] = counts.get("shadow_rays", 0) + s.normal.shape[1] * len(lm.lights)
     return light_map(lm.occluders, points, s.normal, geometric, lm.lights, parallel=s.parallel)[None, :]
+
+
+def _bounced_light(s: HitSamples, ctx, counts: dict, points, geometric) -> np.ndarray:
+    """Irradiance with bounced light: the mean of paths from each hit (bakery lightmap's
+    estimator), a texel's --ao-rays paths divided between its supersamples and seeded by it."""
+    lm = ctx.light
+    K = ctx.supersample
+    paths = rays_per_sample(lm.rays, K)
+    m = s.normal.shape[1]
+    ids = _texel_ids(s, ctx)
+    texel, place = (ids, np.zeros(m, np.int64)) if K == 1 else (ids[0], ids[1])
+    which = np.repeat(np.arange(m), paths)
+    j = np.repeat(place * paths, paths) + np.tile(np.arange(paths), m)
+    before = lm.tracer.rays
+    E, _ = lm.tracer.irradiance(points.T[which], s.normal.T[which], geometric.T[which],
+                                np.asarray(texel, np.int64)[which], j.astype(np.int64))
+    counts["light_rays"] = counts.get("light_rays", 0) + int(lm.tracer.rays - before)
+    lum = E @ np.array([0.2126, 0.7152, 0.0722])
+    return (np.bincount(which, weights=lum, minlength=m) / paths)[None, :]

@@ -50,13 +50,14 @@ def stop_bakes() -> None:
 
 @dataclasses.dataclass
 class Asset:
-    """One asset of a batch: its name, its `bakery bake` arguments (after `bake`), the files it
-    reads, and where its report goes."""
+    """One asset of a batch: its name, its command's arguments (after `bake`, or `lightmap` for a
+    light-map scene), the files it reads, and where its report goes."""
 
     name: str
     args: list
     inputs: list
     report: str
+    command: str = "bake"
 
     def key(self) -> str:
         from importlib.metadata import PackageNotFoundError, version
@@ -66,7 +67,7 @@ class Asset:
         except PackageNotFoundError:
             v = "dev"
         h = hashlib.sha256()
-        h.update(json.dumps({"bakery": v, "args": [str(a) for a in self.args]}).encode())
+        h.update(json.dumps({"bakery": v, "command": self.command, "args": [str(a) for a in self.args]}).encode())
         for path in self.inputs:
             st = os.stat(path)
             h.update(f"\0{os.path.abspath(path)}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
@@ -103,12 +104,13 @@ def _signal_name(n: int) -> str:
         return f"signal {n}"
 
 
-def run_asset(name: str, args: list, report: str, key: str) -> dict:
-    """The task: run `bakery bake ARGS` in a child process; on success record the key in its
-    report (atomically). Returns {name, status, seconds, warnings, error}."""
+def run_asset(name: str, args: list, report: str, key: str, command: str = "bake") -> dict:
+    """The task: run `bakery bake ARGS` (or `bakery lightmap ARGS`) in a child process; on
+    success record the key in its report (atomically). Returns {name, status, seconds,
+    warnings, error}."""
     t0 = time.perf_counter()
     # --overwrite: the batch owns its outputs, and bakes an asset again only when it changed
-    cmd = [sys.executable, "-m", "cli", "bake", *map(str, args), "--quiet", "--overwrite"]
+    cmd = [sys.executable, "-m", "cli", command, *map(str, args), "--quiet", "--overwrite"]
     # the bake ends with this process, and takes a Ctrl-C of the batch (cli/entry.py)
     env = dict(os.environ, BAKERY_BATCH_PARENT=str(os.getpid()))
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
@@ -172,7 +174,8 @@ def run(assets: list[Asset], *, jobs: int = 1, scheduler: str | None = None, kee
             key = a.key()
         except OSError as exc:  # an input that cannot be read: this asset fails, the others go on
             what = "input" if exc.filename is None else next(
-                (w for w, p in zip(("high mesh", "low mesh", "cage mesh"), a.inputs) if p == exc.filename), "input")
+                (w for w, p in zip(("high mesh", "low mesh", "cage mesh") if a.command == "bake" else ("scene",), a.inputs)
+                 if p == exc.filename), "input")
             error = (f"{what} file not found: {exc.filename}" if isinstance(exc, FileNotFoundError)
                      else f"cannot read {what} file {exc.filename}: {exc.strerror}")
             results[a.name] = {"name": a.name, "status": "failed", "seconds": 0.0, "warnings": [], "error": error}
@@ -204,7 +207,7 @@ def run(assets: list[Asset], *, jobs: int = 1, scheduler: str | None = None, kee
         def submit_next():
             a, key = queue.pop(0)
             # pure=False: every run is a bake (the key decides skipping, not Dask's cache)
-            future = client.submit(run_asset, a.name, a.args, a.report, key, pure=False)
+            future = client.submit(run_asset, a.name, a.args, a.report, key, a.command, pure=False)
             names[future.key] = a.name
             running.add(future)
 

@@ -161,6 +161,7 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
                   "error of the texel's estimate over its luminance"},
         "irradiance": {"min": float(Eimg[coverage].min()), "max": float(Eimg[coverage].max()),
                        "units": "the lights' intensity per mesh unit squared (I cos / s^2)"},
+        "rays_per_second": float(tracer.rays / max(timer.t.get("trace", 0.0), 1e-9)),
         "timings": dict(timer.t),
         "warnings": warnings,
     }

@@ -191,20 +191,6 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def _corner(p0, p1, p2, q0, q1, q2, r0, r1, r2):
-    """The angle at p of the spherical triangle p q r (unit vectors)."""
-    pq = _dot(p0, p1, p2, q0, q1, q2)
-    pr = _dot(p0, p1, p2, r0, r1, r2)
-    a0, a1, a2 = q0 - pq * p0, q1 - pq * p1, q2 - pq * p2
-    b0, b1, b2 = r0 - pr * p0, r1 - pr * p1, r2 - pr * p2
-    la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-    lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
-    if la <= 0 or lb <= 0:
-        return 0.0
-    return math.acos(min(max(_dot(a0, a1, a2, b0, b1, b2) / (la * lb), -1.0), 1.0))
-
-
-@njit(cache=True, inline="always")
 def _unit3(a0, a1, a2):
     ln = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     if ln <= 0:
@@ -213,22 +199,30 @@ def _unit3(a0, a1, a2):
 
 
 @njit(cache=True, inline="always")
-def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, u1, u2):
-    """A direction uniform over the spherical triangle of unit vectors a, b, c (Arvo 1995)."""
-    alpha = _corner(a0, a1, a2, b0, b1, b2, c0, c1, c2)
-    beta = _corner(b0, b1, b2, c0, c1, c2, a0, a1, a2)
-    gamma = _corner(c0, c1, c2, a0, a1, a2, b0, b1, b2)
-    area = max(alpha + beta + gamma - math.pi, 0.0)
+def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
+    """A direction uniform over the spherical triangle of unit vectors a, b, c of solid angle
+    `area` (Arvo 1995; the angle at a by its sine and cosine, no inverse trigonometry)."""
+    ab = _dot(a0, a1, a2, b0, b1, b2)
+    ac = _dot(a0, a1, a2, c0, c1, c2)
+    p0, p1, p2 = b0 - ab * a0, b1 - ab * a1, b2 - ab * a2  # towards b, tangent at a
+    q0, q1, q2 = c0 - ac * a0, c1 - ac * a1, c2 - ac * a2  # towards c
+    lp = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    lq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+    if lp <= 0 or lq <= 0:
+        return a0, a1, a2
+    cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) / (lp * lq), -1.0), 1.0)
+    sin_a = math.sqrt(max(1.0 - cos_a * cos_a, 0.0))
     part = u1 * area
-    s, t = math.sin(part - alpha), math.cos(part - alpha)
-    u = t - math.cos(alpha)
-    v = s + math.sin(alpha) * _dot(a0, a1, a2, b0, b1, b2)
-    den = (v * s + u * t) * math.sin(alpha)
+    sp, cp = math.sin(part), math.cos(part)
+    s = sp * cos_a - cp * sin_a  # sin(part - alpha)
+    t = cp * cos_a + sp * sin_a  # cos(part - alpha)
+    u = t - cos_a
+    v = s + sin_a * ab
+    den = (v * s + u * t) * sin_a
     if abs(den) < 1e-300:
         den = 1e-300
-    q = min(max(((v * t - u * s) * math.cos(alpha) - v) / den, -1.0), 1.0)
-    ca = _dot(c0, c1, c2, a0, a1, a2)
-    e0, e1, e2 = _unit3(c0 - ca * a0, c1 - ca * a1, c2 - ca * a2)
+    q = min(max(((v * t - u * s) * cos_a - v) / den, -1.0), 1.0)
+    e0, e1, e2 = q0 / lq, q1 / lq, q2 / lq
     sq = math.sqrt(max(1.0 - q * q, 0.0))
     h0, h1, h2 = q * a0 + sq * e0, q * a1 + sq * e1, q * a2 + sq * e2
     hb = _dot(h0, h1, h2, b0, b1, b2)
@@ -312,7 +306,7 @@ def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         a0, a1, a2 = _unit3(A0 - x0, A1 - x1, A2 - x2)
         b0, b1, b2 = _unit3(B0 - x0, B1 - x1, B2 - x2)
         c0, c1, c2 = _unit3(C0 - x0, C1 - x1, C2 - x2)
-        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, u1, u2)
+        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, u1, u2)
         wn = _dot(w0, w1, w2, nf0, nf1, nf2)
         if abs(wn) < 1e-300:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -602,12 +596,12 @@ def prepare(X, N, NG, BETA, key, jj, vertex, seed, ld, geo, sh, lights, em, W, O
 
 
 @njit(cache=True)
-def add_shadows(E, path, slots, ns, blocked, sh_c):
+def add_shadows(E, path, slots, ns, blocked, sh_t, sh_c):
     """E[path of slot] += what each free shadow ray brings; slots[k] the slot of blocked[k]
-    (serial: slots share paths)."""
+    (serial: slots share paths). A slot of length 0 holds no ray (its sh_c is stale)."""
     for k in range(len(slots)):
-        if not blocked[k]:
-            s = slots[k]
+        s = slots[k]
+        if not blocked[k] and sh_t[s] > 0:
             p = path[s // ns]
             E[p, 0] += sh_c[s, 0]
             E[p, 1] += sh_c[s, 1]

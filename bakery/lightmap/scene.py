@@ -123,6 +123,12 @@ def load_scene(path: str) -> LightScene:
         except Exception as exc:  # noqa: BLE001 - load_mesh read it; its lights are what is wrong
             raise InputError(f"{path}: its lights cannot be read ({type(exc).__name__})") from None
         lights = gltf_lights(doc)
+    for m in mesh.materials:  # a texture the scene names but lacks: before the slow part
+        for slot in ("base_color", "emissive"):
+            tex = m.textures.get(slot)
+            if tex is not None and tex.blob is None and not os.path.isfile(tex.path):
+                raise InputError(f"{path}: material {m.name or '(unnamed)'!r} names texture {tex.path}, which is "
+                                 "not there")
     if mesh.normals is None:
         from bakery.bake.normals import angle_normals
 

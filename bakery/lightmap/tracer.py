@@ -26,6 +26,7 @@ only the points that are not inside anything.
 from __future__ import annotations
 
 import dataclasses
+import threading
 
 import numpy as np
 
@@ -69,6 +70,9 @@ class Tracer:
         self.two_sided = scene.double_sided()
         self.surface = Surface(mesh)
         self.rays = 0
+        # one wave at a time: its kernels are parallel already, and numba's threading layer may
+        # not take launches from several threads at once (a bake's tiles run in threads)
+        self._lock = threading.Lock()
         c = np.ascontiguousarray
         self.shading = self._shading()
         emitters = self._emitters()
@@ -230,7 +234,7 @@ class Tracer:
                 slots = np.arange(k * ns)
                 blocked = self.caster.occluded_local(sh_o[:k * ns], sh_d[:k * ns], sh_t[:k * ns])
                 self.rays += int(used.sum())
-            K.add_shadows(E, path, slots, ns, blocked, sh_c)
+            K.add_shadows(E, path, slots, ns, blocked, sh_t, sh_c)
             prim, _, hu, hv, _ = self.caster.raw(ray_o[:k], ray_d[:k], ray_t[:k])
             self.rays += int(np.count_nonzero(ray_t[:k]))
             K.resolve(prim, hu, hv, Xb[:k], Nb[:k], D[:k], cosp[:k], ray_t[:k], Bb[:k], key[:k], jj[:k], path[:k],

@@ -156,6 +156,33 @@ def preview_files(mesh_path: str, out: str, *, maps: Maps, high_path: str | None
     return summary
 
 
+def lightmap_preview_files(mesh_path: str, lightmap_path: str, out: str, *, width: int, height: int,
+                           supersample: int = 1, exposure: float | None = None, camera_args: dict,
+                           overwrite: bool = False, filter: str = "trilinear") -> dict:
+    """A light-mapped scene (bakery lightmap's scene.glb and lightmap.exr) rendered to `out`."""
+    from bakery.io.imageio import read_image
+    from bakery.io.staging import Staging
+    from bakery.preview.lightmapped import render_lightmapped
+
+    _refuse([out], overwrite)
+    mesh = load_mesh(mesh_path, what="scene", texture=False)
+    if mesh.uv1 is None:
+        raise InputError(f"{mesh_path}: has no light-map UVs (TEXCOORD_1): give the scene.glb bakery lightmap wrote")
+    if not os.path.isfile(lightmap_path):
+        raise InputError(f"--lightmap {lightmap_path}: no such file")
+    E, attrs = read_image(lightmap_path)
+    if E.ndim != 3 or E.shape[2] < 3:
+        raise InputError(f"--lightmap {lightmap_path}: not an RGB light map")
+    camera = make_camera(mesh, **camera_args)
+    img, info = render_lightmapped(mesh, E, camera, width=width, height=height, supersample=supersample,
+                                   exposure=exposure, filter=filter)
+    with Staging(os.path.dirname(os.path.abspath(out))) as stage:
+        write_image(stage.path(out), img, bits=8, linear=False, dither=True,
+                    metadata={"bakery:exposure_stops": info["exposure_stops"]})
+        stage.commit([out])
+    return {"outputs": [out], **info}
+
+
 def _refuse(paths, overwrite):
     for p in paths:
         if os.path.exists(p) and not overwrite:

@@ -118,19 +118,25 @@ def plate_form_factor(x: np.ndarray, y: np.ndarray, gap: float, side: float = 1.
 
 
 def two_rooms(wall: float = 0.02, size: float = 2.0, intensity: float = 10.0, n: int = 2) -> LightScene:
-    """Two closed rooms side by side sharing a wall `wall` thick (single-sided surfaces, as
-    a level is modelled), a point light in the first (x < 0) only."""
+    """Two rooms side by side, as a level is modelled: one floor and one ceiling under and over
+    both (x in [-size, size]), the outer walls, and between the rooms a wall `wall` thick (a
+    closed thin box standing through the floor and the ceiling); single-sided surfaces facing
+    the rooms; a point light in the first room (x < 0) only. A texel of the floor wider than
+    the wall straddles it."""
     from bakery.lightmap.scene import Light
 
     b = _Builder()
     white = b.material(Material(name="white", base_color=(0.8, 0.8, 0.8, 1.0)))
     h = size / 2
     t = wall / 2
-    # room A: x in [-size - t, -t]; room B: x in [t, size + t]; walls are surfaces facing in
-    for k, q in enumerate(_box_quads((-size - t, -h, -h), (-t, h, h), inward=True)):
-        b.add(q, white, f"roomA{k}", n)
-    for k, q in enumerate(_box_quads((t, -h, -h), (size + t, h, h), inward=True)):
-        b.add(q, white, f"roomB{k}", n)
+    L = size + t
+    room = _box_quads((-L, -h, -h), (L, h, h), inward=True)  # +x -x +y -y +z -z
+    for k, q in enumerate(room):
+        b.add(q, white, ["east", "west", "ceiling", "floor", "north", "south"][k], 2 * n if k in (2, 3) else n)
+    e = 1e-3 * size  # the wall passes through the floor and the ceiling
+    for k, q in enumerate(_box_quads((-t, -h - e, -h - e), (t, h + e, h + e), inward=False)):
+        if k in (0, 1):  # its faces towards the rooms; the others are inside floor, ceiling, walls
+            b.add(q, white, "wall", n)
     light = Light(kind="point", position=(-size / 2 - t, 0.0, 0.0), direction=(0.0, 0.0, -1.0),
                   color=(1.0, 1.0, 1.0), intensity=intensity, name="lamp")
     return b.scene("two_rooms", lights=[light])
@@ -163,3 +169,11 @@ def cornell_box(n: int = 1) -> LightScene:
             q = [(cx + c * p[0] + s * p[2], p[1], cz - s * p[0] + c * p[2]) for p in q]
             b.add(q, white, f"{name}_block", n)
     return b.scene("cornell_box")
+
+
+def write_scene(scene: LightScene, path: str) -> str:
+    """Write a room as a GLB (its meshes, materials and lights: `bakery lightmap`'s input)."""
+    from bakery.lightmap.files import save_scene_glb
+
+    save_scene_glb(path, scene.mesh, scene.lights)
+    return path

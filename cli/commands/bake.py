@@ -15,7 +15,7 @@ from cli.progress import StageBars
 def bake_options_from(res, maps, front, rear, supersample, padding, fmt, convention, color_source="auto",
                   color_frequency=4.0, color_amplitude=2.0, color_phase=0.0, seed=0, mips=False, mip_mode="filter",
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
-                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), strict=False, name="",
+                  match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), bounces=0, strict=False, name="",
                   high_normals="file", high_smooth_angle=40.0, high_normal_maps=True, curvature_scale=None,
                   id_source="auto", udim="auto", names="bakery", thickness_rays=None):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
@@ -32,7 +32,7 @@ def bake_options_from(res, maps, front, rear, supersample, padding, fmt, convent
         normal_variance=normal_variance, preview=preview, ray_normals=RayNormals(ray_normals), write_cage=write_cage,
         match=Match(match), ao_rays=ao_rays, ao_distance=None if ao_distance is None else parse_distance(ao_distance),
         ao_include_low=ao_include_low, lights=tuple(parse_light(t) for t in lights),
-        light_dirs=tuple(parse_light(t) for t in light_dirs), strict=strict, name=name or "",
+        light_dirs=tuple(parse_light(t) for t in light_dirs), bounces=bounces, strict=strict, name=name or "",
         high_normals=high_normals, high_smooth_angle=high_smooth_angle, high_normal_maps=high_normal_maps,
         curvature_scale=curvature_scale, id_source=id_source, udim=udim, names=names, thickness_rays=thickness_rays,
     )

@@ -25,6 +25,11 @@ from cli.progress import StageBars
 @click.option("--ao", "ao_map", type=click.Path(dir_okay=False), help="Ambient-occlusion map: scales the ambient term.")
 @click.option("--light-map", "light_map", type=click.Path(dir_okay=False),
               help="Light map (bakery's light.exr): replaces the lights' diffuse term.")
+@click.option("--lightmap", "scene_light_map", type=click.Path(dir_okay=False),
+              help="A scene's light map (bakery lightmap's lightmap.exr, MESH its scene.glb), read through "
+                   "TEXCOORD_1: base colour x irradiance / pi + emission.")
+@click.option("--exposure", type=float, help="With --lightmap: stops applied to the radiance (default: the 90th "
+              "percentile of the lit pixels at 0.8).")
 @click.option("--high", type=click.Path(dir_okay=False), help="The high mesh, for --compare.")
 @click.option("--size", default="1024x768", show_default=True, help="Image size WxH.")
 @click.option("--supersample", type=click.IntRange(1, 8), default=1, show_default=True, help="Antialiasing: K x K samples per pixel.")
@@ -55,7 +60,7 @@ from cli.progress import StageBars
 @click.option("--convention", type=click.Choice(["gl", "dx"]), default="gl", show_default=True, help="Normal map green.")
 @click.option("--overwrite", is_flag=True, help="Replace existing outputs.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary.")
-def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, light_map, high, size, supersample, filt,
+def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, light_map, scene_light_map, exposure, high, size, supersample, filt,
             eye, target, up, fov,
             view, turntable, lights, aov, compare, displace_map, tessellate, displace_scale, env, reflect, cull, unlit,
             convention, overwrite, quiet):
@@ -96,6 +101,33 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
 
     if os.path.isdir(out) or out.endswith(("/", os.sep)):
         out = os.path.join(out, "preview.exr" if aov else "preview.png")
+    if exposure is not None and scene_light_map is None:
+        raise click.UsageError("--exposure goes with --lightmap")
+    if scene_light_map is not None:
+        others = {"--normal": normal_map, "--bump": bump_map, "--color": color_map, "--ao": ao_map,
+                  "--light-map": light_map, "--compare": compare or None, "--aov": aov, "--displace": displace_map,
+                  "--turntable": turntable or None, "--env": env}
+        given = [k for k, v in others.items() if v is not None]
+        if given:
+            raise click.UsageError(f"--lightmap renders the scene with its light map alone; {given[0]} does not go "
+                                   "with it")
+
+        def run_lightmapped():
+            from bakery.preview.files import lightmap_preview_files
+
+            cam = dict(eye=triple(eye), target=triple(target), up=triple(up), fov=fov, view=view_t)
+            return lightmap_preview_files(mesh, scene_light_map, out, width=w, height=h, supersample=supersample,
+                                          exposure=exposure, camera_args=cam, overwrite=overwrite, filter=filt)
+
+        try:
+            summary = run_lightmapped()
+        except OptionError as exc:
+            raise click.UsageError(str(exc)) from None
+        except Exception as exc:  # noqa: BLE001 - every failure becomes one line
+            fail(exc, verbose())
+        if not quiet:
+            click.echo(f"wrote {summary['outputs'][0]} (exposure {summary['exposure_stops']:+.2f} stops)", err=True)
+        return
 
     def run():
         env_faces = None

@@ -1,0 +1,182 @@
+#!/usr/bin/env python3
+"""Light maps with bounced light (`bakery lightmap`): error against time, denoising, the ray rate;
+prints the README's tables.
+
+1. The Cornell box (bakery.scenes.rooms.cornell_box: red and green walls, two white blocks, an
+   emissive patch under the ceiling) at 256^2, 4 bounces then Russian roulette: relative RMS
+   against a converged bake (16x the largest sample count) at 16 ... 1024 samples, the bake's
+   time, and the time it needs for Blender 4.2 Cycles' three RMS levels (3.2 %, 1.7 %, 0.9 %:
+   33 s, 144 s, 554 s on this machine class), from the measured RMS ~ 1/sqrt(time).
+2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
+3. The ray rate of the bakes against Embree's own (embreex, random rays in the same scene, bounce
+   rays and shadow rays, both threads).
+4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
+   converged bake (why the default is 3 and roulette).
+5. A real scene: Keenan Crane's spot (its texture its albedo) on the Cornell box's floor: RMS
+   against a converged bake, plain and denoised.
+
+Run by hand: python samples/bench_lightmap.py [--res 256] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CYCLES = ((0.032, 33.0), (0.017, 144.0), (0.009, 554.0))  # (relative RMS, seconds): Blender 4.2, CPU, 256^2
+
+
+def _bake(scene, **kw):
+    from bakery.config import LightmapOptions
+    from bakery.lightmap.bake import bake_lightmap
+
+    t0 = time.perf_counter()
+    r = bake_lightmap(scene, LightmapOptions(**kw))
+    return r, time.perf_counter() - t0
+
+
+def _rms(E, ref, cov):
+    return float(np.sqrt(((E - ref)[cov] ** 2).mean()) / ref[cov].mean())
+
+
+def spot_scene():
+    """spot (tests/data, its texture) standing on the Cornell box's floor."""
+    from bakery.io.materials import Material, Texture
+    from bakery.lightmap.scene import LightScene
+    from bakery.mesh import load_mesh
+    from bakery.scenes.rooms import cornell_box
+
+    data = os.path.join(HERE, "..", "tests", "data")
+    from bakery.mesh import with_normals
+
+    spot, _ = with_normals(load_mesh(os.path.join(data, "spot_triangulated.obj"), texture=False))
+    v = spot.vertices.copy()
+    lo, hi = v.min(0), v.max(0)
+    s = 0.45 / (hi - lo).max()
+    v = (v - [(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2]) * s + [0.5, 0.0, 0.55]
+    box = cornell_box().mesh
+    mat = Material(name="spot", base_color=(1, 1, 1, 1),
+                   textures={"base_color": Texture("spot", path=os.path.join(data, "spot_texture.png"))})
+    uv = np.concatenate([np.zeros((len(box.vertices), 2)), spot.uv])
+    mesh = dataclasses.replace(
+        box, vertices=np.concatenate([box.vertices, v]), faces=np.concatenate([box.faces, spot.faces + len(box.vertices)]),
+        normals=np.concatenate([box.normals, spot.normals]), uv=uv,
+        material=np.concatenate([box.material, np.full(spot.n_faces, len(box.materials))]),
+        materials=box.materials + (mat,), part=np.concatenate([box.part, np.full(spot.n_faces, len(box.part_names))]),
+        part_names=box.part_names + ("spot",))
+    return LightScene(mesh=mesh, lights=[], path="spot_in_cornell_box")
+
+
+def convergence(res, counts, quick):
+    from bakery.lightmap.denoise import available
+    from bakery.scenes.rooms import cornell_box
+
+    scene = cornell_box()
+    ref_n = 16 * counts[-1]
+    ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, seed=12345)
+    cov = ref.hit
+    print(f"## Cornell box {res}^2, 4 bounces + roulette: relative RMS against {ref_n:,} samples ({t_ref:.0f} s)\n")
+    print("| samples | time s | relative RMS | M rays/s | denoised (same time: 1/4 the samples) RMS |")
+    print("|---|---|---|---|---|")
+    rows = []
+    for n in counts:
+        r, t = _bake(scene, res=res, samples=n, bounces=4)
+        rms = _rms(r.E, ref.E, cov)
+        den = ""
+        if available() and n >= 16:
+            d, td = _bake(scene, res=res, samples=n // 4, bounces=4, denoise=True)
+            den = f"{_rms(d.E, ref.E, cov) * 100:.2f} % ({td:.1f} s)"
+        rows.append((n, t, rms))
+        print(f"| {n} | {t:.1f} | {rms * 100:.2f} % | {r.report['rays_per_second'] / 1e6:.2f} | {den} |")
+    # RMS ~ c / sqrt(time): c from the largest bakes
+    c = np.median([rms * np.sqrt(t) for _, t, rms in rows[-2:]])
+    print("\n| Cycles RMS | Cycles s | bakery s (fit) | ratio | target (a quarter) |")
+    print("|---|---|---|---|---|")
+    for target, cycles_s in CYCLES:
+        need = (c / target) ** 2
+        print(f"| {target * 100:.1f} % | {cycles_s:.0f} | {need:.1f} | {need / cycles_s:.2f} | "
+              f"{'met' if need <= cycles_s / 4 else 'not met'} |")
+    print()
+    return scene, ref, cov
+
+
+def ray_rate(scene):
+    from bakery.lightmap.tracer import TraceOptions, Tracer
+
+    tr = Tracer(scene, TraceOptions())
+    rng = np.random.default_rng(1)
+    n = 2_000_000
+    o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
+    d = rng.normal(size=(n, 3))
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    t = np.full(n, 10.0, np.float32)
+    rates = {}
+    for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
+                     ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3))):
+        fn()
+        t0 = time.perf_counter()
+        fn()
+        rates[name] = n / (time.perf_counter() - t0)
+    tr.close()
+    return rates
+
+
+def bounces_table(scene, ref, cov, res):
+    print(f"## Bounces and roulette (Cornell box {res}^2, 256 samples): bias against the converged bake\n")
+    print("| bounces | roulette | mean / converged | relative RMS | time s |")
+    print("|---|---|---|---|---|")
+    for b, rr in ((0, False), (1, False), (2, False), (3, False), (5, False), (0, True), (1, True), (3, True),
+                  (5, True)):
+        r, t = _bake(scene, res=res, samples=256, bounces=b, roulette=rr)
+        print(f"| {b} | {'yes' if rr else 'no'} | {r.E[cov].mean() / ref.E[cov].mean():.4f} | "
+              f"{_rms(r.E, ref.E, cov) * 100:.2f} % | {t:.1f} |")
+    print()
+
+
+def real_scene(res, n):
+    from bakery.lightmap.denoise import available
+
+    scene = spot_scene()
+    ref, t_ref = _bake(scene, res=res, samples=16 * n, seed=9)
+    cov = ref.hit
+    r, t = _bake(scene, res=res, samples=n)
+    line = f"| spot in the Cornell box ({scene.mesh.n_faces:,} triangles) | {res}^2 | {n} | {t:.1f} | " \
+           f"{_rms(r.E, ref.E, cov) * 100:.2f} % |"
+    if available():
+        d, td = _bake(scene, res=res, samples=n // 4, denoise=True)
+        line += f" {_rms(d.E, ref.E, cov) * 100:.2f} % ({td:.1f} s) |"
+    print("## A real scene: relative RMS against 16x the samples\n")
+    print("| scene | res | samples | time s | RMS | denoised at 1/4 the samples (time) |")
+    print("|---|---|---|---|---|---|")
+    print(line + "\n")
+    return r, ref
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--res", type=int, default=256)
+    ap.add_argument("--quick", action="store_true", help="64^2 and fewer samples (a check that it runs)")
+    args = ap.parse_args()
+    res = 64 if args.quick else args.res
+    counts = (16, 64) if args.quick else (16, 64, 256)
+    scene, ref, cov = convergence(res, counts, args.quick)
+    rates = ray_rate(scene)
+    r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)
+    rate = r.report["rays_per_second"]
+    print("## Ray rate (Cornell box, 2 threads)\n")
+    print("| | M rays/s |\n|---|---|")
+    print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
+    print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
+    print(f"| bakery lightmap ({counts[-1]} samples, all its rays) | {rate / 1e6:.2f} "
+          f"({rate / rates['intersect'] * 100:.0f} % of intersect) |\n")
+    bounces_table(scene, ref, cov, res)
+    real_scene(min(res, 128), 64 if args.quick else 256)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,291 @@
+"""`bakery lightmap`: scenes' light maps with bounced light against closed forms (a furnace,
+parallel plates, a point light, a sky, a sphere lit from its centre), leaks through a thin wall,
+convergence, the outputs (scene.glb through the Khronos validator, the preview) and bad input."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from bakery.config import BakeOptions, LightmapOptions, MapKind
+from bakery.io.imageio import read_image
+from bakery.io.materials import Material
+from bakery.lightmap.bake import _points, bake_lightmap
+from bakery.lightmap.scene import Light, LightScene
+from bakery.mesh import Mesh
+from bakery.pipeline import bake_meshes
+from bakery.scenes import sphere, uv_sphere
+from bakery.scenes.rooms import cornell_box, furnace, parallel_plates, plate_form_factor, two_rooms, write_scene
+from cli.main import cli
+
+
+def _texel_points(result, res):
+    """(texel, face, positions) of the bake's sample points."""
+    m = result.mesh
+    texel, face, bary, _, _, _ = _points(m, m.uv1[m.faces], res)
+    return texel, face, np.einsum("nk,nkj->nj", bary, m.vertices[m.faces[face]])
+
+
+@pytest.mark.parametrize("bounces, roulette, factor", [(0, False, 1.0), (1, False, 1.5), (3, True, 2.0)])
+def test_furnace_irradiance_is_pi_l_over_one_minus_rho(bounces, roulette, factor):
+    """rho 0.5, L 1 on every face of a closed box: E = pi L (no bounce), pi L (1 + rho) (one),
+    pi L / (1 - rho) (all): within 1 % on average and 3 % at every texel, default samples."""
+    r = bake_lightmap(furnace(albedo=0.5, radiance=1.0, n=2), LightmapOptions(res=32, bounces=bounces,
+                                                                              roulette=roulette))
+    E = r.E[r.coverage] / (np.pi * factor)
+    assert r.coverage.sum() > 400 and np.isfinite(E).all()
+    assert abs(E.mean() - 1) < 0.01, E.mean()
+    assert np.abs(E - 1).max() < 0.03, np.abs(E - 1).max()
+    assert np.allclose(E[:, 0], E[:, 1]) and np.allclose(E[:, 0], E[:, 2])
+
+
+@pytest.mark.parametrize("gap", [0.5, 0.15])
+def test_parallel_plates_every_texel_within_one_percent_of_the_form_factor(gap):
+    """A unit-square emitter of radiance 1 over a black receiver: E = pi F(point, rectangle),
+    averaged over each texel's points, within 1 % at every receiver texel."""
+    res = 32
+    r = bake_lightmap(parallel_plates(gap=gap), LightmapOptions(res=res))
+    texel, face, P = _texel_points(r, res)
+    recv = r.mesh.material[face] == 0
+    whole = np.bincount(texel[recv], minlength=res * res) == np.bincount(texel, minlength=res * res)
+    n = np.bincount(texel[recv], minlength=res * res)
+    exact = np.bincount(texel[recv], weights=np.pi * plate_form_factor(P[recv, 0], P[recv, 1], gap),
+                        minlength=res * res)
+    sel = whole & (n > 0)
+    err = r.E.reshape(-1, 3)[sel, 0] / (exact[sel] / n[sel]) - 1
+    assert sel.sum() > 150
+    assert np.abs(err).max() < 0.01, np.abs(err).max()
+
+
+def _plane(size=4.0, n=4):
+    s = np.linspace(-size / 2, size / 2, n + 1)
+    X, Z = np.meshgrid(s, s)
+    V = np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], 1)
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a = (i * (n + 1) + j).ravel()
+    F = np.concatenate([np.stack([a, a + n + 1, a + 1], 1), np.stack([a + 1, a + n + 1, a + n + 2], 1)])
+    N = np.tile([0.0, 1.0, 0.0], (len(V), 1))
+    return Mesh(vertices=V, faces=F, normals=N, material=np.zeros(len(F), np.int64),
+                materials=(Material(name="black", base_color=(0.0, 0.0, 0.0, 1.0)),))
+
+
+def test_point_and_directional_lights_and_a_sky_over_a_black_plane():
+    """A point light of intensity I at height h: E = I cos / s^2 (exact: one shadow ray per light);
+    a directional light of 2 lux from 60 degrees: E = 2 cos 60; a uniform sky of radiance 0.5: pi 0.5."""
+    res = 32
+    plane = _plane()
+    h, I = 1.5, 3.0
+    scene = LightScene(mesh=plane, lights=[Light("point", (0.3, h, -0.2), (0, 0, -1), (1, 1, 1), I)], path="p")
+    r = bake_lightmap(scene, LightmapOptions(res=res, samples=16))
+    texel, _, P = _texel_points(r, res)
+    n = np.bincount(texel, minlength=res * res)
+    d = P - np.array([0.3, h, -0.2])
+    exact = np.bincount(texel, weights=I * h / np.linalg.norm(d, axis=1) ** 3, minlength=res * res)
+    got = r.E.reshape(-1, 3)[n > 0, 0]
+    assert np.allclose(got, exact[n > 0] / n[n > 0], rtol=1e-4)
+    d = np.array([0.0, -np.cos(np.pi / 3), np.sin(np.pi / 3)])
+    scene = LightScene(mesh=plane, lights=[Light("directional", (0, 0, 0), tuple(d), (1, 1, 1), 2.0)], path="p")
+    r = bake_lightmap(scene, LightmapOptions(res=res, samples=16))
+    assert np.allclose(r.E[r.coverage], 2.0 * 0.5, rtol=1e-5)
+    r = bake_lightmap(LightScene(mesh=plane, lights=[], path="p"), LightmapOptions(res=res, sky=(0.5, 0.5, 0.5)))
+    assert abs(r.E[r.coverage].mean() / (np.pi * 0.5) - 1) < 0.005
+
+
+def test_no_light_leaks_through_a_wall_one_percent_of_the_room_thick():
+    """Two rooms on one floor, split by a wall 0.02 thick (1 % of the room), a point light in one:
+    the dark room's floor texels at the wall's foot (their texel is wider than the wall) under
+    0.1 % of the lit room's."""
+    res = 32
+    r = bake_lightmap(two_rooms(wall=0.02, size=2.0), LightmapOptions(res=res, samples=64))
+    texel, face, P = _texel_points(r, res)
+    m = r.mesh
+    floor = m.part == m.part_names.index("floor")
+    on = floor[face]
+    n = np.bincount(texel[on], minlength=res * res)
+    cx = np.bincount(texel[on], weights=P[on, 0], minlength=res * res) / np.maximum(n, 1)
+    xs = P[on, 0]
+    order = np.argsort(texel[on], kind="stable")
+    t_sorted = texel[on][order]
+    starts = np.flatnonzero(np.r_[True, t_sorted[1:] != t_sorted[:-1]])
+    width = np.maximum.reduceat(xs[order], starts) - np.minimum.reduceat(xs[order], starts)
+    assert width.max() > 0.02 * 3  # the floor's texels are wider than the wall
+    E = r.E.reshape(-1, 3)[:, 0]
+    foot = (n > 0) & (np.abs(cx) < 0.3)
+    dark, lit = foot & (cx > 0.011), foot & (cx < -0.011)
+    assert dark.sum() >= 4 and lit.sum() >= 4
+    assert E[dark].max() < 1e-3 * E[lit].mean(), (E[dark].max(), E[lit].mean())
+
+
+def test_rms_falls_as_one_over_root_samples():
+    """On the Cornell box: RMS against a bake of 16x the samples, at 16 and 64 samples (4x):
+    about halved (1/sqrt(samples); the first bounce's low-discrepancy numbers do a little better)."""
+    scene = cornell_box()
+    ref = bake_lightmap(scene, LightmapOptions(res=24, samples=1024, seed=7)).E
+    cov = bake_lightmap(scene, LightmapOptions(res=24, samples=1)).hit
+    rms = {}
+    for s in (16, 64):
+        E = bake_lightmap(scene, LightmapOptions(res=24, samples=s)).E
+        rms[s] = np.sqrt(((E - ref)[cov] ** 2).mean()) / ref[cov].mean()
+    assert 1.6 < rms[16] / rms[64] < 3.0, rms
+
+
+def test_a_bake_is_deterministic_and_the_seed_changes_it():
+    scene = cornell_box()
+    a, b = (bake_lightmap(scene, LightmapOptions(res=16, samples=8)).E for _ in range(2))
+    c = bake_lightmap(scene, LightmapOptions(res=16, samples=8, seed=1)).E
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_bake_light_with_bounces_inside_a_sphere_lit_from_its_centre():
+    """`bakery bake --maps light --bounces`: inside a sphere of albedo 0.8 lit by a point light at
+    its centre every point sees the same: E = (I / R^2) / (1 - 0.8) = 5 I / R^2 (direct: I / R^2)."""
+    def inward(m):
+        return dataclasses.replace(m, faces=m.faces[:, ::-1].copy(), normals=-m.normals, tangents=None)
+
+    high, low = inward(sphere(1.0, 24)), inward(uv_sphere(24, 12))
+    for bounces, expect in ((0, 1.0), (2, 5.0)):
+        r = bake_meshes(high, low, BakeOptions(width=32, height=32, maps=frozenset({MapKind.LIGHT}),
+                                               front=(0.02, False), rear=(0.02, False), lights=((0, 0, 0, 1.0),),
+                                               bounces=bounces, ao_rays=256))
+        E = r.images["light"][r.hit]
+        assert abs(E.mean() / expect - 1) < 0.02, (bounces, E.mean())
+    assert r.report["settings"]["bounces"] == 2
+
+
+def _validator(paths):
+    cache = os.path.join(os.path.expanduser("~"), ".cache", "bakery-test-gltf-validator")
+    if not os.path.exists(os.path.join(cache, "node_modules", "gltf-validator")):
+        os.makedirs(cache, exist_ok=True)
+        r = subprocess.run(["npm", "install", "--prefix", cache, "gltf-validator@2.0.0-dev.3.10"], capture_output=True,
+                           text=True, timeout=300)
+        if r.returncode != 0:
+            pytest.skip(f"cannot install gltf-validator: {r.stderr.strip().splitlines()[-1:]}")
+    script = ("const v = require('gltf-validator'); const fs = require('fs');"
+              "(async () => { for (const f of process.argv.slice(1)) {"
+              " const r = await v.validateBytes(new Uint8Array(fs.readFileSync(f)));"
+              " console.log(JSON.stringify({f, e: r.issues.numErrors, w: r.issues.numWarnings})); } })();")
+    r = subprocess.run(["node", "-e", script, *map(str, paths)], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, NODE_PATH=os.path.join(cache, "node_modules")))
+    assert r.returncode == 0, r.stderr
+    return [json.loads(line) for line in r.stdout.splitlines()]
+
+
+def test_lightmap_command_writes_the_map_the_scene_and_the_report(tmp_path):
+    scene = write_scene(cornell_box(), str(tmp_path / "cornell.glb"))
+    out = tmp_path / "out"
+    run = CliRunner().invoke(cli, ["lightmap", scene, "-o", str(out), "--res", "32", "--samples", "16", "-q"])
+    assert run.exit_code == 0, run.output
+    assert sorted(os.listdir(out)) == ["lightmap.exr", "report.json", "scene.glb"]
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["settings"]["samples"] == 16 and rep["rays_per_second"] > 0 and rep["counts"]["rays"] > 0
+    assert 0 < rep["noise"]["relative_std_error_mean"] < 1 and rep["atlas"]["source"] == "xatlas"
+    E, _ = read_image(str(out / "lightmap.exr"))
+    assert E.shape == (32, 32, 3) and np.isfinite(E).all() and E.max() > 0
+    for got in _validator([out / "scene.glb"]):
+        assert got["e"] == 0 and got["w"] == 0, got
+    # scene.glb again: its TEXCOORD_1 is the atlas, the same texels
+    again = tmp_path / "again"
+    run = CliRunner().invoke(cli, ["lightmap", str(out / "scene.glb"), "-o", str(again), "--res", "32", "--samples",
+                                   "16", "-q"])
+    assert run.exit_code == 0, run.output
+    rep2 = json.loads((again / "report.json").read_text())
+    assert rep2["atlas"]["source"] == "TEXCOORD_1" and rep2["counts"]["texels"] == rep["counts"]["texels"]
+    # the preview: base colour x E / pi, the red wall red
+    png = tmp_path / "view.png"
+    run = CliRunner().invoke(cli, ["preview", str(out / "scene.glb"), "--lightmap", str(out / "lightmap.exr"), "-o",
+                                   str(png), "--eye", "0.5,0.5,2.2", "--target", "0.5,0.5,0", "--size", "64x64", "-q"])
+    assert run.exit_code == 0, run.output
+    img, _ = read_image(str(png))
+    left = img[24:40, 2:8, :3].mean(axis=(0, 1))
+    assert left[0] > 2 * left[1] and left[0] > 0.2
+    # a second bake into the folder needs --overwrite
+    run = CliRunner().invoke(cli, ["lightmap", scene, "-o", str(out), "--res", "32", "--samples", "16", "-q"])
+    assert run.exit_code == 1 and "--overwrite" in run.output
+
+
+def _one_line_failure(args, tmp_path, needle):
+    out = tmp_path / "out"
+    run = CliRunner().invoke(cli, ["lightmap", *args, "-o", str(out), "--res", "16", "--samples", "4", "-q"])
+    assert run.exit_code == 1, run.output
+    lines = run.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bakery: error:") and needle in lines[0], lines
+    assert not out.exists()
+
+
+def test_a_scene_nothing_lights_fails_in_one_line(tmp_path):
+    scene = LightScene(mesh=_plane(), lights=[], path="p")
+    _one_line_failure([write_scene(scene, str(tmp_path / "dark.glb"))], tmp_path, "no light, no emitter and no sky")
+
+
+def test_overlapping_texcoord_1_fails_unless_allowed(tmp_path):
+    from bakery.lightmap.files import save_scene_glb
+
+    m = _plane(n=1)  # two triangles, each on its own corners, both on one UV triangle
+    m = dataclasses.replace(m, vertices=m.vertices[m.faces].reshape(-1, 3), normals=m.normals[m.faces].reshape(-1, 3),
+                            faces=np.arange(6).reshape(2, 3), uv1=np.tile([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9]], (2, 1)))
+    path = str(tmp_path / "overlap.glb")
+    save_scene_glb(path, m, [Light("point", (0, 1, 0), (0, 0, -1), (1, 1, 1), 1.0)])
+    _one_line_failure([path], tmp_path, "overlap")
+    run = CliRunner().invoke(cli, ["lightmap", path, "-o", str(tmp_path / "ok"), "--res", "16", "--samples", "4", "-q",
+                                   "--allow-overlap"])
+    assert run.exit_code == 0, run.output
+
+
+def test_a_missing_texture_fails_in_one_line(tmp_path):
+    (tmp_path / "room.obj").write_text("mtllib room.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nvt 0 0\nvt 1 0\nvt 1 1\n"
+                                       "vn 0 1 0\nusemtl wall\nf 1/1/1 3/3/1 2/2/1\n")
+    (tmp_path / "room.mtl").write_text("newmtl wall\nKd 0.5 0.5 0.5\nmap_Kd bricks.png\n")
+    _one_line_failure([str(tmp_path / "room.obj"), "--sky", "1"], tmp_path, "bricks.png")
+
+
+def test_denoise_lowers_the_error_and_keeps_charts_apart(tmp_path):
+    pytest.importorskip("pyoidn")
+    from bakery.lightmap.denoise import charts
+
+    scene = cornell_box()
+    ref = bake_lightmap(scene, LightmapOptions(res=48, samples=2048)).E
+    noisy = bake_lightmap(scene, LightmapOptions(res=48, samples=16))
+    clean = bake_lightmap(scene, LightmapOptions(res=48, samples=16, denoise=True))
+    cov = noisy.hit
+    rms = [np.sqrt(((x - ref)[cov] ** 2).mean()) for x in (noisy.E, clean.E)]
+    assert rms[1] < 0.7 * rms[0], rms
+    assert np.isfinite(clean.E).all() and clean.E.min() >= 0
+    # chart by chart: a chart's texels come out the same when another chart's light changes
+    labels, n = charts(noisy.coverage)
+    assert n >= 5
+    from bakery.lightmap.denoise import denoise
+
+    E = noisy.E.copy()
+    base = denoise(E, noisy.albedo, noisy.normal, noisy.coverage, padding=0)
+    E2 = E.copy()
+    E2[labels == 1] *= 50.0
+    other = denoise(E2, noisy.albedo, noisy.normal, noisy.coverage, padding=0)
+    keep = (labels > 1)
+    assert np.allclose(base[keep], other[keep])
+
+
+def test_a_batch_bakes_a_light_map_scene_beside_a_bake(tmp_path):
+    """A manifest's asset with `scene` is `bakery lightmap SCENE`: baked, then up to date."""
+    from bakery.scenes import write_plane_scene
+
+    (tmp_path / "plane").mkdir()
+    write_plane_scene(tmp_path / "plane", 16)
+    write_scene(cornell_box(), str(tmp_path / "cornell.glb"))
+    manifest = tmp_path / "m.toml"
+    manifest.write_text('[defaults]\nres = 32\nmaps = "normal"\n\n[[asset]]\nname = "plane"\n'
+                        'high = "plane/high.ply"\nlow = "plane/low.obj"\n\n[[asset]]\nname = "room"\n'
+                        'scene = "cornell.glb"\nres = 16\nsamples = 8\nbounces = 2\n')
+    exe = [sys.executable, "-m", "cli"]
+    for status in ("baked", "up to date"):
+        r = subprocess.run(exe + ["batch", str(manifest), "-q"], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        summary = json.loads((tmp_path / "m.batch.json").read_text())
+        assert [a["status"] for a in summary["assets"]] == [status, status], summary
+    rep = json.loads((tmp_path / "out" / "room" / "report.json").read_text())
+    assert rep["settings"]["samples"] == 8 and rep["settings"]["bounces"] == 2
+    assert (tmp_path / "out" / "room" / "lightmap.exr").exists()
