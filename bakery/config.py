@@ -217,6 +217,7 @@ class BakeOptions:
     id_source: str = "auto"
     udim: str = "auto"
     names: str = "bakery"
+    uv_set: str | None = None
 
     def __post_init__(self):
         if self.color_source is None:
@@ -304,7 +305,8 @@ class BakeOptions:
             {"high_normal_maps": self.high_normal_maps}
             if {MapKind.NORMAL, MapKind.OBJECT_NORMAL} & self.maps else {}) | (
             {"udim": self.udim} if self.udim != "auto" else {}) | (
-            {"names": self.names} if self.names != "bakery" else {})
+            {"names": self.names} if self.names != "bakery" else {}) | (
+            {"uv_set": self.uv_set} if self.uv_set is not None else {})
 
 
 class Order(enum.Enum):

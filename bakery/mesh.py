@@ -22,7 +22,7 @@ from bakery.errors import InputError
 
 log = logging.getLogger(__name__)
 
-SUPPORTED_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
+SUPPORTED_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".fbx", ".stl", ".off")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +48,7 @@ class Mesh:
         file names none: glTF materials, OBJ `usemtl`
     materials : tuple of materials.Material
     uv1 : (V, 2) float64 a second UV set (glTF TEXCOORD_1: light-map UVs), OBJ convention, or None
+    source : what reading the file did beyond its data (an FBX's unit scale and axes), for the report
     """
 
     vertices: np.ndarray
@@ -63,6 +64,7 @@ class Mesh:
     material: Optional[np.ndarray] = None
     materials: tuple = ()
     uv1: Optional[np.ndarray] = None
+    source: dict = dataclasses.field(default_factory=dict, compare=False)
 
     @property
     def n_faces(self) -> int:
@@ -354,13 +356,15 @@ def _trimesh_parts(path: str, gltf_tangents: list):
         yield part, np.asarray(transform, dtype=np.float64)
 
 
-def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = True) -> Mesh:
+def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = True, uv_set=None) -> Mesh:
     """Load OBJ, GLB/glTF, PLY (and STL, OFF) into one Mesh: scene nodes flattened with their
     transforms, polygons triangulated, per-vertex normals and UVs kept as stored. Plain binary
     PLY, OBJ and glTF files are read by numpy (readers.py), everything else by trimesh.
 
     texture : read the base-colour texture the file names (decoding it can take longer than the
     geometry; only a colour bake needs it).
+    uv_set : the UV set that is the mesh's UVs: None the first; an index (glTF: 0 TEXCOORD_0,
+    1 TEXCOORD_1; FBX: its sets in order) or an FBX UV set's name.
 
     Raises InputError for a missing, unreadable, empty or invalid file.
     """
@@ -375,7 +379,14 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
             gltf = _gltf_document(path)  # read once: geometry, TANGENT and textures
         except Exception:  # trimesh reports an unreadable file itself
             gltf = None
-    parts = _read_plain(path, gltf)
+    source: dict = {}
+    if path.lower().endswith(".fbx"):
+        from bakery.io.fbx import fbx_parts
+
+        parts, fbx_info = fbx_parts(path, uv_set=uv_set, what=what)
+        source = {"format": "fbx", **fbx_info}
+    else:
+        parts = _read_plain(path, gltf)
     if parts is None:
         try:
             tangents = _gltf_tangents(gltf) if gltf is not None else []
@@ -465,6 +476,15 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
     )
     if mat_names:
         mesh = dataclasses.replace(mesh, material=join(mats), materials=_materials(path, mat_names, gltf_mats))
+    if source:
+        mesh = dataclasses.replace(mesh, source=source)
+    if uv_set is not None and not path.lower().endswith(".fbx") and str(uv_set) != "0":
+        if str(uv_set) == "1" and mesh.uv1 is not None:
+            mesh = dataclasses.replace(mesh, uv=mesh.uv1)
+        else:
+            have = "TEXCOORD_0 and TEXCOORD_1" if mesh.uv1 is not None else ("one" if mesh.uv is not None else "none")
+            raise InputError(f"{what} {path}: no UV set {uv_set!r} (the file has {have}; --uv-set takes 0 or 1 here, "
+                             "names in FBX files)")
     return validate(mesh, what=what)
 
 

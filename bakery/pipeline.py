@@ -623,8 +623,9 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
     with timer.stage("load"):
         if low_path is not None:
             # a missing low is reported before the (slow) high is read
-            low = load_mesh(low_path, what="low mesh", texture=False)
-        cage = load_mesh(cage_path, what="cage mesh", texture=False) if cage_path is not None else None
+            low = load_mesh(low_path, what="low mesh", texture=False, uv_set=options.uv_set)
+        cage = (load_mesh(cage_path, what="cage mesh", texture=False, uv_set=options.uv_set) if cage_path is not None
+                else None)
         high = load_mesh(high_path, what="high mesh", texture=MapKind.COLOR in options.maps)
     progress("load", 2, 2)
     uv_report = None
@@ -670,6 +671,10 @@ def bake_files(high_path: str, low_path: str | None, outdir: str, options: BakeO
         result.report["settings"]["quality"] = quality
     result.report["inputs"] = {k: os.path.abspath(p) for k, p in (("high", high_path), ("low", low_path),
                                                                   ("cage", cage_path)) if p is not None}
+    read = {k: m.source for k, m in (("high", high), ("low", low if low_path is not None else None),
+                                     ("cage", cage)) if m is not None and m.source}
+    if read:  # what reading did beyond the data: an FBX's unit scale, its axes, the UV set
+        result.report["inputs"]["read"] = read
     result.report["bakery"] = {"version": __version__} | ({"command": list(command)} if command else {})
     progress("write", 0, 1)
     write_result(result, paths, options, timer, high=high)

@@ -54,10 +54,10 @@ def cli(verbose: bool) -> None:
 
 
 def _register() -> None:
-    from cli.commands import bake, batch, bench, config, demo, envmap, height2normal, lightmap, mips, preview  # noqa: F401
+    from cli.commands import bake, batch, bench, config, demo, envmap, height2normal, lightmap, mips, preview, report  # noqa: F401
 
     for module, name in ((bake, "bake"), (batch, "batch"), (bench, "bench"), (config, "config_command"),
-                         (demo, "demo"), (envmap, "envmap"), (height2normal, "height2normal"), (lightmap, "lightmap"), (mips, "mips"),
+                         (demo, "demo"), (envmap, "envmap"), (height2normal, "height2normal"), (lightmap, "lightmap"), (mips, "mips"), (report, "report"),
                          (preview, "preview")):
         command = getattr(module, name)
         cli.add_command(command, "config" if name == "config_command" else None)

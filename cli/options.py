@@ -13,7 +13,7 @@ import click
 
 # help sections: (title, parameter names), in the order --help lists them
 SECTIONS = (
-    ("Inputs and outputs", ("low", "cage", "outdir", "config", "name", "preview", "overwrite", "quiet", "as_json",
+    ("Inputs and outputs", ("low", "cage", "outdir", "uv_set", "config", "name", "preview", "overwrite", "quiet", "as_json",
                             "verbose", "help")),
     ("Maps", ("res", "maps", "fmt", "names", "udim", "convention", "padding", "mips", "mip_mode", "mip_container",
               "normal_variance", "ao_rays", "thickness_rays", "ao_distance", "ao_include_low", "curvature_scale", "id_source",
@@ -116,6 +116,9 @@ def bake_options(f=None, *, demo: bool = False):
                           "high's detail baked in)."),
         click.option("--udim", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
                      help="UDIM tiles (MAP.1001.png ...): auto when the low's UVs leave 0..1; off refuses such a low."),
+        click.option("--uv-set", "uv_set", default=None,
+                     help="The low's UV set to bake into: its index (FBX: in the file's order; glTF: 0 TEXCOORD_0, 1 "
+                          "TEXCOORD_1) or an FBX UV set's name. [default: the first]"),
         click.option("--names", type=click.Choice(["bakery", "painter"]), default="bakery", show_default=True,
                      help="File names: bakery's (normal.png), or Substance 3D Painter's mesh-map names "
                           "(TEXTURESET_normal_base.png; the texture set is --name, else DefaultMaterial)."),

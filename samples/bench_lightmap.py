@@ -80,13 +80,18 @@ def convergence(res, counts, quick):
     ref_n = 16 * counts[-1]
     ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, seed=12345)
     cov = ref.hit
-    print(f"## Cornell box {res}^2, 4 bounces + roulette: relative RMS against {ref_n:,} samples ({t_ref:.0f} s)\n")
+    print(f"## Cornell box {res}^2, 4 bounces + roulette: relative RMS against {ref_n:,} samples ({t_ref:.0f} s; "
+          "its own noise taken out)\n")
     print("| samples | time s | relative RMS | M rays/s | denoised (same time: 1/4 the samples) RMS |")
     print("|---|---|---|---|---|")
     rows = []
     for n in counts:
         r, t = _bake(scene, res=res, samples=n, bounces=4)
+        # the reference's own noise (1/16 of the variance of the largest bake) taken out
         rms = _rms(r.E, ref.E, cov)
+        if rows:
+            ref_var = rows[0][2] ** 2 * counts[0] / ref_n
+            rms = float(np.sqrt(max(rms ** 2 - ref_var, 0.0)))
         den = ""
         if available() and n >= 16:
             d, td = _bake(scene, res=res, samples=n // 4, bounces=4, denoise=True)
@@ -117,6 +122,7 @@ def ray_rate(scene):
     t = np.full(n, 10.0, np.float32)
     rates = {}
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
+                     ("intersect with hit data", lambda: tr.caster.raw(o, d, t)),
                      ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3))):
         fn()
         t0 = time.perf_counter()
@@ -171,6 +177,7 @@ def main() -> None:
     print("## Ray rate (Cornell box, 2 threads)\n")
     print("| | M rays/s |\n|---|---|")
     print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
+    print(f"| Embree intersect with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
     print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
     print(f"| bakery lightmap ({counts[-1]} samples, all its rays) | {rate / 1e6:.2f} "
           f"({rate / rates['intersect'] * 100:.0f} % of intersect) |\n")

@@ -74,6 +74,9 @@ def _output_paths(outdir: str, options: BakeOptions, with_low: bool, tiles: tupl
     if options.preview:
         out["preview"] = os.path.join(outdir, "preview.png")
         out["preview_json"] = os.path.join(outdir, "preview.json")
+        # the review page (bakery/review.py) and its folder of thumbnails
+        out["review"] = os.path.join(outdir, "review.html")
+        out["review_files"] = os.path.join(outdir, "review_files")
     if options.write_cage:
         out["cage"] = os.path.join(outdir, "cage.obj")
     if with_low:
@@ -154,6 +157,12 @@ def _write_staged(result: BakeResult, paths: dict[str, str], options: BakeOption
     result.report["timings"] = dict(timer.t)
     result.report["outputs"] = {k: os.path.basename(v) for k, v in paths.items()}
     write_json(paths["report"], result.report)
+    if "review" in paths:
+        from bakery.review import write_review
+
+        with timer.stage("preview"):
+            write_review([os.path.dirname(paths["report"])], paths["review"],
+                         title=f"bakery bake: {os.path.basename(result.report.get('inputs', {}).get('high', 'bake'))}")
 
 
 def _write_job(job: dict) -> None:

@@ -100,8 +100,12 @@ class Staging:
             for old in replace:
                 if os.path.abspath(old) not in keep and os.path.isfile(old):
                     os.unlink(old)
+                elif os.path.abspath(old) not in keep and os.path.isdir(old) and old.endswith("_files"):
+                    shutil.rmtree(old)  # an earlier review page's images
             for final in finals:
                 if final != report:
+                    if os.path.isdir(final) and not os.path.islink(final):  # a folder output (a page's images)
+                        shutil.rmtree(final)
                     os.replace(self.path(final), final)
             if report is not None:
                 os.replace(self.path(report), report)

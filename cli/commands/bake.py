@@ -17,7 +17,7 @@ def bake_options_from(res, maps, front, rear, supersample, padding, fmt, convent
                   mip_container="files", normal_variance=False, preview=False, ray_normals="smooth", write_cage=False,
                   match="auto", ao_rays=64, ao_distance=None, ao_include_low=False, lights=(), light_dirs=(), bounces=0, strict=False, name="",
                   high_normals="file", high_smooth_angle=40.0, high_normal_maps=True, curvature_scale=None,
-                  id_source="auto", udim="auto", names="bakery", thickness_rays=None):
+                  id_source="auto", udim="auto", names="bakery", thickness_rays=None, uv_set=None):
     from bakery.config import BakeOptions, ColorSource, Match, RayNormals, parse_light, parse_maps, parse_resolution
     from bakery.conventions import Convention, parse_distance
     from bakery.io.imageio import Format
@@ -35,6 +35,7 @@ def bake_options_from(res, maps, front, rear, supersample, padding, fmt, convent
         light_dirs=tuple(parse_light(t) for t in light_dirs), bounces=bounces, strict=strict, name=name or "",
         high_normals=high_normals, high_smooth_angle=high_smooth_angle, high_normal_maps=high_normal_maps,
         curvature_scale=curvature_scale, id_source=id_source, udim=udim, names=names, thickness_rays=thickness_rays,
+        uv_set=uv_set,
     )
 
 

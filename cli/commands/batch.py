@@ -56,6 +56,8 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
                                "error": f"bad settings: {bad[a.name]}"}
     rows = [by_name.get(a.name) or {"name": a.name, "status": "not started", "seconds": 0.0, "warnings": [],
                                     "error": "the batch was interrupted"} for a in assets]
+    for a, r in zip(assets, rows):  # where each asset's files are (the review page reads them)
+        r["out"] = os.path.dirname(os.path.abspath(a.report))
     statuses = ("baked", "up to date", "failed", "interrupted", "not started")
     summary = {"manifest": os.path.abspath(manifest), "scheduler": scheduler or f"local, {jobs} workers",
                "seconds": round(time.perf_counter() - t0, 3),
@@ -66,6 +68,13 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
     path = batch_mod.summary_path(manifest)
     with deferred():
         write_json(path, summary)
+    review = os.path.splitext(os.path.splitext(path)[0])[0] + ".review.html"
+    try:  # the review page beside the summary: a page that cannot be made costs no bake
+        from bakery.review import write_review
+
+        write_review([path], review, title=f"bakery batch: {os.path.basename(manifest)}")
+    except Exception as exc:  # noqa: BLE001
+        click.echo(f"bakery: warning: the review page could not be written: {exc}", err=True)
     c = summary["counts"]
     counts = ", ".join(f"{c[s]} {s}" for s in statuses if c[s] or s in ("baked", "up to date", "failed"))
     if stopped is not None:
@@ -80,6 +89,7 @@ def batch(manifest, jobs, scheduler, keep_going, quiet):
         for r in rows:
             for w in r["warnings"]:
                 click.echo(f"{r['name']}: warning: {w}", err=True)
-        click.echo(f"{counts} in {summary['seconds']:.1f} s; {os.path.basename(path)} beside the manifest", err=True)
+        click.echo(f"{counts} in {summary['seconds']:.1f} s; {os.path.basename(path)} and "
+                   f"{os.path.basename(review)} beside the manifest", err=True)
     if c["failed"] or c["not started"] or c["interrupted"]:
         sys.exit(1)
