@@ -130,3 +130,37 @@ def test_preview_and_lightmap_read_fbx(tmp_path):
                                  "--samples", "4", "--sky", "1", "-q"])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "lm" / "scene.glb").exists()
+
+
+def test_ascii_fbx_units_negative_scale_and_names():
+    """Two ASCII FBX 7.5 files of Assimp's tests (FBX SDK 2018): the same cubes (Cube2, Cube3),
+    one file in metres (UnitScaleFactor 100, nodes scaled 0.1), one in centimetres (1, nodes
+    scaled 10); in the first Cube1 mirrored (scale -1 on y); a non-ASCII node name: the same
+    metres from both, and every triangle wound as its normals face."""
+    from bakery.mesh import face_normals
+
+    m = load_mesh(_fbx("cubes_with_mirroring_and_pivot.fbx"))
+    cm = load_mesh(_fbx("cubes_with_names.fbx"))
+    assert m.source["scale_to_metres"] == 1.0 and cm.source["scale_to_metres"] == 0.01
+    assert cm.part_names == ("Cube2", "Куб1", "Cube3")
+    assert m.n_faces == cm.n_faces == 420
+    for p in (0, 2):  # Cube2, Cube3: the same corners, in metres
+        a, b = (np.unique(np.round(x.vertices[x.faces[x.part == p]].reshape(-1, 3), 5), axis=0) for x in (m, cm))
+        assert a.shape == b.shape and np.abs(a - b).max() < 2e-5
+    for x in (m, cm):
+        fn, _ = face_normals(x.vertices, x.faces)
+        assert (np.einsum("ij,ij->i", fn, x.normals[x.faces].mean(axis=1)) > 0).all()
+
+
+def test_instances_ngons_and_a_mirrored_instance():
+    """A hexagonal prism (n-gon caps) and two linked duplicates, one mirrored: three parts of 20
+    triangles, each in its place, wound as their normals face."""
+    from bakery.mesh import face_normals
+
+    m = load_mesh(_fbx("instances_ngons_mirrored.fbx"))
+    assert m.part_names == ("prism", "prism_copy", "prism_mirrored")
+    assert np.bincount(m.part).tolist() == [20, 20, 20]
+    centres = [m.vertices[m.faces[m.part == p]].reshape(-1, 3).mean(axis=0)[0] for p in range(3)]
+    assert np.allclose(centres, [0.0, 1.5, -1.5], atol=1e-6)
+    fn, _ = face_normals(m.vertices, m.faces)
+    assert (np.einsum("ij,ij->i", fn, m.normals[m.faces].mean(axis=1)) > 0).all()

@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
-"""Writes this folder's FBX files: bakery's own test scenes (generated for this project) written
-as OBJ by bakery, imported into Blender and exported by Blender's FBX exporter (binary FBX 7.4;
-Blender writes no ASCII FBX). Needs `blender` on the PATH (Debian's package, 3.4, made these).
+"""Writes this folder's Blender FBX files: bakery's own test scenes (generated for this project)
+written as OBJ by bakery, imported into Blender and exported by Blender's FBX exporter (binary
+FBX 7.4; Blender writes no ASCII FBX), and a hexagonal prism with n-gon caps instanced three
+times, once mirrored. Needs `blender` on the PATH (Debian's package, 3.4, made these). The two
+ASCII files (cubes_*.fbx) come from Assimp's test models instead (README.md).
 
 Run by hand: python tests/data/fbx/make_fbx.py
 """
@@ -40,6 +42,16 @@ for path, name in job["objs"]:
         obj.data.materials.append(mat)
 if job.get("empty"):
     bpy.ops.object.camera_add()
+if job.get("instances"):  # a hexagonal prism (n-gon caps), twice more as linked duplicates, one mirrored
+    bpy.ops.mesh.primitive_cylinder_add(vertices=6, radius=0.5, depth=1.0, end_fill_type="NGON")
+    prism = bpy.context.active_object
+    prism.name = "prism"
+    for name, x, sx in (("prism_copy", 1.5, 1.0), ("prism_mirrored", -1.5, -1.0)):
+        dup = prism.copy()  # shares the mesh: an instance
+        dup.name = name
+        dup.location = (x, 0.0, 0.0)
+        dup.scale = (sx, 1.0, 1.0)
+        bpy.context.collection.objects.link(dup)
 kw = dict(filepath=job["out"], use_selection=False, mesh_smooth_type=job.get("smooth", "OFF"), add_leaf_bones=False,
           bake_anim=False, path_mode="RELATIVE")
 if job["axes"] == "yup_cm":  # Blender's default: Y up, the unit scale in the nodes (UnitScaleFactor 1: cm)
@@ -77,6 +89,7 @@ def main() -> None:
             {"objs": [[box_low, "box_low"]], "axes": "yup_cm", "out": "missing_texture.fbx",
              "texture": "//bricks_not_here.png"},
             {"objs": [], "axes": "yup_cm", "out": "no_meshes.fbx", "empty": True},
+            {"objs": [], "axes": "yup_cm", "out": "instances_ngons_mirrored.fbx", "instances": True},
         ]
         for job in jobs:
             job["out"] = os.path.join(HERE, job["out"])
