@@ -149,7 +149,7 @@ class BakeOptions:
     ao_rays : occlusion rays per texel of the ambient-occlusion and bent-normal maps (K), >= 1,
         divided between its supersamples.
     thickness_rays : rays per texel of the thickness map; None: an eighth of ao_rays (at least
-        4): thickness is as accurate with an eighth of AO's rays (README, "Light maps").
+        4): thickness is as accurate with an eighth of AO's rays (docs/light-maps.md).
     ao_distance : how far occluders count, as front and rear; None (the default): 10% of the
         high's bounding-box diagonal.
     ao_include_low : the low occludes too (else only the high; with matched parts, all of it).

@@ -1,5 +1,5 @@
 """`--quality draft|balanced|production`: named sets of the knobs that trade speed for accuracy,
-chosen from the curves `bakery bench` measures (README, "The speed/accuracy trade"). A preset
+chosen from the curves `bakery bench` measures (docs/trade.md). A preset
 sets only the knobs a command line leaves at their defaults; the report names the preset and
 every value it set. The map size and the low's triangle budget (--ratio stays at its default)
 are not what a preset trades: they are the asset's choices, and the bench shows what each costs.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Accuracy of bakery's bakes against known answers; prints the tables in the README.
+"""Accuracy of bakery's bakes against known answers; prints the tables of the manual (docs/).
 
 1. MikkTSpace tangents vs Blender 4.2's on the three oracle meshes (tests/data).
 2. The height-field plane (524,288-triangle high over a unit quad, analytic normals):

@@ -4,7 +4,7 @@ high, and the two candidate loaders side by side (Assimp, and ufbx through pyufb
 installed): time to read, and what each gives of what a bake needs.
 
 The high (a cube sphere of 1,009,200 triangles with its radial normals) is written as OBJ by
-bakery and turned into a binary FBX by Blender (`blender` on the PATH). Prints the README's table.
+bakery and turned into a binary FBX by Blender (`blender` on the PATH). Prints the manual's table (docs/).
 
 Run by hand: python samples/bench_fbx.py [--repeat 3]
 """

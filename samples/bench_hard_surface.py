@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Hard-surface assets: hard edges (smooth vs low ray normals), cages and matched parts, measured
-on analytic scenes; prints the README's tables and writes its pictures (samples/figures/).
+on analytic scenes; prints the manual's tables (docs/) and writes its pictures (docs/figures/).
 
 1. Hard edges: a rounded box (half-size 1, edge radius 0.2, 307,200 triangles, exact normals)
    over a 12-triangle cube with hard edges (one chart per face), --front 0.1 --rear 0.3, 1024^2.
@@ -30,7 +30,7 @@ import numpy as np
 from bakery.bake.verify import angle_deg
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIGURES = os.path.join(HERE, "figures")
+FIGURES = os.path.join(HERE, "..", "docs", "figures")
 
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Light maps: the ray-count trade of ambient occlusion on a scene with a closed-form answer, and
-the speed of an AO bake on a real high; prints the README's tables.
+the speed of an AO bake on a real high; prints the manual's tables (docs/).
 
 1. A trench (a floor between two long walls of height 1, width 1): the floor's exact AO at
    distance y from a wall is ((1 - y) / sqrt((1 - y)^2 + 1) + y / sqrt(y^2 + 1)) / 2. At 256^2,

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Light maps with bounced light (`bakery lightmap`): error against time, denoising, the ray rate;
-prints the README's tables.
+prints the manual's tables (docs/).
 
 1. The Cornell box (bakery.scenes.rooms.cornell_box: red and green walls, two white blocks, an
    emissive patch under the ceiling) at 256^2, 4 bounces then Russian roulette: relative RMS

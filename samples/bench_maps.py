@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Measurements for the map tools; prints the README's tables. Run by hand:
+"""Measurements for the map tools; prints the manual's tables (docs/). Run by hand:
 
     python samples/bench_maps.py
 

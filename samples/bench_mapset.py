@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The whole texturing map set in one bake, against normal + AO alone, and the cost of writing
-many maps: prints the README's tables.
+many maps: prints the manual's tables (docs/).
 
 1. A 1.3M-triangle high (the demo's noise-displaced sphere, subdivided once more, in two named
    parts) over the demo's 48 x 24 UV sphere at 2048^2: `bakery bake` all-in (process start to

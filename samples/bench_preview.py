@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark `bakery preview`'s rasterizer (all cores: the compiled loops run in parallel where
-pixels are independent); prints the README's tables. Run by hand:
+pixels are independent); prints the manual's tables (docs/). Run by hand:
 
     python samples/bench_preview.py
 

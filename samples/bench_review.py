@@ -2,7 +2,7 @@
 """The review page of a 100-asset batch: how long `bakery report` takes to write it, how large it
 is, and how long headless Chromium takes to open it from the disk (to its load event, and until
 every image in view has loaded). The assets are copies of one bake at 1024^2 (normal, height,
-AO, curvature; the compare sheet), with a batch summary naming them. Prints the README's table.
+AO, curvature; the compare sheet), with a batch summary naming them. Prints the manual's table (docs/).
 
 Run by hand: python samples/bench_review.py [--assets 100]   (needs chromium and playwright)
 """

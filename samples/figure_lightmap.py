@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""The README's light-map pictures: the Cornell box and Keenan Crane's spot on its floor, baked by
+"""The manual's light-map pictures: the Cornell box and Keenan Crane's spot on its floor, baked by
 `bakery lightmap` (128^2, 1024 samples) and rendered with `bakery preview --lightmap`, side by side
-with the light map itself (tone-mapped). Writes samples/figures/lightmap_cornell.png and
+with the light map itself (tone-mapped). Writes docs/figures/lightmap_cornell.png and
 lightmap_spot.png.
 
 Run by hand: python samples/figure_lightmap.py
@@ -27,7 +27,7 @@ def main() -> None:
     from bakery.io.imageio import read_image, write_image
     from bakery.scenes.rooms import cornell_box, write_scene
 
-    out = os.path.join(HERE, "figures")
+    out = os.path.join(HERE, "..", "docs", "figures")
     with tempfile.TemporaryDirectory() as tmp:
         for name, scene in (("cornell", cornell_box()), ("spot", spot_scene())):
             src = write_scene(scene, os.path.join(tmp, f"{name}.glb"))

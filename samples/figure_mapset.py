@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""The README's picture of the texturing map set on a real asset: Keenan Crane's spot (its own
+"""The manual's picture of the texturing map set on a real asset: Keenan Crane's spot (its own
 5,856-triangle mesh and UVs as the low; the mesh welded and Loop-subdivided twice as the high,
 with spot's texture and two materials, a rough body and a metal, glowing head), every map of one
 bake in a labelled sheet.
 
-Run by hand: python samples/figure_mapset.py [OUT.png]   (default samples/figures/mapset_spot.png)
+Run by hand: python samples/figure_mapset.py [OUT.png]   (default docs/figures/mapset_spot.png)
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def main() -> None:
     from bakery.mesh import load_mesh, save_obj
     from bakery.preview.render import _text
 
-    out_png = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "figures", "mapset_spot.png")
+    out_png = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "..", "docs", "figures", "mapset_spot.png")
     data = os.path.join(HERE, "..", "tests", "data")
     tmp = tempfile.mkdtemp(prefix="bakery-figure-")
     try:

@@ -17,7 +17,7 @@ import numpy as np
 
 from bakery.mesh import Mesh, face_normals, pair_labels, smooth_vertex_normals, weld_labels
 
-DEFAULT_ANGLE = 40.0  # degrees: see README, "High normals" (samples/bench_normals.py)
+DEFAULT_ANGLE = 40.0  # degrees: see docs/hard-surface.md, "High normals" (samples/bench_normals.py)
 
 
 def _position_labels(mesh: Mesh) -> np.ndarray:

@@ -304,7 +304,7 @@ def _atomic_csv(path: str, rows: list[dict]) -> None:
 
 
 def table(rows: list[dict]) -> str:
-    """The rows as a Markdown table (the README's)."""
+    """The rows as a Markdown table (the manual's, docs/trade.md)."""
     cols = ["scene", "setting", "time_s", "peak_mib", "normal_mean_deg", "normal_p99_deg", "height_mean_err",
             "ao_rms", "flat_mean_deg", "presets"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
