@@ -305,6 +305,12 @@ def validate(mesh: Mesh, *, need_uv: bool = False, what: str = "mesh") -> Mesh:
     return mesh
 
 
+def _singular(lin: np.ndarray) -> bool:
+    """Whether a 3x3 transform flattens space (a scale of 0 along some direction)."""
+    sv = np.linalg.svd(lin, compute_uv=False)
+    return not sv[0] > 0 or sv[-1] <= 1e-12 * sv[0]
+
+
 def _trimesh_parts(path: str, gltf_tangents: list):
     """Load a file with trimesh and yield (part, 4x4 transform) for every mesh instance; a part
     is a dict of vertices, faces, normals, uv, tangents, colors (sRGB 0..1), each None if absent,
@@ -319,12 +325,11 @@ def _trimesh_parts(path: str, gltf_tangents: list):
     try:
         loaded = trimesh.load(path, force="scene", process=False, **split)
     except Exception as exc:  # trimesh raises many kinds; all mean "could not read it"
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        from bakery.io.diagnose import problem
+
         ext = os.path.splitext(path)[1].lstrip(".").upper() or "mesh"
-        if isinstance(exc, IndexError) and ext == "OBJ":  # numpy's words for a face naming a vertex it lacks
-            msg = "a face refers to a vertex (or texture coordinate, or normal) the file does not have"
-        elif isinstance(exc, (IndexError, KeyError, ValueError, TypeError)):  # a parser lost in the bytes
-            msg = f"not a readable {ext} file ({msg})"
+        # what is wrong in the file's own terms; never the parser's exception text
+        msg = problem(path) or f"not a readable {ext} file (its contents do not follow the {ext} format)"
         raise InputError(f"cannot read {path}: {msg}") from exc
     graph = loaded.graph
     for node in graph.nodes_geometry:
@@ -375,6 +380,11 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         raise InputError(f"{what} {path}: unsupported format (expected one of {', '.join(SUPPORTED_SUFFIXES)})")
     gltf = None
     if path.lower().endswith((".glb", ".gltf")):
+        from bakery.io.diagnose import problem
+
+        bad = problem(path)  # references, sizes, URIs, cycles: before anything is read
+        if bad:
+            raise InputError(f"{what} {path}: {bad}")
         try:
             gltf = _gltf_document(path)  # read once: geometry, TANGENT and textures
         except Exception:  # trimesh reports an unreadable file itself
@@ -408,6 +418,14 @@ def load_mesh(path: str | os.PathLike, *, what: str = "mesh", texture: bool = Tr
         for key in have:  # an attribute is kept when every part has it
             have[key] &= part.get(key) is not None and len(part[key]) == len(v)
         lin = transform[:3, :3]
+        if not np.isfinite(transform).all() or np.abs(transform).max() > 1e150 or _singular(lin):
+            raise InputError(f"{what} {path}: node {part.get('name') or '(unnamed)'!r} has a transform that is "
+                             "not invertible (a scale of 0, or numbers beyond float range)")
+        if v.size and not np.isfinite(v).all():
+            raise InputError(f"{what} {path}: vertex positions contain NaN or Inf")
+        if v.size and np.abs(v).max() > 1e150:
+            raise InputError(f"{what} {path}: vertex coordinates reach {np.abs(v).max():.3g}, beyond what a bake can "
+                             "square and add (at most 1e150)")
         moved = not np.array_equal(transform, np.eye(4))
         if moved:
             v = v @ lin.T + transform[:3, 3]

@@ -51,6 +51,10 @@ def cli(verbose: bool) -> None:
     set_verbose(verbose)
     _keep_freed_memory()
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING, format="%(name)s: %(message)s")
+    # Python's warnings (numpy's floating-point ones among them) are for developers: logged, shown
+    # with --verbose only; what a user must know is in the one-line errors and the report
+    logging.captureWarnings(True)
+    logging.getLogger("py.warnings").setLevel(logging.DEBUG if verbose else logging.CRITICAL)
 
 
 def _register() -> None:

@@ -12,6 +12,7 @@ import dataclasses
 import enum
 import logging
 import multiprocessing as mp
+import os
 import time
 
 import numpy as np
@@ -61,6 +62,18 @@ def _xatlas_child(conn, positions, indices, normals, resolution, padding, texels
     import faulthandler
 
     faulthandler.disable()  # a crash here is expected and handled by the parent: no dump
+    try:
+        _xatlas_work(conn, positions, indices, normals, resolution, padding, texels_per_unit, uvs)
+    except BaseException:  # noqa: BLE001 - told to the parent in words; no traceback on the terminal
+        try:
+            conn.send(("failed", "xatlas made no charts of the mesh (its triangles have no area to chart, or "
+                                 "xatlas refused them)"))
+            conn.close()
+        finally:
+            os._exit(1)
+
+
+def _xatlas_work(conn, positions, indices, normals, resolution, padding, texels_per_unit, uvs):
     import xatlas
 
     atlas = xatlas.Atlas()
@@ -111,6 +124,8 @@ def xatlas_charts(vertices, faces, normals=None, *, resolution=1024, padding=4, 
             raise XatlasFailed(f"xatlas did not finish within {timeout:g} s")
         try:
             result = parent.recv()
+            if len(result) == 2 and result[0] == "failed":
+                raise XatlasFailed(result[1])
         except EOFError:
             proc.join(5)
             code = proc.exitcode
