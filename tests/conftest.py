@@ -5,6 +5,10 @@ import pytest
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
+# a first `bakery demo` with an empty numba cache compiles the preview's loops in a background
+# process for later runs; in the suite the previews compile them in-process instead
+os.environ.setdefault("BAKERY_NO_WARMUP", "1")
+
 
 def angle_deg(a, b):
     """Angle in degrees between unit vectors along the last axis."""

@@ -490,9 +490,20 @@ def compare_sheet(high: Mesh, low: Mesh, maps: Maps, camera: Camera, options: Re
     mapped : the mesh of the mapped panel when it is not the low itself (the low displaced by its
     height map: the silhouettes then agree, and the error is the map's own, not parallax).
     """
-    fh = render(prepare(high, Maps(), options.filter), camera, options=options)
-    ff = render(prepare(low, Maps(color=maps.color), options.filter), camera, options=options)
-    fm = render(prepare(low if mapped is None else mapped, maps, options.filter), camera, options=options)
+    jobs = [(high, Maps()), (low, Maps(color=maps.color)), (low if mapped is None else mapped, maps)]
+
+    def frame(job):
+        return render(prepare(job[0], job[1], options.filter), camera, options=options)
+
+    from bakery.preview import jit
+
+    if jit.enabled():  # the compiled loops use every core already
+        fh, ff, fm = (frame(j) for j in jobs)
+    else:  # the numpy passes release the GIL in their large operations: the three frames at once
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(3) as pool:
+            fh, ff, fm = pool.map(frame, jobs)
     both = fh.mask & fm.mask
     stats = angle_stats(fh.normal, fm.normal, both)
     stats["flat"] = angle_stats(fh.normal, ff.normal, fh.mask & ff.mask)
