@@ -91,9 +91,16 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_lo
                   tiles=(None,)) -> dict[str, str]:
     """Paths to write; raises OutputError if any exists and overwrite is off."""
     paths = output_paths(outdir, options, with_low=with_low, tiles=tiles)
+    check_folder(outdir, paths.values(), overwrite)
+    return paths
+
+
+def check_folder(outdir: str, paths, overwrite: bool) -> None:
+    """Before the slow part: the output folder can be made and written in, and none of the paths
+    exists unless overwrite is on (OutputError)."""
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise OutputError(f"output {outdir} exists and is not a directory")
-    # checked before the bake: the nearest existing folder on the way must be one we can write in
+    # the nearest existing folder on the way must be one we can write in
     ancestor = os.path.abspath(outdir)
     while not os.path.exists(ancestor):
         ancestor = os.path.dirname(ancestor)
@@ -101,10 +108,9 @@ def check_outputs(outdir: str, options: BakeOptions, overwrite: bool, *, with_lo
         raise OutputError(f"cannot create output folder {outdir}: {ancestor} is a file, not a folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write output folder {outdir}: no write permission in {ancestor}")
-    existing = [p for p in paths.values() if os.path.exists(p)]
+    existing = [p for p in paths if os.path.exists(p)]
     if existing and not overwrite:
         raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")
-    return paths
 
 
 def write_result(result: BakeResult, paths: dict[str, str], options: BakeOptions, timer: Timer,

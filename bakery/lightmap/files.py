@@ -27,7 +27,6 @@ import numpy as np
 
 from bakery import __version__
 from bakery.config import LightmapOptions
-from bakery.errors import OutputError
 from bakery.stages import Progress, Timer, no_progress
 
 NAMES = {"lightmap": "lightmap.exr", "scene": "scene.glb", "report": "report.json"}
@@ -38,19 +37,10 @@ CONVENTION = {"uri": "lightmap.exr", "texCoord": 1, "quantity": "irradiance",
 def lightmap_paths(outdir: str, overwrite: bool) -> dict[str, str]:
     """The outputs' paths; OutputError when one exists and overwrite is off, or the folder
     cannot be made."""
+    from bakery.io.outputs import check_folder
+
     paths = {k: os.path.join(outdir, v) for k, v in NAMES.items()}
-    if os.path.exists(outdir) and not os.path.isdir(outdir):
-        raise OutputError(f"output {outdir} exists and is not a directory")
-    ancestor = os.path.abspath(outdir)
-    while not os.path.exists(ancestor):
-        ancestor = os.path.dirname(ancestor)
-    if not os.path.isdir(ancestor):
-        raise OutputError(f"cannot create output folder {outdir}: {ancestor} is a file, not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputError(f"cannot write output folder {outdir}: no write permission in {ancestor}")
-    existing = [p for p in paths.values() if os.path.exists(p)]
-    if existing and not overwrite:
-        raise OutputError(f"{existing[0]} exists (use --overwrite to replace it)")
+    check_folder(outdir, paths.values(), overwrite)
     return paths
 
 

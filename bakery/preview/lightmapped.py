@@ -25,13 +25,10 @@ def render_lightmapped(mesh: Mesh, E: np.ndarray, camera: Camera, *, width: int,
                          "bakery lightmap wrote")
     K = supersample
     W, H = width * K, height * K
-    lo, hi = mesh.bounds()
+    from bakery.preview.render import frustum
+
     eye = np.asarray(camera.eye, dtype=np.float64)
-    radius = np.linalg.norm(hi - lo) / 2
-    dist = np.linalg.norm((lo + hi) / 2 - eye)
-    near = camera.near or max(1e-4 * (dist + radius), dist - radius * 1.5, 1e-6 * max(radius, 1e-30))
-    far = camera.far or (dist + radius * 1.5)
-    mvp = camera.projection(W / H, near, far) @ camera.view()
+    mvp = frustum(mesh, camera, W, H)
     frag = rasterize(mesh.vertices, mesh.faces, mvp, W, H)
     on = np.flatnonzero(frag.mask)
     f, b = frag.face[on], frag.bary[on]

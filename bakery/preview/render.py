@@ -164,19 +164,26 @@ def _corners(p: Prepared) -> np.ndarray:
     return p.corners
 
 
-def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: RenderOptions = RenderOptions()) -> Frame:
-    """Render one frame of a mesh (with normals; UVs when it has maps), or of a prepared scene."""
-    prep = mesh if isinstance(mesh, Prepared) else prepare(mesh, maps, options.filter)
-    mesh, maps = prep.mesh, prep.maps
-    K = options.supersample
-    W, H = options.width * K, options.height * K
+def frustum(mesh: Mesh, camera: Camera, W: int, H: int) -> np.ndarray:
+    """The camera's world-to-clip matrix for a W x H image, its near and far planes around the
+    mesh (unless the camera sets them)."""
     lo, hi = mesh.bounds()
     eye = np.asarray(camera.eye, dtype=np.float64)
     radius = np.linalg.norm(hi - lo) / 2
     dist = np.linalg.norm((lo + hi) / 2 - eye)
     near = camera.near or max(1e-4 * (dist + radius), dist - radius * 1.5, 1e-6 * max(radius, 1e-30))
     far = camera.far or (dist + radius * 1.5)
-    mvp = camera.projection(W / H, near, far) @ camera.view()
+    return camera.projection(W / H, near, far) @ camera.view()
+
+
+def render(mesh: Mesh | Prepared, camera: Camera, maps: Maps = Maps(), options: RenderOptions = RenderOptions()) -> Frame:
+    """Render one frame of a mesh (with normals; UVs when it has maps), or of a prepared scene."""
+    prep = mesh if isinstance(mesh, Prepared) else prepare(mesh, maps, options.filter)
+    mesh, maps = prep.mesh, prep.maps
+    K = options.supersample
+    W, H = options.width * K, options.height * K
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    mvp = frustum(mesh, camera, W, H)
     if _compiled_shading(prep, options):
         screen = to_screen(mesh.vertices, mesh.faces, mvp, W, H, cull_backfaces=options.cull_backfaces)
         return _render_bands(prep, camera, options, screen, eye, H, W, K)
