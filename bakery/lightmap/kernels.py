@@ -433,29 +433,29 @@ def _face_uv(geo, sh, f, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def albedo(geo, sh, f, g0, g1, g2):
-    """The linear albedo (base colour, factor x texture, clamped to 0..1) at a point of face f."""
+def _factor_texture(geo, sh, f, g0, g1, g2, factors, textures):
+    """A material channel at a point of face f: its factor (per material) x its texture, if any."""
     m = sh.material[f]
-    r, g, b = sh.albedo[m, 0], sh.albedo[m, 1], sh.albedo[m, 2]
-    t = sh.color_tex[m]
+    r, g, b = factors[m, 0], factors[m, 1], factors[m, 2]
+    t = textures[m]
     if t >= 0:
         u, v = _face_uv(geo, sh, f, g0, g1, g2)
         t0, t1, t2 = _texel(sh, t, u, v)
         r, g, b = r * t0, g * t1, b * t2
+    return r, g, b
+
+
+@njit(cache=True, inline="always")
+def albedo(geo, sh, f, g0, g1, g2):
+    """The linear albedo (base colour, factor x texture, clamped to 0..1) at a point of face f."""
+    r, g, b = _factor_texture(geo, sh, f, g0, g1, g2, sh.albedo, sh.color_tex)
     return min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0)
 
 
 @njit(cache=True, inline="always")
 def emission(geo, sh, f, g0, g1, g2):
     """The linear emitted radiance (factor x strength x texture) at a point of face f."""
-    m = sh.material[f]
-    r, g, b = sh.emission[m, 0], sh.emission[m, 1], sh.emission[m, 2]
-    t = sh.emission_tex[m]
-    if t >= 0:
-        u, v = _face_uv(geo, sh, f, g0, g1, g2)
-        t0, t1, t2 = _texel(sh, t, u, v)
-        r, g, b = r * t0, g * t1, b * t2
-    return r, g, b
+    return _factor_texture(geo, sh, f, g0, g1, g2, sh.emission, sh.emission_tex)
 
 
 @njit(cache=True, inline="always")

@@ -119,12 +119,7 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
             return lightmap_preview_files(mesh, scene_light_map, out, width=w, height=h, supersample=supersample,
                                           exposure=exposure, camera_args=cam, overwrite=overwrite, filter=filt)
 
-        try:
-            summary = run_lightmapped()
-        except OptionError as exc:
-            raise click.UsageError(str(exc)) from None
-        except Exception as exc:  # noqa: BLE001 - every failure becomes one line
-            fail(exc, verbose())
+        summary = _run(run_lightmapped)
         if not quiet:
             click.echo(f"wrote {summary['outputs'][0]} (exposure {summary['exposure_stops']:+.2f} stops)", err=True)
         return
@@ -155,12 +150,7 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
                              tessellate=tess, displace_scale=displace_scale)
 
     compile_note(StageBars(enabled=not quiet))
-    try:
-        summary = run()
-    except OptionError as exc:
-        raise click.UsageError(str(exc)) from None
-    except Exception as exc:  # noqa: BLE001 - every failure becomes one line
-        fail(exc, verbose())
+    summary = _run(run)
     if not quiet:
         if "stats" in summary:
             s, f = summary["stats"]["angle_deg"], summary["stats"]["flat"]["angle_deg"]
@@ -169,3 +159,15 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
                        f"p99 {s['p99']:.3f} max {s['max']:.2f} deg over {summary['stats']['pixels']} pixels "
                        f"(flat map: mean {f['mean']:.3f}, p99 {f['p99']:.3f})", err=True)
         click.echo("wrote " + ", ".join(summary["outputs"]), err=True)
+
+
+def _run(fn):
+    """fn(): a bad option is a usage error, any other failure one line and exit 1."""
+    from bakery.errors import OptionError
+
+    try:
+        return fn()
+    except OptionError as exc:
+        raise click.UsageError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - every failure becomes one line
+        fail(exc, verbose())
