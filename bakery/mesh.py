@@ -596,17 +596,9 @@ def file_texture(path: str, slot: str = "baseColorTexture", *, gltf: tuple | Non
     image_path = None
     blob = None
     if suffix == ".obj":
-        with open(path, "rb") as fh:
-            data = fh.read()
-        # a byte search finds the (rare) mtllib lines without splitting a large file into lines
-        libs = []
-        at = data.find(b"mtllib")
-        while at >= 0:
-            if at == 0 or data[at - 1:at] in (b"\n", b"\r"):
-                end = data.find(b"\n", at)
-                libs.append(data[at + 6:end if end >= 0 else None].strip().decode("utf-8", "replace"))
-            at = data.find(b"mtllib", at + 6)
-        for lib in libs:
+        from bakery.io.materials import mtllibs
+
+        for lib in mtllibs(path):
             mtl = os.path.join(folder, lib)
             if not os.path.isfile(mtl):
                 continue

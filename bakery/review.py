@@ -202,14 +202,12 @@ class _Files:
         name = self._name(stem)
         thumb = _thumbnail(img)
         write_image(os.path.join(self.folder, name + "_thumb.png"), thumb, bits=8, linear=False)
-        full = os.path.join(self.prefix, name + "_thumb.png")
-        big = full
+        full = None  # the image itself, linked where it is
         if path.lower().endswith(".exr"):  # the browser cannot show EXR: a PNG of it, full size
             write_image(os.path.join(self.folder, name + ".png"), img, bits=8, linear=False)
-            big = os.path.join(self.prefix, name + ".png")
-        else:
-            big = None
-        return {"thumb": full, "full": big, "w": int(thumb.shape[1]), "h": int(thumb.shape[0])}
+            full = os.path.join(self.prefix, name + ".png")
+        return {"thumb": os.path.join(self.prefix, name + "_thumb.png"), "full": full, "w": int(thumb.shape[1]),
+                "h": int(thumb.shape[0])}
 
 
 # -- the page --------------------------------------------------------------------------------------

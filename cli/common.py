@@ -53,6 +53,19 @@ def command_line() -> list[str] | None:
     return ctx.find_root().meta.get("bakery.argv") if ctx is not None else None
 
 
+def run_with_bars(bars, fn):
+    """fn() under the stage bars; the bars closed whatever happens, a failure one line and exit 1."""
+    try:
+        return fn()
+    except click.exceptions.Exit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - every failure becomes one line
+        bars.close()
+        fail(exc, verbose())
+    finally:
+        bars.close()
+
+
 def simple_run(fn):
     """Run a library call and map failures to one line and exit 1."""
     try:

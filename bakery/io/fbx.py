@@ -30,12 +30,6 @@ _MAGIC = b"Kaydara FBX Binary  \x00"
 _ASSIMP_HELPER = "_$AssimpFbx$_"
 
 
-def available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("assimp_py") is not None
-
-
 # -- the file's own records: GlobalSettings and UV set names ------------------------------------
 
 def _binary_nodes(data: bytes):
@@ -200,11 +194,8 @@ def fbx_parts(path: str, *, uv_set=None, what: str = "mesh"):
 
     def walk(node, parent, name):
         world = parent @ np.asarray(node.transformation, np.float64).reshape(4, 4)
-        own = node.name or ""
-        label = name if _ASSIMP_HELPER in own else own.split(_ASSIMP_HELPER)[0] or name
-        # a helper node (pivot, pre-rotation) names the node it belongs to
-        if _ASSIMP_HELPER in own:
-            label = own.split(_ASSIMP_HELPER)[0]
+        # a helper node of Assimp's (a pivot, a pre-rotation) is named after the node it belongs to
+        label = (node.name or "").split(_ASSIMP_HELPER)[0] or name
         for k in node.mesh_indices or ():
             part = _part(meshes[k], k, label, materials, uv_set, names_of_sets, chosen_sets, path, what)
             if part is not None:

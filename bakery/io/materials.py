@@ -186,9 +186,9 @@ def _numbers(words: list[str], n: int, default):
     return tuple(vals) if len(vals) == n else default
 
 
-def mtl_materials(path: str) -> dict[str, Material]:
-    """name -> Material of the MTL files an OBJ names (mtllib), as far as they can be read."""
-    folder = os.path.dirname(os.path.abspath(path))
+def mtllibs(path: str) -> list[str]:
+    """The MTL files an OBJ names (its mtllib lines), as written: a byte search finds the (rare)
+    mtllib lines without splitting a large file into lines."""
     with open(path, "rb") as fh:
         data = fh.read()
     libs = []
@@ -198,8 +198,14 @@ def mtl_materials(path: str) -> dict[str, Material]:
             end = data.find(b"\n", at)
             libs.append(data[at + 6:end if end >= 0 else None].strip().decode("utf-8", "replace"))
         at = data.find(b"mtllib", at + 6)
+    return libs
+
+
+def mtl_materials(path: str) -> dict[str, Material]:
+    """name -> Material of the MTL files an OBJ names (mtllib), as far as they can be read."""
+    folder = os.path.dirname(os.path.abspath(path))
     raw: dict[str, dict] = {}
-    for lib in libs:
+    for lib in mtllibs(path):
         mtl = os.path.join(folder, lib)
         if not os.path.isfile(mtl):
             continue

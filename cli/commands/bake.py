@@ -7,8 +7,8 @@ import os
 
 import click
 
-from cli.common import command_line, compile_note, fail
-from cli.options import SectionedCommand, bake_options, low_options, verbose
+from cli.common import command_line, compile_note, run_with_bars
+from cli.options import SectionedCommand, bake_options, low_options
 from cli.progress import StageBars
 
 
@@ -56,7 +56,7 @@ def apply_quality(quality, option_kw, low_kw):
 
 def run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cage=None, quality=None,
               quality_record=None, config=None, **option_kw):
-    from bakery.errors import BakeryError, OptionError
+    from bakery.errors import OptionError
     from bakery.pipeline import bake_files
 
     if quality is not None and quality_record is None:
@@ -68,14 +68,9 @@ def run_bake(high, low, outdir, overwrite, quiet, as_json, low_options=None, cag
     bars = StageBars(enabled=not quiet)
     if options.preview:
         compile_note(bars)
-    try:
-        report = bake_files(high, low, outdir, options, low_options=low_options, cage_path=cage, overwrite=overwrite,
-                            progress=bars, quality=quality_record, command=command_line())
-    except (BakeryError, Exception) as exc:  # noqa: B014 - every failure becomes one line
-        bars.close()
-        fail(exc, verbose())
-    finally:
-        bars.close()
+    report = run_with_bars(bars, lambda: bake_files(high, low, outdir, options, low_options=low_options, cage_path=cage,
+                                                    overwrite=overwrite, progress=bars, quality=quality_record,
+                                                    command=command_line()))
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:

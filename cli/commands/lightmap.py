@@ -6,8 +6,8 @@ import json
 
 import click
 
-from cli.common import command_line, fail
-from cli.options import verbose, verbose_option
+from cli.common import command_line, run_with_bars
+from cli.options import verbose_option
 from cli.progress import StageBars
 
 
@@ -80,13 +80,8 @@ def lightmap(scene, outdir, res, texels_per_unit, samples, bounces, no_roulette,
                        err=True)
             raise SystemExit(1)
     bars = StageBars(enabled=not quiet)
-    try:
-        report = lightmap_files(scene, outdir, options, overwrite=overwrite, progress=bars, command=command_line())
-    except Exception as exc:  # noqa: BLE001 - every failure becomes one line
-        bars.close()
-        fail(exc, verbose())
-    finally:
-        bars.close()
+    report = run_with_bars(bars, lambda: lightmap_files(scene, outdir, options, overwrite=overwrite, progress=bars,
+                                                        command=command_line()))
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:
