@@ -36,6 +36,53 @@ def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
     return b + fill * ((4 - len(b) % 4) % 4)
 
 
+class GlbBuilder:
+    """The binary chunk of a .glb as it is built: bufferViews and accessors over one buffer,
+    each view 4-byte aligned; `write` adds them to the document and writes the file atomically."""
+
+    FLOAT, UINT = 5126, 5125
+    ARRAY, ELEMENT = 34962, 34963
+
+    def __init__(self):
+        self.blobs: list[bytes] = []
+        self.views: list[dict] = []
+        self.accessors: list[dict] = []
+        self.size = 0
+
+    def view(self, raw: bytes, target: int | None = None) -> int:
+        """A bufferView of the bytes; its index."""
+        v = {"buffer": 0, "byteOffset": self.size, "byteLength": len(raw)}
+        if target is not None:
+            v["target"] = target
+        self.blobs.append(_pad4(raw))
+        self.size += len(self.blobs[-1])
+        self.views.append(v)
+        return len(self.views) - 1
+
+    def accessor(self, data: np.ndarray, comp: int, typ: str, target: int | None, minmax: bool = False) -> int:
+        """An accessor of the array (its own bufferView); its index."""
+        acc = {"bufferView": self.view(np.ascontiguousarray(data).tobytes(), target), "componentType": comp,
+               "count": int(len(data)), "type": typ}
+        if minmax:
+            acc["min"] = [float(x) for x in data.min(axis=0)]
+            acc["max"] = [float(x) for x in data.max(axis=0)]
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+    def write(self, path: str, doc: dict) -> None:
+        doc["accessors"] = self.accessors
+        doc["bufferViews"] = self.views
+        binary = b"".join(self.blobs)
+        doc["buffers"] = [{"byteLength": len(binary)}]
+        js = _pad4(json.dumps(doc, separators=(",", ":"), allow_nan=False).encode(), b" ")
+        total = 12 + 8 + len(js) + 8 + len(binary)
+        _atomic_write(path, [
+            struct.pack("<III", 0x46546C67, 2, total),
+            struct.pack("<II", len(js), 0x4E4F534A), js,
+            struct.pack("<II", len(binary), 0x004E4942), binary,
+        ])
+
+
 def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, normal_png: bytes | None,
              color_png: bytes | None = None, extras: dict | None = None, *, textures: dict | None = None) -> None:
     """Write a .glb: POSITION, NORMAL, TEXCOORD_0 (V flipped), TANGENT (w = +-1), uint32
@@ -45,27 +92,9 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
     "metallic_roughness" (roughness in G, metallic in B, factors 1). extras go into the asset's
     `extras` (glTF's place for application data: bakery's conventions)."""
     path = os.fspath(path)
-    blobs: list[bytes] = []
-    views: list[dict] = []
-    accessors: list[dict] = []
-
-    def add(data: np.ndarray, comp: int, typ: str, target: int | None, minmax: bool = False) -> int:
-        raw = np.ascontiguousarray(data).tobytes()
-        offset = sum(len(b) for b in blobs)
-        blobs.append(_pad4(raw))
-        view = {"buffer": 0, "byteOffset": offset, "byteLength": len(raw)}
-        if target is not None:
-            view["target"] = target
-        views.append(view)
-        acc = {"bufferView": len(views) - 1, "componentType": comp, "count": int(len(data)), "type": typ}
-        if minmax:
-            acc["min"] = [float(x) for x in data.min(axis=0)]
-            acc["max"] = [float(x) for x in data.max(axis=0)]
-        accessors.append(acc)
-        return len(accessors) - 1
-
-    FLOAT, UINT = 5126, 5125
-    ARRAY, ELEMENT = 34962, 34963
+    glb = GlbBuilder()
+    add = glb.accessor
+    FLOAT, UINT, ARRAY, ELEMENT = glb.FLOAT, glb.UINT, glb.ARRAY, glb.ELEMENT
     uv = mesh.uv.astype(np.float32).copy()
     uv[:, 1] = 1.0 - uv[:, 1]  # glTF: origin at the top-left
     attrs = {
@@ -90,10 +119,7 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
     for name, png in slots:
         if png is None:
             continue
-        offset = sum(len(b) for b in blobs)
-        blobs.append(_pad4(png))
-        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(png)})
-        doc.setdefault("images", []).append({"bufferView": len(views) - 1, "mimeType": "image/png", "name": name})
+        doc.setdefault("images", []).append({"bufferView": glb.view(png), "mimeType": "image/png", "name": name})
         doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
         doc.setdefault("textures", []).append({"source": len(doc["images"]) - 1, "sampler": 0})
         index = len(doc["textures"]) - 1
@@ -113,17 +139,7 @@ def save_glb(path: str | os.PathLike, mesh: Mesh, tangents: np.ndarray | None, n
             pbr["metallicFactor"] = pbr["roughnessFactor"] = 1.0
         else:
             raise ValueError(name)
-    doc["accessors"] = accessors
-    doc["bufferViews"] = views
-    binary = b"".join(blobs)
-    doc["buffers"] = [{"byteLength": len(binary)}]
-    js = _pad4(json.dumps(doc, separators=(",", ":")).encode(), b" ")
-    total = 12 + 8 + len(js) + 8 + len(binary)
-    _atomic_write(path, [
-        struct.pack("<III", 0x46546C67, 2, total),
-        struct.pack("<II", len(js), 0x4E4F534A), js,
-        struct.pack("<II", len(binary), 0x004E4942), binary,
-    ])
+    glb.write(path, doc)
 
 
 def save_obj_with_material(path: str | os.PathLike, mesh: Mesh, normal_map: str | None,

@@ -19,9 +19,7 @@ mesh unit squared.
 
 from __future__ import annotations
 
-import json
 import os
-import struct
 
 import numpy as np
 
@@ -81,10 +79,6 @@ def lightmap_files(scene_path: str, outdir: str, options: LightmapOptions, *, ov
     return report
 
 
-def _pad4(b: bytes, fill: bytes = b"\x00") -> bytes:
-    return b + fill * ((4 - len(b) % 4) % 4)
-
-
 def _texture_bytes(tex) -> tuple[bytes, str] | None:
     """A material texture's encoded bytes and MIME type (PNG or JPEG), None for other formats."""
     if tex.blob is not None:
@@ -116,32 +110,11 @@ def save_scene_glb(path: str, mesh, lights: list) -> None:
     """Write the light-mapped scene (see the module's note): mesh in world coordinates with uv1,
     its parts as nodes, its materials, its lights. A mesh without uv1 is written as a plain
     scene (no TEXCOORD_1, no light map named): the closed-form rooms' files."""
-    from bakery.mesh import _atomic_write
+    from bakery.io.export import GlbBuilder
 
-    blobs: list[bytes] = []
-    views: list[dict] = []
-    accessors: list[dict] = []
-
-    def view(raw: bytes, target: int | None) -> int:
-        offset = sum(len(b) for b in blobs)
-        blobs.append(_pad4(raw))
-        v = {"buffer": 0, "byteOffset": offset, "byteLength": len(raw)}
-        if target is not None:
-            v["target"] = target
-        views.append(v)
-        return len(views) - 1
-
-    def add(data: np.ndarray, comp: int, typ: str, target: int, minmax: bool = False) -> int:
-        acc = {"bufferView": view(np.ascontiguousarray(data).tobytes(), target), "componentType": comp,
-               "count": int(len(data)), "type": typ}
-        if minmax:
-            acc["min"] = [float(x) for x in data.min(axis=0)]
-            acc["max"] = [float(x) for x in data.max(axis=0)]
-        accessors.append(acc)
-        return len(accessors) - 1
-
-    FLOAT, UINT = 5126, 5125
-    ARRAY, ELEMENT = 34962, 34963
+    glb = GlbBuilder()
+    view, add = glb.view, glb.accessor
+    FLOAT, UINT, ARRAY, ELEMENT = glb.FLOAT, glb.UINT, glb.ARRAY, glb.ELEMENT
     mapped = mesh.uv1 is not None
     note = {"extras": {"lightmap": dict(CONVENTION)}} if mapped else {}
     doc: dict = {"asset": {"version": "2.0", "generator": f"bakery {__version__}", **note},
@@ -242,11 +215,4 @@ def save_scene_glb(path: str, mesh, lights: list) -> None:
         used.add("KHR_lights_punctual")
     if used:
         doc["extensionsUsed"] = sorted(used)
-    doc["accessors"] = accessors
-    doc["bufferViews"] = views
-    binary = b"".join(blobs)
-    doc["buffers"] = [{"byteLength": len(binary)}]
-    js = _pad4(json.dumps(doc, separators=(",", ":"), allow_nan=False).encode(), b" ")
-    total = 12 + 8 + len(js) + 8 + len(binary)
-    _atomic_write(path, [struct.pack("<III", 0x46546C67, 2, total), struct.pack("<II", len(js), 0x4E4F534A), js,
-                         struct.pack("<II", len(binary), 0x004E4942), binary])
+    glb.write(path, doc)
