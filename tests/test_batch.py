@@ -221,13 +221,6 @@ def test_stop_on_error_starts_no_new_asset(tmp_path):
 def test_low_glb_from_every_path_passes_the_khronos_validator(tmp_path):
     """low.glb of a given low, a generated low (both orders) and a batch, through the Khronos glTF
     Validator (npm gltf-validator): no errors, no warnings."""
-    cache = os.path.join(os.path.expanduser("~"), ".cache", "bakery-test-gltf-validator")
-    if not os.path.exists(os.path.join(cache, "node_modules", "gltf-validator")):
-        os.makedirs(cache, exist_ok=True)
-        r = subprocess.run(["npm", "install", "--prefix", cache, "gltf-validator@2.0.0-dev.3.10"], capture_output=True, text=True,
-                           timeout=300)
-        if r.returncode != 0:
-            pytest.skip(f"cannot install gltf-validator: {r.stderr.strip().splitlines()[-1:]}")
     manifest = _scenes(tmp_path)
     _batch(manifest, "-j", "2")
     glbs = [tmp_path / "out" / "made" / "low.glb"]
@@ -251,16 +244,9 @@ def test_low_glb_from_every_path_passes_the_khronos_validator(tmp_path):
                                     "64", "--faces", "4", "--maps", "normal,ao,emissive,roughness,metallic,color",
                                     "--ao-rays", "4", "--quiet"], check=True, capture_output=True)
     glbs.append(tmp_path / "full" / "low.glb")
-    script = ("const v = require('gltf-validator'); const fs = require('fs');"
-              "(async () => { for (const f of process.argv.slice(1)) {"
-              " const r = await v.validateBytes(new Uint8Array(fs.readFileSync(f)));"
-              " console.log(JSON.stringify({f, e: r.issues.numErrors, w: r.issues.numWarnings,"
-              " m: r.issues.messages.filter(x => x.severity < 2).map(x => x.code)})); } })();")
-    r = subprocess.run(["node", "-e", script, *map(str, glbs)], capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, NODE_PATH=os.path.join(cache, "node_modules")))
-    assert r.returncode == 0, r.stderr
-    results = [json.loads(line) for line in r.stdout.strip().splitlines()]
-    assert len(results) == len(glbs)
+    from tests.gltf_validator import validate
+
+    results = validate(glbs)
     for res in results:
         assert res["e"] == 0 and res["w"] == 0, res
 

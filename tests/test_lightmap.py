@@ -157,24 +157,6 @@ def test_bake_light_with_bounces_inside_a_sphere_lit_from_its_centre():
     assert r.report["settings"]["bounces"] == 2
 
 
-def _validator(paths):
-    cache = os.path.join(os.path.expanduser("~"), ".cache", "bakery-test-gltf-validator")
-    if not os.path.exists(os.path.join(cache, "node_modules", "gltf-validator")):
-        os.makedirs(cache, exist_ok=True)
-        r = subprocess.run(["npm", "install", "--prefix", cache, "gltf-validator@2.0.0-dev.3.10"], capture_output=True,
-                           text=True, timeout=300)
-        if r.returncode != 0:
-            pytest.skip(f"cannot install gltf-validator: {r.stderr.strip().splitlines()[-1:]}")
-    script = ("const v = require('gltf-validator'); const fs = require('fs');"
-              "(async () => { for (const f of process.argv.slice(1)) {"
-              " const r = await v.validateBytes(new Uint8Array(fs.readFileSync(f)));"
-              " console.log(JSON.stringify({f, e: r.issues.numErrors, w: r.issues.numWarnings})); } })();")
-    r = subprocess.run(["node", "-e", script, *map(str, paths)], capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, NODE_PATH=os.path.join(cache, "node_modules")))
-    assert r.returncode == 0, r.stderr
-    return [json.loads(line) for line in r.stdout.splitlines()]
-
-
 def test_lightmap_command_writes_the_map_the_scene_and_the_report(tmp_path):
     scene = write_scene(cornell_box(), str(tmp_path / "cornell.glb"))
     out = tmp_path / "out"
@@ -186,7 +168,9 @@ def test_lightmap_command_writes_the_map_the_scene_and_the_report(tmp_path):
     assert 0 < rep["noise"]["relative_std_error_mean"] < 1 and rep["atlas"]["source"] == "xatlas"
     E, _ = read_image(str(out / "lightmap.exr"))
     assert E.shape == (32, 32, 3) and np.isfinite(E).all() and E.max() > 0
-    for got in _validator([out / "scene.glb"]):
+    from tests.gltf_validator import validate
+
+    for got in validate([out / "scene.glb"]):
         assert got["e"] == 0 and got["w"] == 0, got
     # scene.glb again: its TEXCOORD_1 is the atlas, the same texels
     again = tmp_path / "again"
