@@ -235,15 +235,17 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
 @njit(cache=True, inline="always")
 def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
-    (3), pdf per solid angle); row -1 when nothing can light x. W, O (m, size): scratch rows i
-    for the triangle weights and solid angles."""
+    (3), pdf per solid angle); row -1 when nothing can light x. W, O (m, max(size, clusters)):
+    scratch rows i for the cluster weights, then the triangle weights and solid angles."""
     C = len(em.start) - 1
     cl = 0
     p_c = 1.0
     if C > 1:
         total = 0.0
         for c in range(C):
-            total += _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+            w = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+            W[i, c] = w
+            total += w
         if total <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         target = u0 * total
@@ -251,7 +253,7 @@ def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         cl = C - 1
         wc = 0.0
         for c in range(C):
-            wc = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+            wc = W[i, c]
             if acc + wc > target or c == C - 1:
                 cl = c
                 break

@@ -212,7 +212,8 @@ class Tracer:
         sh_o, sh_d = np.empty((m * ns, 3), np.float32), np.empty((m * ns, 3), np.float32)
         sh_t, sh_c = np.empty(m * ns, np.float32), np.empty((m * ns, 3))
         alive = np.empty(m, bool)
-        width = 1 if self.em.coarse else self.em.size
+        # scratch per path: the cluster weights, then the chosen cluster's triangle weights
+        width = max(1 if self.em.coarse else self.em.size, len(self.em.start) - 1)
         W, O = np.empty((m, width)), np.empty((m, width))
         Xn, Nn, NGn, BETAn = np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
         ld = K.ld_table(int(jj.max()) + 1 if m else 1)
