@@ -20,7 +20,6 @@ import argparse
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -38,17 +37,11 @@ def _bakery() -> list[str]:
 
 
 def _run(cmd: list, repeat: int) -> tuple[float, float]:
-    best = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        _, status, usage = os.wait4(proc.pid, 0)
-        wall = time.perf_counter() - t0
-        if os.waitstatus_to_exitcode(status) != 0:
-            raise SystemExit(f"bake failed: {proc.stderr.read().decode()}")
-        if best is None or wall < best[0]:
-            best = (wall, usage.ru_maxrss / 1024.0)
-    return best
+    """Best all-in wall seconds of `repeat` runs of the command, and that run's peak MiB
+    (bench_light.py's measure, this folder being on the path when a sample runs)."""
+    from bench_light import _run as best_run
+
+    return best_run(cmd, repeat)
 
 
 def mapset(tmp: str, repeat: int) -> None:
