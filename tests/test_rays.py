@@ -45,3 +45,53 @@ def test_hit_distance_on_a_plane_is_exact():
     h2 = caster.closest_hits(o + [0, 0, 0.5], up, 0.1, 0.5)
     np.testing.assert_allclose(h2.distance, -0.25, atol=1e-6)
     caster.close()
+
+
+def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkeypatch):
+    """The light-map tracer's single-ray entry points, on embreex's own scene and on a scene
+    built beside it when embreex's layout is unknown: the same hits as embreex's batch call."""
+    import ctypes
+
+    from numba import njit
+
+    @njit
+    def first_hits(intersect1, occluded1, scene, o32, d32, t32):
+        words = np.zeros(36, np.float32)
+        a = ((16 - words.ctypes.data % 16) % 16) // 4
+        b = words[a:a + 32]
+        bi = b.view(np.uint32)
+        prim = np.empty(len(o32), np.int64)
+        blocked = np.empty(len(o32), np.bool_)
+        for i in range(len(o32)):
+            for q in range(3):
+                b[q], b[4 + q] = o32[i, q], d32[i, q]
+            b[3], b[7], b[8] = 0.0, 0.0, t32[i]
+            bi[9], bi[10], bi[11] = 0xFFFFFFFF, 0, 0
+            bi[17], bi[18], bi[19] = 0xFFFFFFFF, 0xFFFFFFFF, 0xFFFFFFFF
+            intersect1(scene, b.ctypes.data, 0)
+            prim[i] = -1 if bi[18] == 0xFFFFFFFF else np.int64(bi[17])
+            b[8] = t32[i] * 0.5
+            occluded1(scene, b.ctypes.data, 0)
+            blocked[i] = b[8] < 0
+        return prim, blocked
+
+    mesh = displaced_sphere(subdivisions=3)
+    o, d = _rays(5000, np.random.default_rng(2))
+    ref = rays.RayCaster(mesh.vertices, mesh.faces)
+    o32, d32 = ref.to_local(o), d.astype(np.float32)
+    t32 = np.full(len(o), 2.0, np.float32)
+    want = ref.raw(o32, d32, t32, output=False)[0]
+    want_blocked = ref.occluded_local(o32, d32, t32 * 0.5)
+    with monkeypatch.context() as m:
+        m.setattr(rays, "_attach_shared", lambda *a: False)
+        other = rays.RayCaster(mesh.vertices, mesh.faces)
+    for caster, owned in ((ref, False), (other, True)):
+        nat = caster.native()
+        assert (nat.owned is not None) == owned
+        prim, blocked = first_hits(nat.intersect1, nat.occluded1, nat.scene, o32, d32, t32)
+        assert (prim >= 0).mean() > 0.5
+        np.testing.assert_array_equal(prim, want)
+        np.testing.assert_array_equal(blocked, want_blocked)
+    assert isinstance(ref.native().scene, int) and ctypes.sizeof(ctypes.c_void_p) == 8
+    ref.close()
+    other.close()

@@ -66,9 +66,9 @@ class RayCaster:
         np.multiply(self.vertices - self.center, 1.0 / self.scale, out=local[:-1].reshape(-1, 3), casting="same_kind")
         index = self.faces.astype(np.uint32)
         self.shared = _attach_shared(self._scene, local, index)
-        if self.shared:
-            self._buffers = (local, index)  # Embree reads them in place for the scene's life
-        else:
+        self._buffers = (local, index)  # Embree reads them in place for the scene's life
+        self._native = None
+        if not self.shared:
             TriangleMesh(self._scene, local[:-1].reshape(-1, 3), index.astype(np.int32))
         # commit (BVH build) now, not inside the first threaded call
         self._scene.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), dists=np.zeros(1, np.float32))
@@ -78,12 +78,24 @@ class RayCaster:
 
     def __del__(self):
         self._scene = None  # the scene goes before the buffers it reads
+        if getattr(self, "_native", None) is not None:
+            self._native.release()
+            self._native = None
         self._buffers = None
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+    def native(self) -> "NativeScene":
+        """This scene for compiled code that casts its own rays one at a time (the light-map
+        tracer): its RTCScene handle and Embree's rtcIntersect1 and rtcOccluded1. The handle is
+        embreex's own scene where its layout is the known one, else a scene built here on the
+        same buffers (the same triangles, the same hits)."""
+        if self._native is None:
+            self._native = NativeScene.of(self)
+        return self._native
 
     def raw(self, origins32: np.ndarray, dirs32: np.ndarray, tfar32: np.ndarray, *, output: bool = True,
             parallel: bool = True):
@@ -304,6 +316,60 @@ class SceneSet:
                 out[key][idx] = getattr(h, key)
             rays += h.rays
         return Hits(rays=rays, **out)
+
+
+@dataclasses.dataclass
+class NativeScene:
+    """An RTCScene and the entry points compiled code calls on it: intersect1(scene, rayhit,
+    args) and occluded1(scene, ray, args), every argument a 64-bit address (args 0: Embree's
+    defaults). The ray and hit are Embree's RTCRayHit, 16-byte aligned: org, tnear, dir, time,
+    tfar, mask, id, flags, then Ng, u, v, primID, geomID, instID (32-bit words 0-19)."""
+
+    scene: int
+    intersect1: object
+    occluded1: object
+    owned: tuple | None = None  # (device, scene) this object releases
+
+    @classmethod
+    def of(cls, caster: "RayCaster") -> "NativeScene":
+        import ctypes
+
+        lib = _embree()
+        if lib is None:
+            raise RuntimeError("the Embree library embreex loaded was not found for the light-map tracer")
+        u64 = ctypes.c_uint64
+        proto = ctypes.CFUNCTYPE(None, u64, u64, u64)
+        entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect1", "rtcOccluded1")]
+        handles = _handles(caster._scene) if caster.shared else None
+        if handles is not None and handles[0]:
+            return cls(handles[0], *entry)
+        vp = ctypes.c_void_p
+        for name, res, args in (("rtcNewDevice", vp, [ctypes.c_char_p]), ("rtcNewScene", vp, [vp]),
+                                ("rtcCommitScene", None, [vp]), ("rtcReleaseScene", None, [vp])):
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+        device = lib.rtcNewDevice(None)
+        scene = lib.rtcNewScene(device)
+        if not device or not scene:
+            raise RuntimeError("Embree could not make a scene for the light-map tracer")
+        local, index = caster._buffers
+        geom = lib.rtcNewGeometry(device, _RTC_GEOMETRY_TYPE_TRIANGLE)
+        lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_VERTEX, 0, _RTC_FORMAT_FLOAT3, local.ctypes.data, 0, 12,
+                                       (len(local) - 1) // 3)
+        lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_INDEX, 0, _RTC_FORMAT_UINT3, index.ctypes.data, 0, 12,
+                                       len(index))
+        lib.rtcCommitGeometry(geom)
+        lib.rtcAttachGeometry(scene, geom)
+        lib.rtcReleaseGeometry(geom)
+        lib.rtcCommitScene(scene)
+        return cls(scene, *entry, owned=(device, scene))
+
+    def release(self) -> None:
+        if self.owned is not None:
+            lib = _embree()
+            lib.rtcReleaseScene(self.owned[1])
+            lib.rtcReleaseDevice(self.owned[0])
+            self.owned = None
 
 
 def _map_faces(hits: Hits, face_map: np.ndarray) -> Hits:

@@ -1,13 +1,13 @@
-"""The path tracer's per-ray work, compiled with numba (cached on disk after the first run);
-Embree does the rays themselves between two kernels.
+"""The path tracer's work, compiled with numba (cached on disk after the first run).
 
-`prepare` makes, for every live path at its current vertex, the shadow rays of next-event
-estimation (one per punctual light, one to a point of the emitters) with what each adds if it
-is free, and the bounce ray (cosine-weighted); `resolve` follows the bounce rays' hits: the sky
-where they miss, the emission they find (weighted against next-event estimation's chance of the
-same point: multiple importance sampling, balance heuristic), the albedo, Russian roulette, and
-the next vertex. The arrays the kernels read are bundled in named tuples (Geometry, Shading,
-Lights, Emitters, Sky) built by tracer.py.
+`trace_paths` follows each path from its texel's point to its end in one compiled loop, its
+rays cast by Embree as it goes (rtcIntersect1 and rtcOccluded1 through their C entry points, on
+the RayCaster's own scene: no arrays of rays in between, no Python per step). At each vertex:
+next-event estimation (a shadow ray to every punctual light, one to a point of the emitters,
+weighted against the bounce's chance of the same point by the power heuristic), the bounce
+(cosine-weighted) and its hit: the sky where it misses, the emission it finds (weighted the other
+way), the albedo, Russian roulette, the next vertex. The arrays the kernel reads are bundled in
+named tuples (Geometry, Shading, Lights, Emitters, Sky) built by tracer.py.
 
 Random numbers: at a texel's own point (the first vertex) its paths take low-discrepancy
 numbers (the bounce the Sobol' (0, 2)-sequence, the emitter sample Halton's in bases 3, 5 and
@@ -21,7 +21,10 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array
 
 Geometry = namedtuple("Geometry", "V F VN FN two_sided emits row center inv_scale offset")
 Shading = namedtuple("Shading", "material albedo emission color_tex emission_tex tex_flat tex_off tex_w tex_h uv")
@@ -493,6 +496,48 @@ def sky_radiance(sky, d0, d1, d2):
     return out[0], out[1], out[2]
 
 
+# -- arrays without reference counts ------------------------------------------------------------------
+
+@intrinsic
+def _borrowed(typingctx, arr):
+    """The same array (data, shape, strides) without its reference count: numba counts every
+    array a compiled helper takes (an atomic add and subtract, which the two cores' caches pass
+    back and forth), a borrowed one it does not. Valid while the original lives."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        src = make_array(arr)(context, builder, value=args[0])
+        out = make_array(arr)(context, builder)
+        out.meminfo = cgutils.get_null_value(out.meminfo.type)
+        out.parent = cgutils.get_null_value(out.parent.type)
+        out.nitems = src.nitems
+        out.itemsize = src.itemsize
+        out.data = src.data
+        out.shape = src.shape
+        out.strides = src.strides
+        return out._getvalue()
+
+    return arr(arr), codegen
+
+
+@njit(cache=True)
+def _borrow_all(geo, sh, lights, em, sky):
+    """The kernel's tables with borrowed arrays (_borrowed)."""
+    b = _borrowed
+    geo = Geometry(b(geo.V), b(geo.F), b(geo.VN), b(geo.FN), b(geo.two_sided), b(geo.emits), b(geo.row),
+                   b(geo.center), geo.inv_scale, geo.offset)
+    sh = Shading(b(sh.material), b(sh.albedo), b(sh.emission), b(sh.color_tex), b(sh.emission_tex), b(sh.tex_flat),
+                 b(sh.tex_off), b(sh.tex_w), b(sh.tex_h), b(sh.uv))
+    lights = Lights(b(lights.kind), b(lights.pos), b(lights.dir), b(lights.col), b(lights.cos_out), b(lights.cos_in),
+                    lights.far)
+    em = Emitters(em.k, b(em.faces), b(em.tri), b(em.nrm), b(em.area), b(em.rad), b(em.two), b(em.power), b(em.start),
+                  b(em.centre), b(em.radius), b(em.axis), b(em.cos_b), b(em.sin_b), b(em.c_power), b(em.c_two),
+                  b(em.cluster), em.coarse, em.size, b(em.cum))
+    sky = Sky(sky.mode, b(sky.color), b(sky.cube))
+    return geo, sh, lights, em, sky
+
+
 # -- the kernels ------------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
@@ -503,130 +548,195 @@ def _local(geo, x0, x1, x2, n0, n1, n2):
             (x2 - geo.center[2]) * s + o * n2)
 
 
+_RAY_WORDS = 32  # an RTCRayHit (ray 12 words, hit 9 or 10) rounded up, within a 16-byte aligned slice
+_INVALID = np.uint32(0xFFFFFFFF)  # RTC_INVALID_GEOMETRY_ID
+
+
+@njit(cache=True, inline="always")
+def _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar):
+    """The RTCRay at the start of b (float32 words; bi the same words as uint32)."""
+    b[0], b[1], b[2], b[3] = o0, o1, o2, 0.0
+    b[4], b[5], b[6], b[7] = d0, d1, d2, 0.0
+    b[8] = tfar
+    bi[9], bi[10], bi[11] = _INVALID, 0, 0  # mask: every geometry; id; flags
+
+
 @njit(cache=True, parallel=True)
-def prepare(X, N, NG, BETA, key, jj, vertex, seed, ld, geo, sh, lights, em, W, O,
-            ray_o, ray_d, ray_t, D, cosp, sh_o, sh_d, sh_t, sh_c):
-    """Shadow and bounce rays of every live path at its current vertex (module docstring).
+def trace_paths(X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
+                scene, intersect1, occluded1, chunk, E, inside, rays):
+    """One path from every point, start to end (module docstring), its rays cast by Embree as
+    it goes (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`).
 
-    X, N, NG (m, 3) the vertices, their shading and geometric normals (on the path's side);
-    BETA (m, 3) the throughput; key (m,) the texel, jj (m,) the path's number in it; vertex
-    0 at the texel's point. Writes ray_o, ray_d (m, 3) float32 local, ray_t (m,) (0: not
-    cast), D (m, 3) the bounce's direction, cosp (m,) its cosine; shadow slots s = i * ns +
-    l (ns = lights + 1): sh_o, sh_d (m * ns, 3) float32, sh_t (m * ns,) float32 (0: unused),
-    sh_c (m * ns, 3) what the slot adds if free."""
-    m = len(X)
+    X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
+    leave); key (m,) the texel, jj (m,) the path's number in it; chunk paths per task. Writes
+    E (m, 3) the estimates, inside (m,) where the first bounce left through the back of a
+    single-sided surface, rays (tasks,) the rays each task cast."""
+    m = len(X0)
+    tasks = (m + chunk - 1) // chunk
+    for task in prange(tasks):
+        rays[task] = _trace_task(task * chunk, min(m, (task + 1) * chunk), X0, N0, NG0, key, jj, seed, ld, bounces,
+                                 roulette, max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, E,
+                                 inside)
+
+
+@njit(cache=True)
+def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
+                scene, intersect1, occluded1, E, inside):
+    """trace_paths for paths lo..hi-1, in one thread (a separate function: numba compiles
+    the parallel loop around it quickly). Returns the rays cast."""
     nl = len(lights.kind)
-    ns = nl + 1
-    first = vertex == 0
-    for i in prange(m):
-        x0, x1, x2 = X[i, 0], X[i, 1], X[i, 2]
-        n0, n1, n2 = N[i, 0], N[i, 1], N[i, 2]
-        ng0, ng1, ng2 = NG[i, 0], NG[i, 1], NG[i, 2]
-        b0, b1, b2 = BETA[i, 0], BETA[i, 1], BETA[i, 2]
-        o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
-        for s in range(ns):
-            sh_t[i * ns + s] = 0.0
-        # next-event estimation: every punctual light
-        for l in range(nl):
-            kind = lights.kind[l]
-            if kind == 2:  # directional
-                t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
-                dist = lights.far
-                fall = 1.0
+    width = max(1 if em.coarse else em.size, len(em.start) - 1)
+    words = np.zeros(_RAY_WORDS + 4, np.float32)
+    align = ((16 - words.ctypes.data % 16) % 16) // 4
+    b = _borrowed(words[align:align + _RAY_WORDS])
+    bi = _borrowed(b.view(np.uint32))
+    ptr = b.ctypes.data
+    scratch = np.empty((2, 1, width))
+    W = _borrowed(scratch[0])
+    O = _borrowed(scratch[1])
+    geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
+    cast = 0
+    for i in range(lo, hi):
+        x0, x1, x2 = X0[i, 0], X0[i, 1], X0[i, 2]
+        n0, n1, n2 = N0[i, 0], N0[i, 1], N0[i, 2]
+        ng0, ng1, ng2 = NG0[i, 0], NG0[i, 1], NG0[i, 2]
+        b0, b1, b2 = 1.0, 1.0, 1.0
+        e0, e1, e2 = 0.0, 0.0, 0.0
+        ki, j = key[i], jj[i]
+        for vertex in range(max_depth):
+            first = vertex == 0
+            o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
+            # next-event estimation: every punctual light
+            for l in range(nl):
+                kind = lights.kind[l]
+                if kind == 2:  # directional
+                    t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
+                    dist = lights.far
+                    fall = 1.0
+                else:
+                    v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
+                    s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
+                    dist = math.sqrt(s2)
+                    t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
+                    fall = 1.0 / s2
+                    if kind == 1:  # spot: glTF's smooth falloff between the cone angles
+                        cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
+                        co, ci = lights.cos_out[l], lights.cos_in[l]
+                        k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
+                        fall *= k * k
+                cos = _dot(n0, n1, n2, t0, t1, t2)
+                if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
+                    continue
+                reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+                if np.float32(reach) <= 0:
+                    continue
+                _set_ray(b, bi, o0, o1, o2, t0, t1, t2, reach)
+                occluded1(scene, ptr, 0)
+                cast += 1
+                if b[8] >= 0:  # free (Embree sets tfar to -inf when something is in the way)
+                    w = cos * fall
+                    e0 += b0 * lights.col[l, 0] * w
+                    e1 += b1 * lights.col[l, 1] * w
+                    e2 += b2 * lights.col[l, 2] * w
+            # next-event estimation: one point of the emitters
+            if first:
+                q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
+                q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
+                q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
             else:
-                v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
-                s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
-                dist = math.sqrt(s2)
-                t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
-                fall = 1.0 / s2
-                if kind == 1:  # spot: glTF's smooth falloff between the cone angles
-                    cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
-                    co, ci = lights.cos_out[l], lights.cos_in[l]
-                    k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
-                    fall *= k * k
-            cos = _dot(n0, n1, n2, t0, t1, t2)
-            if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
-                continue
-            s = i * ns + l
-            sh_o[s, 0], sh_o[s, 1], sh_o[s, 2] = o0, o1, o2
-            sh_d[s, 0], sh_d[s, 1], sh_d[s, 2] = t0, t1, t2
-            sh_t[s] = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
-            w = cos * fall
-            sh_c[s, 0] = b0 * lights.col[l, 0] * w
-            sh_c[s, 1] = b1 * lights.col[l, 1] * w
-            sh_c[s, 2] = b2 * lights.col[l, 2] * w
-        # next-event estimation: one point of the emitters
-        j = jj[i]
-        if first:
-            q0 = _frac(ld[j, 2] + hash3(key[i], seed, 2))
-            q1 = _frac(ld[j, 3] + hash3(key[i], seed, 3))
-            q2 = _frac(ld[j, 4] + hash3(key[i], seed, 4))
-        else:
-            q0 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 2)
-            q1 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 3)
-            q2 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 4)
-        if em.k > 0:
-            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, q0, q1, q2)
-            if row >= 0 and p_n > 0:
-                f = em.faces[row]
-                cos_x = _dot(n0, n1, n2, w0, w1, w2)
-                cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
-                if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                    e0, e1, e2 = emission(geo, sh, f, g0, g1, g2)
-                    p_b = cos_x / math.pi
-                    wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
-                    s = i * ns + nl
-                    sh_o[s, 0], sh_o[s, 1], sh_o[s, 2] = o0, o1, o2
-                    sh_d[s, 0], sh_d[s, 1], sh_d[s, 2] = w0, w1, w2
-                    sh_t[s] = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
-                    sh_c[s, 0] = b0 * e0 * wgt
-                    sh_c[s, 1] = b1 * e1 * wgt
-                    sh_c[s, 2] = b2 * e2 * wgt
-        # the bounce
-        if first:
-            u1 = _frac(ld[j, 0] + hash3(key[i], seed, 0))
-            u2 = _frac(ld[j, 1] + hash3(key[i], seed, 1))
-        else:
-            u1 = hash3(key[i], j, (seed * 64 + vertex) * 8)
-            u2 = hash3(key[i], j, (seed * 64 + vertex) * 8 + 1)
-        d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
-        D[i, 0], D[i, 1], D[i, 2] = d0, d1, d2
-        cosp[i] = _dot(d0, d1, d2, n0, n1, n2)
-        ray_o[i, 0], ray_o[i, 1], ray_o[i, 2] = o0, o1, o2
-        ray_d[i, 0], ray_d[i, 1], ray_d[i, 2] = d0, d1, d2
-        ray_t[i] = 4.0 if _dot(d0, d1, d2, ng0, ng1, ng2) > 0 else 0.0  # not into its own surface
-
-
-@njit(cache=True)
-def add_shadows(E, path, slots, ns, blocked, sh_t, sh_c):
-    """E[path of slot] += what each free shadow ray brings; slots[k] the slot of blocked[k]
-    (serial: slots share paths). A slot of length 0 holds no ray (its sh_c is stale)."""
-    for k in range(len(slots)):
-        s = slots[k]
-        if not blocked[k] and sh_t[s] > 0:
-            p = path[s // ns]
-            E[p, 0] += sh_c[s, 0]
-            E[p, 1] += sh_c[s, 1]
-            E[p, 2] += sh_c[s, 2]
-
-
-@njit(cache=True)
-def compact(alive, path, key, jj, Xn, Nn, NGn, BETAn, X, N, NG, BETA):
-    """Keep the paths that go on: their rows moved to the front of path, key, jj (in place)
-    and of X, N, NG, BETA (from the next vertex's Xn, Nn, NGn, BETAn). Returns their count."""
-    c = 0
-    for i in range(len(alive)):
-        if alive[i]:
-            path[c] = path[i]
-            key[c] = key[i]
-            jj[c] = jj[i]
-            for q in range(3):
-                X[c, q] = Xn[i, q]
-                N[c, q] = Nn[i, q]
-                NG[c, q] = NGn[i, q]
-                BETA[c, q] = BETAn[i, q]
-            c += 1
-    return c
+                q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
+                q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
+                q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
+            if em.k > 0:
+                row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, 0, x0, x1, x2, n0, n1, n2,
+                                                                       q0, q1, q2)
+                if row >= 0 and p_n > 0:
+                    f = em.faces[row]
+                    cos_x = _dot(n0, n1, n2, w0, w1, w2)
+                    cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
+                    if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                        reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+                        if np.float32(reach) > 0:
+                            _set_ray(b, bi, o0, o1, o2, w0, w1, w2, reach)
+                            occluded1(scene, ptr, 0)
+                            cast += 1
+                            if b[8] >= 0:
+                                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                                p_b = cos_x / math.pi
+                                wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
+                                e0 += b0 * l0 * wgt
+                                e1 += b1 * l1 * wgt
+                                e2 += b2 * l2 * wgt
+            # the bounce
+            if first:
+                u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
+                u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
+            else:
+                u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
+                u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
+            d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
+            cosp = _dot(d0, d1, d2, n0, n1, n2)
+            if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0:
+                break  # into its own surface
+            _set_ray(b, bi, o0, o1, o2, d0, d1, d2, 4.0)
+            bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
+            intersect1(scene, ptr, 0)
+            cast += 1
+            if bi[18] == _INVALID:  # the sky
+                if sky.mode != 0:
+                    r, g, bl = sky_radiance(sky, d0, d1, d2)
+                    e0 += b0 * math.pi * r
+                    e1 += b1 * math.pi * g
+                    e2 += b2 * math.pi * bl
+                break
+            f = np.int64(bi[17])
+            cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
+            if cos_in > 0 and not geo.two_sided[f]:
+                if first:
+                    inside[i] = True
+                break
+            g1, g2 = float(b[15]), float(b[16])
+            g0 = 1.0 - g1 - g2
+            a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
+            y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
+            y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
+            y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
+            if geo.emits[f]:
+                dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
+                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
+                p_b = cosp / math.pi
+                w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
+                e0 += b0 * l0 * w
+                e1 += b1 * l1 * w
+                e2 += b2 * l2 * w
+            depth = vertex + 1  # reflections at the hit
+            if depth > bounces and not roulette:
+                break
+            r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
+            b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
+            if depth > bounces:  # Russian roulette: go on with the albedo's largest part
+                q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
+                if hash3(ki, j, (seed * 64 + vertex) * 8 + 5) >= q:
+                    break
+                b0, b1, b2 = b0 / q, b1 / q, b2 / q
+            if b0 <= 0 and b1 <= 0 and b2 <= 0:
+                break
+            sgn = -1.0 if cos_in > 0 else 1.0
+            gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
+            s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
+            s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
+            s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
+            s0, s1, s2 = _unit3(s0, s1, s2)
+            if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
+                s0, s1, s2 = -s0, -s1, -s2
+            if s0 == 0 and s1 == 0 and s2 == 0:
+                s0, s1, s2 = gy0, gy1, gy2
+            x0, x1, x2 = y0, y1, y2
+            n0, n1, n2 = s0, s1, s2
+            ng0, ng1, ng2 = gy0, gy1, gy2
+        E[i, 0], E[i, 1], E[i, 2] = e0, e1, e2
+    return cast
 
 
 def ld_table(n: int) -> np.ndarray:
@@ -639,75 +749,3 @@ def ld_table(n: int) -> np.ndarray:
         out[j, 3] = radical_inverse(j, 5)
         out[j, 4] = radical_inverse(j, 7)
     return out
-
-
-@njit(cache=True, parallel=True)
-def resolve(prim, hu, hv, X, N, D, cosp, ray_t, BETA, key, jj, path, vertex, bounces, roulette, seed,
-            geo, sh, em, sky, E, inside, alive, Xn, Nn, NGn, BETAn):
-    """Follow the bounce rays (module docstring): E[path[i]] gains the sky or the emission found;
-    alive[i] and the next vertex (Xn, Nn, NGn, BETAn) where the path goes on; inside[path[i]]
-    where the texel's own first bounce left through the back of a single-sided surface."""
-    m = len(X)
-    depth = vertex + 1  # reflections at the hit
-    for i in prange(m):
-        alive[i] = False
-        if ray_t[i] <= 0:
-            continue
-        p = path[i]
-        d0, d1, d2 = D[i, 0], D[i, 1], D[i, 2]
-        b0, b1, b2 = BETA[i, 0], BETA[i, 1], BETA[i, 2]
-        f = prim[i]
-        if f < 0:
-            if sky.mode != 0:
-                r, g, b = sky_radiance(sky, d0, d1, d2)
-                E[p, 0] += b0 * math.pi * r
-                E[p, 1] += b1 * math.pi * g
-                E[p, 2] += b2 * math.pi * b
-            continue
-        cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
-        if cos_in > 0 and not geo.two_sided[f]:
-            if vertex == 0:
-                inside[p] = True
-            continue
-        g1, g2 = float(hu[i]), float(hv[i])
-        g0 = 1.0 - g1 - g2
-        a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
-        y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
-        y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
-        y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
-        x0, x1, x2 = X[i, 0], X[i, 1], X[i, 2]
-        if geo.emits[f]:
-            dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
-            e0, e1, e2 = emission(geo, sh, f, g0, g1, g2)
-            p_n = emitter_pdf(em, x0, x1, x2, N[i, 0], N[i, 1], N[i, 2], geo.row[f], d0, d1, d2, dist)
-            p_b = cosp[i] / math.pi
-            w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
-            E[p, 0] += b0 * e0 * w
-            E[p, 1] += b1 * e1 * w
-            E[p, 2] += b2 * e2 * w
-        if depth > bounces and not roulette:
-            continue
-        r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
-        b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
-        if depth > bounces:  # Russian roulette: go on with the albedo's largest part
-            q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
-            if hash3(key[i], jj[i], (seed * 64 + vertex) * 8 + 5) >= q:
-                continue
-            b0, b1, b2 = b0 / q, b1 / q, b2 / q
-        if b0 <= 0 and b1 <= 0 and b2 <= 0:
-            continue
-        sgn = -1.0 if cos_in > 0 else 1.0
-        gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
-        s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
-        s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
-        s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
-        s0, s1, s2 = _unit3(s0, s1, s2)
-        if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
-            s0, s1, s2 = -s0, -s1, -s2
-        if s0 == 0 and s1 == 0 and s2 == 0:
-            s0, s1, s2 = gy0, gy1, gy2
-        Xn[i, 0], Xn[i, 1], Xn[i, 2] = y0, y1, y2
-        Nn[i, 0], Nn[i, 1], Nn[i, 2] = s0, s1, s2
-        NGn[i, 0], NGn[i, 1], NGn[i, 2] = gy0, gy1, gy2
-        BETAn[i, 0], BETAn[i, 1], BETAn[i, 2] = b0, b1, b2
-        alive[i] = True

@@ -2,16 +2,15 @@
 
 E(p) = integral over the hemisphere of L_in(p, w) cos(theta) dw, in the units of the lights
 (a point light of intensity I: I cos / s^2; an emitter of radiance L: the integral of L cos over
-the solid angle it covers). Paths are traced as a wavefront: every path of a batch advances one
-vertex per step, each step one Embree call for the bounce rays and one for the shadow rays, the
-work between them compiled (kernels.py).
+the solid angle it covers). Each path is followed from start to end in compiled code that casts
+its rays through Embree's own single-ray calls (kernels.py), the paths spread over the cores.
 
 At each vertex x (the texel's point first):
 
 - next-event estimation to every punctual light (point, spot, directional: a shadow ray each)
   and to one point of the emissive triangles (emitters.py: chosen by their importance from x,
   uniform over the chosen one's solid angle), that one weighted against the bounce's own
-  chance of finding it (multiple importance sampling, balance heuristic);
+  chance of finding it (multiple importance sampling, power heuristic);
 - a cosine-weighted bounce: its hit adds its emission (weighted the other way), a miss the sky;
 - the throughput is multiplied by the albedo at the hit (Lambertian: its base colour, factor x
   texture); after `bounces` reflections a path ends, or, with Russian roulette, goes on with the
@@ -31,6 +30,7 @@ import threading
 import numpy as np
 
 _OFFSET = 1e-5  # ray origins off the surface, in units of the scene's half-diagonal
+_PATHS_PER_TASK = 256  # paths of one parallel task (paths differ in length: many small tasks balance)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +70,7 @@ class Tracer:
         self.two_sided = scene.double_sided()
         self.surface = Surface(mesh)
         self.rays = 0
-        # one wave at a time: its kernels are parallel already, and numba's threading layer may
+        # one batch of paths at a time: the kernel is parallel already, and numba's threading layer may
         # not take launches from several threads at once (a bake's tiles run in threads)
         self._lock = threading.Lock()
         c = np.ascontiguousarray
@@ -199,49 +199,18 @@ class Tracer:
         m = len(x)
         E = np.zeros((m, 3))
         inside = np.zeros(m, bool)
-        ns = len(self.lights.kind) + 1
-        path = np.arange(m, dtype=np.int64)
-        X, N, NG = (np.ascontiguousarray(a, np.float64) for a in (x, n, ng))
-        BETA = np.ones((m, 3))
-        key = np.ascontiguousarray(key, np.int64)
-        jj = np.ascontiguousarray(j, np.int64)
-        # buffers for the largest wave; each step uses their first k rows
-        ray_o, ray_d = np.empty((m, 3), np.float32), np.empty((m, 3), np.float32)
-        ray_t = np.empty(m, np.float32)
-        D, cosp = np.empty((m, 3)), np.empty(m)
-        sh_o, sh_d = np.empty((m * ns, 3), np.float32), np.empty((m * ns, 3), np.float32)
-        sh_t, sh_c = np.empty(m * ns, np.float32), np.empty((m * ns, 3))
-        alive = np.empty(m, bool)
-        # scratch per path: the cluster weights, then the chosen cluster's triangle weights
-        width = max(1 if self.em.coarse else self.em.size, len(self.em.start) - 1)
-        W, O = np.empty((m, width)), np.empty((m, width))
-        Xn, Nn, NGn, BETAn = np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
-        ld = K.ld_table(int(jj.max()) + 1 if m else 1)
-        Xb, Nb, NGb, Bb = X.copy(), N.copy(), NG.copy(), BETA
-        path, key, jj = path.copy(), key.copy(), jj.copy()
-        k = m
-        for vertex in range(o.max_depth):
-            if not k:
-                break
-            K.prepare(Xb[:k], Nb[:k], NGb[:k], Bb[:k], key[:k], jj[:k], vertex, o.seed, ld, self.geo, self.shading,
-                      self.lights, self.em, W, O, ray_o[:k], ray_d[:k], ray_t[:k], D[:k], cosp[:k], sh_o[:k * ns],
-                      sh_d[:k * ns], sh_t[:k * ns], sh_c[:k * ns])
-            used = sh_t[:k * ns] > 0
-            if used.mean() < 0.5:
-                slots = np.flatnonzero(used)
-                blocked = self.caster.occluded_local(sh_o[slots], sh_d[slots], sh_t[slots])
-                self.rays += len(slots)
-            else:  # most slots are rays: cast them all (the unused ones have tfar 0)
-                slots = np.arange(k * ns)
-                blocked = self.caster.occluded_local(sh_o[:k * ns], sh_d[:k * ns], sh_t[:k * ns])
-                self.rays += int(used.sum())
-            K.add_shadows(E, path, slots, ns, blocked, sh_t, sh_c)
-            prim, _, hu, hv, _ = self.caster.raw(ray_o[:k], ray_d[:k], ray_t[:k])
-            self.rays += int(np.count_nonzero(ray_t[:k]))
-            K.resolve(prim, hu, hv, Xb[:k], Nb[:k], D[:k], cosp[:k], ray_t[:k], Bb[:k], key[:k], jj[:k], path[:k],
-                      vertex, o.bounces, o.roulette, o.seed, self.geo, self.shading, self.em, self.sky, E, inside,
-                      alive[:k], Xn[:k], Nn[:k], NGn[:k], BETAn[:k])
-            k = K.compact(alive[:k], path, key, jj, Xn, Nn, NGn, BETAn, Xb, Nb, NGb, Bb)
+        if not m:
+            return E, inside
+        c = np.ascontiguousarray
+        jj = c(j, np.int64)
+        ld = K.ld_table(int(jj.max()) + 1)
+        native = self.caster.native()
+        rays = np.zeros(-(-m // _PATHS_PER_TASK), np.int64)
+        with self._lock:
+            K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), jj, o.seed, ld,
+                          o.bounces, o.roulette, o.max_depth, self.geo, self.shading, self.lights, self.em, self.sky,
+                          native.scene, native.intersect1, native.occluded1, _PATHS_PER_TASK, E, inside, rays)
+        self.rays += int(rays.sum())
         return E, inside
 
 
