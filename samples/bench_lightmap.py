@@ -3,10 +3,12 @@
 prints the manual's tables (docs/).
 
 1. The Cornell box (bakery.scenes.rooms.cornell_box: red and green walls, two white blocks, an
-   emissive patch under the ceiling) at 256^2, 4 bounces then Russian roulette: relative RMS
-   against a converged bake (16x the largest sample count) at 16 ... 1024 samples, the bake's
-   time, and the time it needs for Blender 4.2 Cycles' three RMS levels (3.2 %, 1.7 %, 0.9 %:
-   33 s, 144 s, 554 s on this machine class), from the measured RMS ~ 1/sqrt(time).
+   emissive patch under the ceiling) at 256^2: relative RMS against a converged bake of the same
+   light transport (16x the largest sample count) at 16 ... 256 samples, the bake's time, and the
+   time it needs for Blender 4.2 Cycles' three RMS levels (3.2 %, 1.7 %, 0.9 %: 33 s, 144 s,
+   554 s on this machine class), from the measured RMS ~ 1/sqrt(time); twice: with 4 bounces and
+   no more (--no-roulette: what Cycles' bake with 4 diffuse bounces computes), and with 4
+   bounces then Russian roulette (every bounce: more light than Cycles' bake holds).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
 3. The ray rate of the bakes against Embree's own (embreex, random rays in the same scene, bounce
    rays and shadow rays, both threads).
@@ -72,21 +74,23 @@ def spot_scene():
     return LightScene(mesh=mesh, lights=[], path="spot_in_cornell_box")
 
 
-def convergence(res, counts, quick):
+def convergence(res, counts, roulette):
     from bakery.lightmap.denoise import available
     from bakery.scenes.rooms import cornell_box
 
     scene = cornell_box()
     ref_n = 16 * counts[-1]
-    ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, seed=12345)
+    ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, roulette=roulette, seed=12345)
     cov = ref.hit
-    print(f"## Cornell box {res}^2, 4 bounces + roulette: relative RMS against {ref_n:,} samples ({t_ref:.0f} s; "
+    how = "4 bounces then Russian roulette (every bounce)" if roulette else \
+        "4 bounces and no more (--no-roulette: Cycles' light transport)"
+    print(f"## Cornell box {res}^2, {how}: relative RMS against {ref_n:,} samples of the same ({t_ref:.0f} s; "
           "its own noise taken out)\n")
     print("| samples | time s | relative RMS | M rays/s | denoised (same time: 1/4 the samples) RMS |")
     print("|---|---|---|---|---|")
     rows = []
     for n in counts:
-        r, t = _bake(scene, res=res, samples=n, bounces=4)
+        r, t = _bake(scene, res=res, samples=n, bounces=4, roulette=roulette)
         # the reference's own noise (1/16 of the variance of the largest bake) taken out
         rms = _rms(r.E, ref.E, cov)
         if rows:
@@ -94,7 +98,7 @@ def convergence(res, counts, quick):
             rms = float(np.sqrt(max(rms ** 2 - ref_var, 0.0)))
         den = ""
         if available() and n >= 16:
-            d, td = _bake(scene, res=res, samples=n // 4, bounces=4, denoise=True)
+            d, td = _bake(scene, res=res, samples=n // 4, bounces=4, roulette=roulette, denoise=True)
             den = f"{_rms(d.E, ref.E, cov) * 100:.2f} % ({td:.1f} s)"
         rows.append((n, t, rms))
         print(f"| {n} | {t:.1f} | {rms * 100:.2f} % | {r.report['rays_per_second'] / 1e6:.2f} | {den} |")
@@ -170,7 +174,8 @@ def main() -> None:
     args = ap.parse_args()
     res = 64 if args.quick else args.res
     counts = (16, 64) if args.quick else (16, 64, 256)
-    scene, ref, cov = convergence(res, counts, args.quick)
+    convergence(res, counts, roulette=False)
+    scene, ref, cov = convergence(res, counts, roulette=True)
     rates = ray_rate(scene)
     r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)
     rate = r.report["rays_per_second"]

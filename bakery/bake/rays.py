@@ -399,14 +399,19 @@ def _embree():
     global _embree_lib
     if _embree_lib is None:
         import ctypes
+        import ctypes.util
         import glob
 
         import embreex
 
         _embree_lib = False
         root = os.path.dirname(os.path.abspath(embreex.__file__))
-        candidates = [p for pattern in ("../embreex.libs/libembree4*", ".dylibs/libembree4*", "libembree4*")
+        # where wheels put it: auditwheel (Linux), delocate (macOS), delvewheel (Windows)
+        candidates = [p for pattern in ("../embreex.libs/*embree4*", ".dylibs/*embree4*", "*embree4*.so*",
+                                        "*embree4*.dll", "../embreex.libs/*embree4*.dll")
                       for p in sorted(glob.glob(os.path.join(root, pattern)))]
+        found = ctypes.util.find_library("embree4")
+        candidates += [found] if found else []
         try:
             with open("/proc/self/maps") as fh:  # the copy already mapped into this process, first
                 candidates = sorted({ln.split()[-1] for ln in fh if "libembree4" in ln}) + candidates
