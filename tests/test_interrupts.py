@@ -40,8 +40,15 @@ def _bake(plane, out, *extra):
                      "--front", "0.1", "--rear", "0.1", *extra]
 
 
+def _foreground():
+    """In the child: Ctrl-C as at a terminal, even when the tests run as a background job (whose
+    commands inherit an ignored SIGINT, which bakery keeps ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt(cmd, after, sig, group=False, **kw):
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=group, **kw)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=group,
+                         preexec_fn=_foreground, **kw)
     time.sleep(after)
     if group:
         os.killpg(p.pid, sig)
