@@ -368,6 +368,9 @@ class LightmapOptions:
     seed : the random numbers' seed. padding : texels of edge padding.
     allow_overlap : a TEXCOORD_1 whose charts overlap is baked anyway (else an error).
     chart_padding : texels between the charts of a made atlas.
+    gather : final gathering: a first pass at a quarter of the samples, then each sample's
+        first bounce reads the first pass's map where it lands (more than GATHER_NEAR texels
+        away, on a surface's front) instead of tracing on.
     """
 
     res: int | None = 512
@@ -382,6 +385,7 @@ class LightmapOptions:
     padding: int = 4
     allow_overlap: bool = False
     chart_padding: int = 4
+    gather: bool = False
 
     def __post_init__(self):
         if self.res is not None and not 1 <= self.res <= 16384:
@@ -399,4 +403,4 @@ class LightmapOptions:
         return {"res": self.res, "texels_per_unit": self.texels_per_unit, "samples": self.samples,
                 "bounces": self.bounces, "roulette": self.roulette, "sky": None if self.sky is None else list(self.sky),
                 "env": self.env, "denoise": self.denoise, "seed": self.seed, "padding": self.padding,
-                "allow_overlap": self.allow_overlap}
+                "allow_overlap": self.allow_overlap, "gather": self.gather}

@@ -74,23 +74,32 @@ def spot_scene():
     return LightScene(mesh=mesh, lights=[], path="spot_in_cornell_box")
 
 
-def convergence(res, counts, roulette):
+def convergence(res, counts, roulette, gather=False, ref=None):
+    """The table of RMS against time at `counts` samples, and the time for Cycles' RMS levels;
+    returns (scene, the converged path-traced bake, its texels) for the next tables. With
+    gather, the bakes gather finally and their error is against path tracing's converged bake
+    (ref, when given: the same transport's), bias and all."""
     from bakery.lightmap.denoise import available
     from bakery.scenes.rooms import cornell_box
 
     scene = cornell_box()
     ref_n = 16 * counts[-1]
-    ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, roulette=roulette, seed=12345)
+    if ref is None:
+        ref, t_ref = _bake(scene, res=res, samples=ref_n, bounces=4, roulette=roulette, seed=12345)
+    else:
+        t_ref = float("nan")
     cov = ref.hit
     how = "4 bounces then Russian roulette (every bounce)" if roulette else \
         "4 bounces and no more (--no-roulette: Cycles' light transport)"
-    print(f"## Cornell box {res}^2, {how}: relative RMS against {ref_n:,} samples of the same ({t_ref:.0f} s; "
-          "its own noise taken out)\n")
+    if gather:
+        how += ", final gathering (--gather)"
+    print(f"## Cornell box {res}^2, {how}: relative RMS against {ref_n:,} path-traced samples of the same transport "
+          f"({t_ref:.0f} s; its own noise taken out)\n")
     print("| samples | time s | relative RMS | M rays/s | denoised (same time: 1/4 the samples) RMS |")
     print("|---|---|---|---|---|")
     rows = []
     for n in counts:
-        r, t = _bake(scene, res=res, samples=n, bounces=4, roulette=roulette)
+        r, t = _bake(scene, res=res, samples=n, bounces=4, roulette=roulette, gather=gather)
         # the reference's own noise (1/16 of the variance of the largest bake) taken out
         rms = _rms(r.E, ref.E, cov)
         if rows:
@@ -98,7 +107,7 @@ def convergence(res, counts, roulette):
             rms = float(np.sqrt(max(rms ** 2 - ref_var, 0.0)))
         den = ""
         if available() and n >= 16:
-            d, td = _bake(scene, res=res, samples=n // 4, bounces=4, roulette=roulette, denoise=True)
+            d, td = _bake(scene, res=res, samples=n // 4, bounces=4, roulette=roulette, gather=gather, denoise=True)
             den = f"{_rms(d.E, ref.E, cov) * 100:.2f} % ({td:.1f} s)"
         rows.append((n, t, rms))
         print(f"| {n} | {t:.1f} | {rms * 100:.2f} % | {r.report['rays_per_second'] / 1e6:.2f} | {den} |")
@@ -112,6 +121,12 @@ def convergence(res, counts, roulette):
               f"{'met' if need <= cycles_s / 4 else 'not met'} |")
     print()
     return scene, ref, cov
+
+
+def gathered(res, counts):
+    """The final gather's tables: 4 bounces (against path tracing's converged bake of the same)."""
+    _, ref, _ = convergence(res, counts, roulette=False)
+    convergence(res, counts, roulette=False, gather=True, ref=ref)
 
 
 def ray_rate(scene):
@@ -171,10 +186,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--quick", action="store_true", help="64^2 and fewer samples (a check that it runs)")
+    ap.add_argument("--gather-only", action="store_true", help="only the 4-bounce tables, path tracing and --gather")
     args = ap.parse_args()
     res = 64 if args.quick else args.res
     counts = (16, 64) if args.quick else (16, 64, 256)
-    convergence(res, counts, roulette=False)
+    if args.gather_only:
+        gathered(res, counts)
+        return
+    gathered(res, counts)
     scene, ref, cov = convergence(res, counts, roulette=True)
     rates = ray_rate(scene)
     r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)

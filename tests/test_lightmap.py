@@ -31,12 +31,15 @@ def _texel_points(result, res):
     return texel, face, np.einsum("nk,nkj->nj", bary, m.vertices[m.faces[face]])
 
 
-@pytest.mark.parametrize("bounces, roulette, factor", [(0, False, 1.0), (1, False, 1.5), (3, True, 2.0)])
-def test_furnace_irradiance_is_pi_l_over_one_minus_rho(bounces, roulette, factor):
+@pytest.mark.parametrize("bounces, roulette, factor, gather", [(0, False, 1.0, False), (1, False, 1.5, False),
+                                                                (3, True, 2.0, False), (1, False, 1.5, True),
+                                                                (3, True, 2.0, True)])
+def test_furnace_irradiance_is_pi_l_over_one_minus_rho(bounces, roulette, factor, gather):
     """rho 0.5, L 1 on every face of a closed box: E = pi L (no bounce), pi L (1 + rho) (one),
-    pi L / (1 - rho) (all): within 1 % on average and 3 % at every texel, default samples."""
+    pi L / (1 - rho) (all): within 1 % on average and 3 % at every texel, default samples; path
+    tracing, and final gathering from a first pass."""
     r = bake_lightmap(furnace(albedo=0.5, radiance=1.0, n=2), LightmapOptions(res=32, bounces=bounces,
-                                                                              roulette=roulette))
+                                                                              roulette=roulette, gather=gather))
     E = r.E[r.coverage] / (np.pi * factor)
     assert r.coverage.sum() > 400 and np.isfinite(E).all()
     assert abs(E.mean() - 1) < 0.01, E.mean()
@@ -96,12 +99,14 @@ def test_point_and_directional_lights_and_a_sky_over_a_black_plane():
     assert abs(r.E[r.coverage].mean() / (np.pi * 0.5) - 1) < 0.005
 
 
-def test_no_light_leaks_through_a_wall_one_percent_of_the_room_thick():
+@pytest.mark.parametrize("gather", [False, True])
+def test_no_light_leaks_through_a_wall_one_percent_of_the_room_thick(gather):
     """Two rooms on one floor, split by a wall 0.02 thick (1 % of the room), a point light in one:
     the dark room's floor texels at the wall's foot (their texel is wider than the wall) under
-    0.1 % of the lit room's."""
+    0.1 % of the lit room's; path tracing, and final gathering (whose first pass's floor texels
+    under the wall hold the lit side)."""
     res = 32
-    r = bake_lightmap(two_rooms(wall=0.02, size=2.0), LightmapOptions(res=res, samples=64))
+    r = bake_lightmap(two_rooms(wall=0.02, size=2.0), LightmapOptions(res=res, samples=64, gather=gather))
     texel, face, P = _texel_points(r, res)
     m = r.mesh
     floor = m.part == m.part_names.index("floor")
@@ -119,6 +124,28 @@ def test_no_light_leaks_through_a_wall_one_percent_of_the_room_thick():
     dark, lit = foot & (cx > 0.011), foot & (cx < -0.011)
     assert dark.sum() >= 4 and lit.sum() >= 4
     assert E[dark].max() < 1e-3 * E[lit].mean(), (E[dark].max(), E[lit].mean())
+
+
+def test_final_gathering_agrees_with_path_tracing_and_is_less_noisy_for_its_time():
+    """The Cornell box, 4 bounces: final gathering's converged map matches path tracing's (the
+    same mean within 0.5 %, per texel within the two bakes' noise), and for the same rays cast its
+    error against path tracing's converged map is smaller (RMS^2 x rays, the cost of an accuracy
+    counted in rays, not seconds)."""
+    scene = cornell_box()
+    opts = dict(res=48, bounces=4, roulette=False)
+    ref = bake_lightmap(scene, LightmapOptions(samples=1024, seed=7, **opts))
+    cov = ref.hit
+    g_ref = bake_lightmap(scene, LightmapOptions(samples=1024, seed=8, gather=True, **opts))
+    mean = ref.E[cov].mean()
+    assert abs(g_ref.E[cov].mean() / mean - 1) < 0.005
+    rms, cost = {}, {}
+    for gather in (False, True):
+        r = bake_lightmap(scene, LightmapOptions(samples=64, gather=gather, **opts))
+        rms[gather] = np.sqrt(((r.E - ref.E)[cov] ** 2).mean()) / mean
+        cost[gather] = rms[gather] ** 2 * r.report["counts"]["rays"]
+    assert np.sqrt(((g_ref.E - ref.E)[cov] ** 2).mean()) / mean < 0.5 * rms[False]
+    assert cost[True] < 0.7 * cost[False], (rms, cost)
+    assert g_ref.report["settings"]["gather"] and np.isfinite(g_ref.E).all()
 
 
 def test_rms_falls_as_one_over_root_samples():
@@ -172,13 +199,16 @@ def test_lightmap_command_writes_the_map_the_scene_and_the_report(tmp_path):
 
     for got in validate([out / "scene.glb"]):
         assert got["e"] == 0 and got["w"] == 0, got
-    # scene.glb again: its TEXCOORD_1 is the atlas, the same texels
+    # scene.glb again, gathered: its TEXCOORD_1 is the atlas, the same texels, about the same light
     again = tmp_path / "again"
     run = CliRunner().invoke(cli, ["lightmap", str(out / "scene.glb"), "-o", str(again), "--res", "32", "--samples",
-                                   "16", "-q"])
+                                   "16", "--gather", "-q"])
     assert run.exit_code == 0, run.output
     rep2 = json.loads((again / "report.json").read_text())
     assert rep2["atlas"]["source"] == "TEXCOORD_1" and rep2["counts"]["texels"] == rep["counts"]["texels"]
+    assert rep2["settings"]["gather"] and not rep["settings"]["gather"]
+    E2, _ = read_image(str(again / "lightmap.exr"))
+    assert np.isfinite(E2).all() and abs(E2.mean() / E.mean() - 1) < 0.1
     # the preview: base colour x E / pi, the red wall red
     png = tmp_path / "view.png"
     run = CliRunner().invoke(cli, ["preview", str(out / "scene.glb"), "--lightmap", str(out / "lightmap.exr"), "-o",

@@ -22,6 +22,7 @@ from bakery.mesh import Mesh, face_normals
 from bakery.stages import Progress, Timer, no_progress
 
 GRID = 4  # sample points per texel side
+GATHER_NEAR = 3.0  # texels: a final-gather landing point nearer than this traces on (contact, corners)
 INSIDE = 0.1  # a point whose first bounces leave through single-sided backs this often is inside
 
 
@@ -119,9 +120,14 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
         N = np.einsum("nk,nkj->nj", bary, mesh.normals[mesh.faces[face]])
         N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
         G = fn[face] * np.where(np.einsum("ij,ij->i", fn[face], N) < 0, -1.0, 1.0)[:, None]
-    tracer = Tracer(scene, TraceOptions(bounces=options.bounces, roulette=options.roulette, sky=options.sky,
-                                        env=env, seed=options.seed))
+    trace = TraceOptions(bounces=options.bounces, roulette=options.roulette, sky=options.sky, env=env,
+                         seed=options.seed)
+    tracer = Tracer(scene, trace)
+    gathered = options.gather and (options.bounces > 0 or options.roulette)
     try:
+        if gathered:
+            tracer.gather = _first_pass(tracer, trace, mesh, res, texel, cell, P, N, G, coverage, options, timer,
+                                        progress)
         E, valid, noise = _trace(tracer, texel, cell, P, N, G, options, res, timer, progress)
     finally:
         tracer.close()
@@ -168,9 +174,44 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
     return LightmapResult(Eimg, coverage, hit, mesh, albedo, normal, report)
 
 
-def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress):
+def _first_pass(tracer, trace, mesh, res, texel, cell, P, N, G, coverage, options, timer, progress):
+    """The final gather's first pass: the light map at a quarter of the samples, with one bounce
+    less when the bounces are counted (the gather adds it), padded over the charts' edges.
+    Returns Tracer.gather: (map (res, res, 3) float32, its whole texels (res, res) uint8,
+    light-map UVs (F, 3, 2), the distance per face within which a landing point is too near to
+    read the map (GATHER_NEAR texels))."""
+    import dataclasses as dc
+
+    from bakery.bake.dilate import FillPlan
+
+    first = dc.replace(trace, bounces=trace.bounces if trace.roulette else trace.bounces - 1)
+    tracer.options = first
+    try:
+        E1, valid1, _ = _trace(tracer, texel, cell, P, N, G, options, res, timer, progress,
+                               samples=max(1, options.samples // 4), stage="pass 1/2")
+    finally:
+        tracer.options = trace
+    hit1 = np.zeros(res * res, bool)
+    hit1[texel[valid1]] = True
+    hit1 = hit1.reshape(res, res)
+    plan = FillPlan(hit1, radius=max(options.padding, 2), must_fill=coverage & ~hit1)
+    E1 = plan.apply(E1.reshape(res, res, 3).astype(np.float32), np.zeros(3))
+    # a texel some of whose points are inside something or cut off holds one side of what it
+    # covers (a wall's lit side over the floor it shares with the dark room): never read
+    whole = np.bincount(texel, weights=~valid1, minlength=res * res).reshape(res, res) == 0
+    whole &= hit1 | ~coverage
+    luv = mesh.uv1[mesh.faces].astype(np.float64)
+    e1, e2 = luv[:, 1] - luv[:, 0], luv[:, 2] - luv[:, 0]
+    uv_area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * res * res  # texels
+    _, area2 = face_normals(mesh.vertices, mesh.faces)
+    texel_size = np.sqrt(0.5 * area2 / np.maximum(uv_area, 1e-300))
+    near = np.where(uv_area > 0, GATHER_NEAR * texel_size, np.inf)
+    return E1, whole.astype(np.uint8), luv, near
+
+
+def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress, *, samples=None, stage="light"):
     """Paths from every point; per texel the mean over its visible points' paths."""
-    S = options.samples
+    S = samples or options.samples
     count = np.bincount(texel, minlength=res * res)
     per_point = np.maximum(1, -(-S // np.maximum(count[texel], 1)))  # paths of each point
     n_pts = len(texel)
@@ -187,7 +228,7 @@ def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress):
     t0 = time.perf_counter()
     total = int(per_point.sum())
     done = 0
-    progress("light", 0, total)
+    progress(stage, 0, total)
     lo = 0
     lum = np.array([0.2126, 0.7152, 0.0722])
     while lo < n_pts:
@@ -203,7 +244,7 @@ def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress):
         E_sq[lo:hi] = np.bincount(which - lo, weights=(E @ lum) ** 2, minlength=hi - lo)
         inside_n[lo:hi] = np.bincount(which - lo, weights=inside, minlength=hi - lo)
         done += len(which)
-        progress("light", done, total)
+        progress(stage, done, total)
         lo = hi
     timer.add("trace", time.perf_counter() - t0)
     valid = inside_n / per_point <= INSIDE

@@ -541,6 +541,30 @@ def _borrow_all(geo, sh, lights, em, sky):
 # -- the kernels ------------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
+def _map_bilinear(img, ok, u, v):
+    """Bilinear lookup in a light map img (res, res, 3) at (u, v), v up, clamped at its edges
+    (the map is padded around its charts): (readable, r, g, b); not readable where a texel it
+    takes is not ok (ok (res, res) uint8: a texel some of whose points were inside something or
+    cut off, which holds only one side of what it covers)."""
+    H, W = img.shape[0], img.shape[1]
+    x = min(max(u * W - 0.5, 0.0), W - 1.0)
+    y = min(max((1.0 - v) * H - 0.5, 0.0), H - 1.0)
+    i0 = min(int(x), W - 1)
+    j0 = min(int(y), H - 1)
+    i1 = min(i0 + 1, W - 1)
+    j1 = min(j0 + 1, H - 1)
+    fx = x - i0
+    fy = y - j0
+    if not (ok[j0, i0] and ok[j0, i1] and ok[j1, i0] and ok[j1, i1]):
+        return False, 0.0, 0.0, 0.0
+    w00, w01, w10, w11 = (1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy
+    out0 = img[j0, i0, 0] * w00 + img[j0, i1, 0] * w01 + img[j1, i0, 0] * w10 + img[j1, i1, 0] * w11
+    out1 = img[j0, i0, 1] * w00 + img[j0, i1, 1] * w01 + img[j1, i0, 1] * w10 + img[j1, i1, 1] * w11
+    out2 = img[j0, i0, 2] * w00 + img[j0, i1, 2] * w01 + img[j1, i0, 2] * w10 + img[j1, i1, 2] * w11
+    return True, out0, out1, out2
+
+
+@njit(cache=True, inline="always")
 def _local(geo, x0, x1, x2, n0, n1, n2):
     s = geo.inv_scale
     o = geo.offset
@@ -563,25 +587,29 @@ def _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar):
 
 @njit(cache=True, parallel=True)
 def trace_paths(X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
-                scene, intersect1, occluded1, chunk, E, inside, rays):
+                scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, chunk, E, inside, rays):
     """One path from every point, start to end (module docstring), its rays cast by Embree as
     it goes (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`).
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
-    leave); key (m,) the texel, jj (m,) the path's number in it; chunk paths per task. Writes
+    leave); key (m,) the texel, jj (m,) the path's number in it; chunk paths per task. With
+    gather, a first bounce that lands on a surface's front farther than GNEAR[face] ends there
+    with the albedo times the first pass's light map GE (res, res, 3) at the landing point's
+    light-map UV (GUV (F, 3, 2) each face's corners) where the texels read are whole (GOK
+    (res, res) uint8): a final gather. Writes
     E (m, 3) the estimates, inside (m,) where the first bounce left through the back of a
     single-sided surface, rays (tasks,) the rays each task cast."""
     m = len(X0)
     tasks = (m + chunk - 1) // chunk
     for task in prange(tasks):
         rays[task] = _trace_task(task * chunk, min(m, (task + 1) * chunk), X0, N0, NG0, key, jj, seed, ld, bounces,
-                                 roulette, max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, E,
-                                 inside)
+                                 roulette, max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, gather,
+                                 GE, GOK, GUV, GNEAR, E, inside)
 
 
 @njit(cache=True)
 def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
-                scene, intersect1, occluded1, E, inside):
+                scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, E, inside):
     """trace_paths for paths lo..hi-1, in one thread (a separate function: numba compiles
     the parallel loop around it quickly). Returns the rays cast."""
     nl = len(lights.kind)
@@ -595,6 +623,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_d
     W = _borrowed(scratch[0])
     O = _borrowed(scratch[1])
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
+    GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
     cast = 0
     for i in range(lo, hi):
         x0, x1, x2 = X0[i, 0], X0[i, 1], X0[i, 2]
@@ -714,6 +743,17 @@ def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_d
             if depth > bounces and not roulette:
                 break
             r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
+            if gather and first and cos_in < 0:
+                far = (y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2 > GNEAR[f] * GNEAR[f]
+                if far:  # the light leaving the landing point, from the first pass's map
+                    gu = g0 * GUV[f, 0, 0] + g1 * GUV[f, 1, 0] + g2 * GUV[f, 2, 0]
+                    gv = g0 * GUV[f, 0, 1] + g1 * GUV[f, 1, 1] + g2 * GUV[f, 2, 1]
+                    readable, l0, l1, l2 = _map_bilinear(GE, GOK, gu, gv)
+                    if readable:
+                        e0 += b0 * r0 * l0
+                        e1 += b1 * r1 * l1
+                        e2 += b2 * r2 * l2
+                        break
             b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
             if depth > bounces:  # Russian roulette: go on with the albedo's largest part
                 q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)

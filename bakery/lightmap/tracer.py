@@ -85,6 +85,9 @@ class Tracer:
         self.em = emitters.kernel_tuple() if emitters is not None else _no_emitters()
         self.lights = self._lights()
         self.sky = self._sky()
+        # the final gather's (first pass's map, its whole texels, light-map UVs per face corner, near
+        # distance per face), or None
+        self.gather = None
 
     def close(self) -> None:
         self.caster.close()
@@ -206,10 +209,16 @@ class Tracer:
         ld = K.ld_table(int(jj.max()) + 1)
         native = self.caster.native()
         rays = np.zeros(-(-m // _PATHS_PER_TASK), np.int64)
+        if self.gather is None:
+            ge, ok, guv, near = np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.uint8), np.zeros((1, 3, 2)), \
+                np.zeros(1)
+        else:
+            ge, ok, guv, near = self.gather
         with self._lock:
             K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), jj, o.seed, ld,
                           o.bounces, o.roulette, o.max_depth, self.geo, self.shading, self.lights, self.em, self.sky,
-                          native.scene, native.intersect1, native.occluded1, _PATHS_PER_TASK, E, inside, rays)
+                          native.scene, native.intersect1, native.occluded1, self.gather is not None, c(ge, np.float32),
+                          c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), _PATHS_PER_TASK, E, inside, rays)
         self.rays += int(rays.sum())
         return E, inside
 

@@ -39,6 +39,9 @@ def _rgb(ctx, param, value):
 @click.option("--bounces", type=click.IntRange(0, 64), default=3, show_default=True,
               help="Bounces traced in full; then Russian roulette (unbiased) unless --no-roulette.")
 @click.option("--no-roulette", is_flag=True, help="Stop paths after --bounces (biased: light beyond is lost).")
+@click.option("--gather", is_flag=True, help="Final gathering: a first pass at a quarter of the samples, then each "
+              "sample's first bounce reads that map where it lands instead of tracing on (faster for the same noise; "
+              "bounced light blurred at the texel scale).")
 @click.option("--sky", callback=_rgb, help="A uniform sky of linear radiance R,G,B (or one number).")
 @click.option("--env", type=click.Path(file_okay=False), help="A sky from a cube map: a folder with px nx py ny pz nz "
               "images (bakery envmap writes them), linear radiance after sRGB decoding.")
@@ -50,8 +53,8 @@ def _rgb(ctx, param, value):
 @click.option("--overwrite", is_flag=True, help="Replace an earlier light map in the folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars, no summary.")
-def lightmap(scene, outdir, res, texels_per_unit, samples, bounces, no_roulette, sky, env, denoise, seed, padding,
-             allow_overlap, overwrite, as_json, quiet):
+def lightmap(scene, outdir, res, texels_per_unit, samples, bounces, no_roulette, gather, sky, env, denoise, seed,
+             padding, allow_overlap, overwrite, as_json, quiet):
     """Bake the light map of SCENE (glTF / GLB, or OBJ with MTL): irradiance at every texel of
     one atlas of the whole scene, by path tracing: direct light from the KHR_lights_punctual
     lights, the emissive materials and the sky, and the light bounced between the surfaces
@@ -69,7 +72,7 @@ def lightmap(scene, outdir, res, texels_per_unit, samples, bounces, no_roulette,
         options = LightmapOptions(res=res if res is not None or texels_per_unit else 512,
                                   texels_per_unit=texels_per_unit or 0.0, samples=samples, bounces=bounces,
                                   roulette=not no_roulette, sky=sky, env=env, denoise=denoise, seed=seed,
-                                  padding=padding, allow_overlap=allow_overlap)
+                                  padding=padding, allow_overlap=allow_overlap, gather=gather)
     except OptionError as exc:
         raise click.UsageError(str(exc)) from None
     if denoise:
