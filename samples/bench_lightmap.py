@@ -170,14 +170,15 @@ def real_scene(res, n):
     ref, t_ref = _bake(scene, res=res, samples=16 * n, seed=9)
     cov = ref.hit
     r, t = _bake(scene, res=res, samples=n)
+    g, tg = _bake(scene, res=res, samples=n, gather=True)
     line = f"| spot in the Cornell box ({scene.mesh.n_faces:,} triangles) | {res}^2 | {n} | {t:.1f} | " \
-           f"{_rms(r.E, ref.E, cov) * 100:.2f} % |"
+           f"{_rms(r.E, ref.E, cov) * 100:.2f} % | {_rms(g.E, ref.E, cov) * 100:.2f} % ({tg:.1f} s) |"
     if available():
         d, td = _bake(scene, res=res, samples=n // 4, denoise=True)
         line += f" {_rms(d.E, ref.E, cov) * 100:.2f} % ({td:.1f} s) |"
-    print("## A real scene: relative RMS against 16x the samples\n")
-    print("| scene | res | samples | time s | RMS | denoised at 1/4 the samples (time) |")
-    print("|---|---|---|---|---|---|")
+    print("## A real scene: relative RMS against 16x the samples (path-traced)\n")
+    print("| scene | res | samples | time s | RMS | --gather: RMS (time) | denoised at 1/4 the samples (time) |")
+    print("|---|---|---|---|---|---|---|")
     print(line + "\n")
     return r, ref
 
