@@ -399,7 +399,6 @@ def _embree():
     global _embree_lib
     if _embree_lib is None:
         import ctypes
-        import ctypes.util
         import glob
 
         import embreex
@@ -410,14 +409,12 @@ def _embree():
         candidates = [p for pattern in ("../embreex.libs/*embree4*", ".dylibs/*embree4*", "*embree4*.so*",
                                         "*embree4*.dll", "../embreex.libs/*embree4*.dll")
                       for p in sorted(glob.glob(os.path.join(root, pattern)))]
-        found = ctypes.util.find_library("embree4")
-        candidates += [found] if found else []
         try:
             with open("/proc/self/maps") as fh:  # the copy already mapped into this process, first
                 candidates = sorted({ln.split()[-1] for ln in fh if "libembree4" in ln}) + candidates
         except OSError:
             pass
-        for path in candidates:
+        for path in _then_system(candidates):
             try:
                 lib = ctypes.CDLL(path)
                 fns = (lib.rtcNewGeometry, lib.rtcSetSharedGeometryBuffer, lib.rtcCommitGeometry,
@@ -435,6 +432,17 @@ def _embree():
             _embree_lib = lib
             break
     return _embree_lib or None
+
+
+def _then_system(candidates):
+    """The candidates, then the system's libembree4 (asked for only when none of them loads:
+    find_library may run ldconfig or a compiler)."""
+    import ctypes.util
+
+    yield from candidates
+    found = ctypes.util.find_library("embree4")
+    if found:
+        yield found
 
 
 def _handles(scene) -> tuple[int, int] | None:
