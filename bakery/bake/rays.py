@@ -352,15 +352,8 @@ class NativeScene:
         scene = lib.rtcNewScene(device)
         if not device or not scene:
             raise RuntimeError("Embree could not make a scene for the light-map tracer")
-        local, index = caster._buffers
-        geom = lib.rtcNewGeometry(device, _RTC_GEOMETRY_TYPE_TRIANGLE)
-        lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_VERTEX, 0, _RTC_FORMAT_FLOAT3, local.ctypes.data, 0, 12,
-                                       (len(local) - 1) // 3)
-        lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_INDEX, 0, _RTC_FORMAT_UINT3, index.ctypes.data, 0, 12,
-                                       len(index))
-        lib.rtcCommitGeometry(geom)
-        lib.rtcAttachGeometry(scene, geom)
-        lib.rtcReleaseGeometry(geom)
+        if not _attach_triangles(lib, device, scene, *caster._buffers):
+            raise RuntimeError("Embree could not make a scene for the light-map tracer")
         lib.rtcCommitScene(scene)
         return cls(scene, *entry, owned=(device, scene))
 
@@ -485,7 +478,13 @@ def _attach_shared(scene, vertices: np.ndarray, index: np.ndarray) -> bool:
     lib.rtcReleaseDevice(owner)
     if owner != device_h:
         return False
-    geom = lib.rtcNewGeometry(device_h, _RTC_GEOMETRY_TYPE_TRIANGLE)
+    return _attach_triangles(lib, device_h, scene_h, vertices, index)
+
+
+def _attach_triangles(lib, device, scene, vertices: np.ndarray, index: np.ndarray) -> bool:
+    """Attach to an uncommitted RTCScene a triangle geometry that reads `vertices` ((3V + 1,)
+    float32) and `index` ((F, 3) uint32) in place; False when Embree makes no geometry."""
+    geom = lib.rtcNewGeometry(device, _RTC_GEOMETRY_TYPE_TRIANGLE)
     if not geom:
         return False
     lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_VERTEX, 0, _RTC_FORMAT_FLOAT3, vertices.ctypes.data, 0, 12,
@@ -493,7 +492,7 @@ def _attach_shared(scene, vertices: np.ndarray, index: np.ndarray) -> bool:
     lib.rtcSetSharedGeometryBuffer(geom, _RTC_BUFFER_TYPE_INDEX, 0, _RTC_FORMAT_UINT3, index.ctypes.data, 0, 12,
                                    len(index))
     lib.rtcCommitGeometry(geom)
-    lib.rtcAttachGeometry(scene_h, geom)
+    lib.rtcAttachGeometry(scene, geom)
     lib.rtcReleaseGeometry(geom)
     return True
 
