@@ -25,3 +25,15 @@ def high_plane():
     from bakery.scenes import heightfield_high
 
     return heightfield_high(512)
+
+
+@pytest.fixture(scope="session")
+def box_files(tmp_path_factory):
+    """A rounded box's high (high.ply) and a hard-edged cube low (low.obj) in one folder."""
+    from bakery.mesh import save_obj, save_ply
+    from bakery.scenes import RoundedBox, hard_cube
+
+    d = tmp_path_factory.mktemp("box")
+    save_ply(d / "high.ply", RoundedBox().mesh(16, 6))
+    save_obj(d / "low.obj", hard_cube())
+    return d

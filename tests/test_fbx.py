@@ -10,8 +10,8 @@ import pytest
 from click.testing import CliRunner
 
 from bakery.io.imageio import read_image
-from bakery.mesh import load_mesh, save_obj, save_ply
-from bakery.scenes import RoundedBox, hard_cube, join_parts, two_parts
+from bakery.mesh import load_mesh, save_obj
+from bakery.scenes import join_parts, two_parts
 from cli.main import cli
 
 pytest.importorskip("assimp_py")
@@ -34,19 +34,11 @@ def _png(folder, name="normal.png"):
     return (read_image(str(folder / name))[0] * 65535).round().astype(np.int64)
 
 
-@pytest.fixture(scope="module")
-def box_objs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("box")
-    save_ply(d / "high.ply", RoundedBox().mesh(16, 6))
-    save_obj(d / "low.obj", hard_cube())
-    return d
-
-
 @pytest.mark.parametrize("axes", ["yup_cm", "zup_m"])
-def test_the_box_scene_from_fbx_bakes_as_from_obj(box_objs, tmp_path, axes):
+def test_the_box_scene_from_fbx_bakes_as_from_obj(box_files, tmp_path, axes):
     """Normal and height maps of the FBX pair equal the OBJ pair's to the last 16-bit step; the
     report says which unit scale was applied."""
-    ref = _bake(tmp_path, "obj", box_objs / "high.ply", box_objs / "low.obj", "--maps", "normal,height")
+    ref = _bake(tmp_path, "obj", box_files / "high.ply", box_files / "low.obj", "--maps", "normal,height")
     got = _bake(tmp_path, "fbx", _fbx(f"box_high_{axes}.fbx"), _fbx(f"box_low_{axes}.fbx"), "--maps", "normal,height")
     assert np.abs(_png(got) - _png(ref)).max() <= 1
     h_ref, h_got = read_image(str(ref / "height.exr"))[0], read_image(str(got / "height.exr"))[0]
@@ -87,7 +79,7 @@ def test_a_cube_with_smoothing_groups_keeps_its_hard_edges():
     assert np.allclose(corner, fn[:, None, :], atol=1e-6)
 
 
-def test_each_uv_set_bakes_with_uv_set(tmp_path, box_objs):
+def test_each_uv_set_bakes_with_uv_set(tmp_path, box_files):
     two = _fbx("box_low_two_uv_sets.fbx")
     first = load_mesh(two)
     second = load_mesh(two, uv_set="Lightmap")
@@ -95,8 +87,8 @@ def test_each_uv_set_bakes_with_uv_set(tmp_path, box_objs):
     for i, m in enumerate((first, second)):
         save_obj(tmp_path / f"low{i}.obj", m)
     for i, flag in enumerate(("0", "Lightmap")):
-        got = _bake(tmp_path, f"fbx{i}", box_objs / "high.ply", two, "--uv-set", flag)
-        ref = _bake(tmp_path, f"obj{i}", box_objs / "high.ply", tmp_path / f"low{i}.obj")
+        got = _bake(tmp_path, f"fbx{i}", box_files / "high.ply", two, "--uv-set", flag)
+        ref = _bake(tmp_path, f"obj{i}", box_files / "high.ply", tmp_path / f"low{i}.obj")
         assert np.abs(_png(got) - _png(ref)).max() <= 1
         rep = json.loads((got / "report.json").read_text())
         assert rep["inputs"]["read"]["low"]["uv_set"] == ("UVMap" if i == 0 else "Lightmap")
@@ -104,7 +96,7 @@ def test_each_uv_set_bakes_with_uv_set(tmp_path, box_objs):
 
 @pytest.mark.parametrize("case, needle", [("not_fbx", "not an FBX"), ("no_meshes", "holds no meshes"),
                                           ("missing_texture", "bricks_not_here.png"), ("uv_set", "no UV set 'Nope'")])
-def test_bad_fbx_input_fails_in_one_line(tmp_path, box_objs, case, needle):
+def test_bad_fbx_input_fails_in_one_line(tmp_path, box_files, case, needle):
     if case == "not_fbx":
         low = tmp_path / "fake.fbx"
         low.write_text("; just a text file\nhello\n")
@@ -113,7 +105,7 @@ def test_bad_fbx_input_fails_in_one_line(tmp_path, box_objs, case, needle):
                     "uv_set": "box_low_two_uv_sets.fbx"}[case])
     out = tmp_path / "out"
     extra = ["--uv-set", "Nope"] if case == "uv_set" else []
-    r = CliRunner().invoke(cli, ["bake", str(box_objs / "high.ply"), "--low", str(low), "-o", str(out), "--res", "32",
+    r = CliRunner().invoke(cli, ["bake", str(box_files / "high.ply"), "--low", str(low), "-o", str(out), "--res", "32",
                                  "-q", *extra])
     assert r.exit_code == 1, r.output
     lines = r.output.strip().splitlines()

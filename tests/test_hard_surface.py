@@ -161,16 +161,6 @@ def test_a_cage_must_follow_the_low():
         bake_meshes(high, low, BakeOptions(width=32, height=32), cage=turned)
 
 
-@pytest.fixture(scope="module")
-def box_files(tmp_path_factory):
-    from bakery.mesh import save_obj, save_ply
-
-    d = tmp_path_factory.mktemp("box")
-    save_ply(d / "high.ply", RoundedBox().mesh(16, 6))
-    save_obj(d / "low.obj", hard_cube())
-    return d
-
-
 def _cli(*args):
     from click.testing import CliRunner
 
