@@ -93,8 +93,9 @@ def convergence(res, counts, roulette, gather=False, ref=None):
         "4 bounces and no more (--no-roulette: Cycles' light transport)"
     if gather:
         how += ", final gathering (--gather)"
+    took = f"{t_ref:.0f} s; " if np.isfinite(t_ref) else ""
     print(f"## Cornell box {res}^2, {how}: relative RMS against {ref_n:,} path-traced samples of the same transport "
-          f"({t_ref:.0f} s; its own noise taken out)\n")
+          f"({took}its own noise taken out)\n")
     print("| samples | time s | relative RMS | M rays/s | denoised (same time: 1/4 the samples) RMS |")
     print("|---|---|---|---|---|")
     rows = []

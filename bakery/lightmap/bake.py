@@ -180,11 +180,9 @@ def _first_pass(tracer, trace, mesh, res, texel, cell, P, N, G, coverage, option
     Returns Tracer.gather: (map (res, res, 3) float32, its whole texels (res, res) uint8,
     light-map UVs (F, 3, 2), the distance per face within which a landing point is too near to
     read the map (GATHER_NEAR texels))."""
-    import dataclasses as dc
-
     from bakery.bake.dilate import FillPlan
 
-    first = dc.replace(trace, bounces=trace.bounces if trace.roulette else trace.bounces - 1)
+    first = dataclasses.replace(trace, bounces=trace.bounces if trace.roulette else trace.bounces - 1)
     tracer.options = first
     try:
         E1, valid1, _ = _trace(tracer, texel, cell, P, N, G, options, res, timer, progress,
@@ -203,8 +201,7 @@ def _first_pass(tracer, trace, mesh, res, texel, cell, P, N, G, coverage, option
     luv = mesh.uv1[mesh.faces].astype(np.float64)
     e1, e2 = luv[:, 1] - luv[:, 0], luv[:, 2] - luv[:, 0]
     uv_area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * res * res  # texels
-    _, area2 = face_normals(mesh.vertices, mesh.faces)
-    texel_size = np.sqrt(0.5 * area2 / np.maximum(uv_area, 1e-300))
+    texel_size = np.sqrt(tracer.area / np.maximum(uv_area, 1e-300))  # the tracer's own face areas
     near = np.where(uv_area > 0, GATHER_NEAR * texel_size, np.inf)
     return E1, whole.astype(np.uint8), luv, near
 

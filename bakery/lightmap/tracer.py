@@ -70,6 +70,7 @@ class Tracer:
         self.two_sided = scene.double_sided()
         self.surface = Surface(mesh)
         self.rays = 0
+        self._ld = np.zeros((0, 5))
         # one batch of paths at a time: the kernel is parallel already, and numba's threading layer may
         # not take launches from several threads at once (a bake's tiles run in threads)
         self._lock = threading.Lock()
@@ -206,7 +207,10 @@ class Tracer:
             return E, inside
         c = np.ascontiguousarray
         jj = c(j, np.int64)
-        ld = K.ld_table(int(jj.max()) + 1)
+        need = int(jj.max()) + 1
+        if len(self._ld) < need:  # the first-vertex numbers, made once for the largest path count
+            self._ld = K.ld_table(need)
+        ld = self._ld
         native = self.caster.native()
         rays = np.zeros(-(-m // _PATHS_PER_TASK), np.int64)
         if self.gather is None:
