@@ -585,6 +585,18 @@ def _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar):
     bi[9], bi[10], bi[11] = _INVALID, 0, 0  # mask: every geometry; id; flags
 
 
+@njit(cache=True, inline="always")
+def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
+    """A shadow ray from the local origin o along d to just short of dist (mesh units): (rays
+    cast 0 or 1, free). Nothing is cast where that leaves no length (free False)."""
+    reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+    if np.float32(reach) <= 0:
+        return 0, False
+    _set_ray(b, bi, o0, o1, o2, d0, d1, d2, reach)
+    occluded1(scene, ptr, 0)
+    return 1, b[8] >= 0  # Embree sets tfar to -inf when something is in the way
+
+
 @njit(cache=True, parallel=True)
 def trace_paths(X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
                 scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, chunk, E, inside, rays):
@@ -656,13 +668,9 @@ def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_d
                 cos = _dot(n0, n1, n2, t0, t1, t2)
                 if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
                     continue
-                reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
-                if np.float32(reach) <= 0:
-                    continue
-                _set_ray(b, bi, o0, o1, o2, t0, t1, t2, reach)
-                occluded1(scene, ptr, 0)
-                cast += 1
-                if b[8] >= 0:  # free (Embree sets tfar to -inf when something is in the way)
+                tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
+                cast += tried
+                if free:
                     w = cos * fall
                     e0 += b0 * lights.col[l, 0] * w
                     e1 += b1 * lights.col[l, 1] * w
@@ -684,18 +692,15 @@ def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_d
                     cos_x = _dot(n0, n1, n2, w0, w1, w2)
                     cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
                     if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                        reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
-                        if np.float32(reach) > 0:
-                            _set_ray(b, bi, o0, o1, o2, w0, w1, w2, reach)
-                            occluded1(scene, ptr, 0)
-                            cast += 1
-                            if b[8] >= 0:
-                                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-                                p_b = cos_x / math.pi
-                                wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
-                                e0 += b0 * l0 * wgt
-                                e1 += b1 * l1 * wgt
-                                e2 += b2 * l2 * wgt
+                        tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, w0, w1, w2, dist)
+                        cast += tried
+                        if free:
+                            l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                            p_b = cos_x / math.pi
+                            wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
+                            e0 += b0 * l0 * wgt
+                            e1 += b1 * l1 * wgt
+                            e2 += b2 * l2 * wgt
             # the bounce
             if first:
                 u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
