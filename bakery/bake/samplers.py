@@ -240,11 +240,8 @@ def _bounced_light(s: HitSamples, ctx, counts: dict, points, geometric) -> np.nd
     m = s.normal.shape[1]
     ids = _texel_ids(s, ctx)
     texel, place = (ids, np.zeros(m, np.int64)) if K == 1 else (ids[0], ids[1])
-    which = np.repeat(np.arange(m), paths)
-    j = np.repeat(place * paths, paths) + np.tile(np.arange(paths), m)
     before = lm.tracer.rays
-    E, _ = lm.tracer.irradiance(points.T[which], s.normal.T[which], geometric.T[which],
-                                np.asarray(texel, np.int64)[which], j.astype(np.int64))
+    E, _, _ = lm.tracer.paths(points.T, s.normal.T, geometric.T, np.asarray(texel, np.int64), place * paths,
+                              np.full(m, paths, np.int64))
     counts["light_rays"] = counts.get("light_rays", 0) + int(lm.tracer.rays - before)
-    lum = E @ np.array([0.2126, 0.7152, 0.0722])
-    return (np.bincount(which, weights=lum, minlength=m) / paths)[None, :]
+    return (E @ np.array([0.2126, 0.7152, 0.0722]) / paths)[None, :]

@@ -231,16 +231,10 @@ def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress, *, sampl
     while lo < n_pts:
         hi = int(np.searchsorted(csum, (csum[lo - 1] if lo else 0) + budget, side="right"))
         hi = max(hi, lo + 1)
-        pts = np.arange(lo, hi)
-        rep = per_point[pts]
-        which = np.repeat(pts, rep)
-        j = np.repeat(start_in_texel[pts], rep) + (np.arange(len(which)) - np.repeat(np.cumsum(rep) - rep, rep))
-        E, inside = tracer.irradiance(P[which], N[which], G[which], texel[which].astype(np.int64), j)
-        for k in range(3):
-            E_sum[lo:hi, k] = np.bincount(which - lo, weights=E[:, k], minlength=hi - lo)
-        E_sq[lo:hi] = np.bincount(which - lo, weights=(E @ lum) ** 2, minlength=hi - lo)
-        inside_n[lo:hi] = np.bincount(which - lo, weights=inside, minlength=hi - lo)
-        done += len(which)
+        sl = slice(lo, hi)
+        E_sum[sl], E_sq[sl], inside_n[sl] = tracer.paths(P[sl], N[sl], G[sl], texel[sl].astype(np.int64),
+                                                         start_in_texel[sl], per_point[sl])
+        done += int(per_point[sl].sum())
         progress(stage, done, total)
         lo = hi
     timer.add("trace", time.perf_counter() - t0)

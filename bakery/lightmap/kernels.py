@@ -1,7 +1,7 @@
 """The path tracer's work, compiled with numba (cached on disk after the first run).
 
 `trace_paths` follows each path from its texel's point to its end in one compiled loop, its
-rays cast by Embree as it goes (rtcIntersect1 and rtcOccluded1 through their C entry points, on
+rays cast by Embree as it goes, and sums each point's paths where they end (rtcIntersect1 and rtcOccluded1 through their C entry points, on
 the RayCaster's own scene: no arrays of rays in between, no Python per step). At each vertex:
 next-event estimation (a shadow ray to every punctual light, one to a point of the emitters,
 weighted against the bounce's chance of the same point by the power heuristic), the bounce
@@ -598,31 +598,31 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
 
 
 @njit(cache=True, parallel=True)
-def trace_paths(X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
-                scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, chunk, E, inside, rays):
-    """One path from every point, start to end (module docstring), its rays cast by Embree as
-    it goes (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`).
+def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
+                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays):
+    """count[i] paths from every point i, start to end (module docstring), their rays cast by
+    Embree as they go (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene
+    `scene`), summed per point.
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
-    leave); key (m,) the texel, jj (m,) the path's number in it; chunk paths per task. With
-    gather, a first bounce that lands on a surface's front farther than GNEAR[face] ends there
-    with the albedo times the first pass's light map GE (res, res, 3) at the landing point's
-    light-map UV (GUV (F, 3, 2) each face's corners) where the texels read are whole (GOK
-    (res, res) uint8): a final gather. Writes
-    E (m, 3) the estimates, inside (m,) where the first bounce left through the back of a
-    single-sided surface, rays (tasks,) the rays each task cast."""
-    m = len(X0)
-    tasks = (m + chunk - 1) // chunk
-    for task in prange(tasks):
-        rays[task] = _trace_task(task * chunk, min(m, (task + 1) * chunk), X0, N0, NG0, key, jj, seed, ld, bounces,
+    leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
+    - 1; bounds (tasks + 1,) the first point of each parallel task. With gather, a first bounce
+    that lands on a surface's front farther than GNEAR[face] ends there with the albedo times
+    the first pass's light map GE (res, res, 3) at the landing point's light-map UV (GUV (F, 3,
+    2) each face's corners) where the texels read are whole (GOK (res, res) uint8): a final
+    gather. Writes per point S (m, 3) the sum of its paths' estimates, SQ (m,) the sum of their
+    luminances' squares, inside (m,) how many of them left through the back of a single-sided
+    surface at the first bounce; rays (tasks,) the rays each task cast."""
+    for task in prange(len(bounds) - 1):
+        rays[task] = _trace_task(bounds[task], bounds[task + 1], X0, N0, NG0, key, j0, count, seed, ld, bounces,
                                  roulette, max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, gather,
-                                 GE, GOK, GUV, GNEAR, E, inside)
+                                 GE, GOK, GUV, GNEAR, S, SQ, inside)
 
 
 @njit(cache=True)
-def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
-                scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, E, inside):
-    """trace_paths for paths lo..hi-1, in one thread (a separate function: numba compiles
+def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
+                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside):
+    """trace_paths for points lo..hi-1, in one thread (a separate function: numba compiles
     the parallel loop around it quickly). Returns the rays cast."""
     nl = len(lights.kind)
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
@@ -638,149 +638,158 @@ def _trace_task(lo, hi, X0, N0, NG0, key, jj, seed, ld, bounces, roulette, max_d
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
     cast = 0
     for i in range(lo, hi):
-        x0, x1, x2 = X0[i, 0], X0[i, 1], X0[i, 2]
-        n0, n1, n2 = N0[i, 0], N0[i, 1], N0[i, 2]
-        ng0, ng1, ng2 = NG0[i, 0], NG0[i, 1], NG0[i, 2]
-        b0, b1, b2 = 1.0, 1.0, 1.0
-        e0, e1, e2 = 0.0, 0.0, 0.0
-        ki, j = key[i], jj[i]
-        for vertex in range(max_depth):
-            first = vertex == 0
-            o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
-            # next-event estimation: every punctual light
-            for l in range(nl):
-                kind = lights.kind[l]
-                if kind == 2:  # directional
-                    t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
-                    dist = lights.far
-                    fall = 1.0
-                else:
-                    v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
-                    s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
-                    dist = math.sqrt(s2)
-                    t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
-                    fall = 1.0 / s2
-                    if kind == 1:  # spot: glTF's smooth falloff between the cone angles
-                        cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
-                        co, ci = lights.cos_out[l], lights.cos_in[l]
-                        k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
-                        fall *= k * k
-                cos = _dot(n0, n1, n2, t0, t1, t2)
-                if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
-                    continue
-                tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
-                cast += tried
-                if free:
-                    w = cos * fall
-                    e0 += b0 * lights.col[l, 0] * w
-                    e1 += b1 * lights.col[l, 1] * w
-                    e2 += b2 * lights.col[l, 2] * w
-            # next-event estimation: one point of the emitters
-            if first:
-                q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
-                q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
-                q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
-            else:
-                q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
-                q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
-                q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
-            if em.k > 0:
-                row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, 0, x0, x1, x2, n0, n1, n2,
-                                                                       q0, q1, q2)
-                if row >= 0 and p_n > 0:
-                    f = em.faces[row]
-                    cos_x = _dot(n0, n1, n2, w0, w1, w2)
-                    cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
-                    if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                        tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, w0, w1, w2, dist)
-                        cast += tried
-                        if free:
-                            l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-                            p_b = cos_x / math.pi
-                            wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
-                            e0 += b0 * l0 * wgt
-                            e1 += b1 * l1 * wgt
-                            e2 += b2 * l2 * wgt
-            # the bounce
-            if first:
-                u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
-                u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
-            else:
-                u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
-                u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
-            d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
-            cosp = _dot(d0, d1, d2, n0, n1, n2)
-            if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0:
-                break  # into its own surface
-            _set_ray(b, bi, o0, o1, o2, d0, d1, d2, 4.0)
-            bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
-            intersect1(scene, ptr, 0)
-            cast += 1
-            if bi[18] == _INVALID:  # the sky
-                if sky.mode != 0:
-                    r, g, bl = sky_radiance(sky, d0, d1, d2)
-                    e0 += b0 * math.pi * r
-                    e1 += b1 * math.pi * g
-                    e2 += b2 * math.pi * bl
-                break
-            f = np.int64(bi[17])
-            cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
-            if cos_in > 0 and not geo.two_sided[f]:
+        ki = key[i]
+        t_0, t_1, t_2, t_q, n_in = 0.0, 0.0, 0.0, 0.0, 0
+        for j in range(j0[i], j0[i] + count[i]):
+            x0, x1, x2 = X0[i, 0], X0[i, 1], X0[i, 2]
+            n0, n1, n2 = N0[i, 0], N0[i, 1], N0[i, 2]
+            ng0, ng1, ng2 = NG0[i, 0], NG0[i, 1], NG0[i, 2]
+            b0, b1, b2 = 1.0, 1.0, 1.0
+            e0, e1, e2 = 0.0, 0.0, 0.0
+            for vertex in range(max_depth):
+                first = vertex == 0
+                o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
+                # next-event estimation: every punctual light
+                for l in range(nl):
+                    kind = lights.kind[l]
+                    if kind == 2:  # directional
+                        t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
+                        dist = lights.far
+                        fall = 1.0
+                    else:
+                        v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
+                        s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
+                        dist = math.sqrt(s2)
+                        t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
+                        fall = 1.0 / s2
+                        if kind == 1:  # spot: glTF's smooth falloff between the cone angles
+                            cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
+                            co, ci = lights.cos_out[l], lights.cos_in[l]
+                            k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
+                            fall *= k * k
+                    cos = _dot(n0, n1, n2, t0, t1, t2)
+                    if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
+                        continue
+                    tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
+                    cast += tried
+                    if free:
+                        w = cos * fall
+                        e0 += b0 * lights.col[l, 0] * w
+                        e1 += b1 * lights.col[l, 1] * w
+                        e2 += b2 * lights.col[l, 2] * w
+                # next-event estimation: one point of the emitters
                 if first:
-                    inside[i] = True
-                break
-            g1, g2 = float(b[15]), float(b[16])
-            g0 = 1.0 - g1 - g2
-            a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
-            y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
-            y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
-            y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
-            if geo.emits[f]:
-                dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
-                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-                p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
-                p_b = cosp / math.pi
-                w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
-                e0 += b0 * l0 * w
-                e1 += b1 * l1 * w
-                e2 += b2 * l2 * w
-            depth = vertex + 1  # reflections at the hit
-            if depth > bounces and not roulette:
-                break
-            r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
-            if gather and first and cos_in < 0:
-                far = (y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2 > GNEAR[f] * GNEAR[f]
-                if far:  # the light leaving the landing point, from the first pass's map
-                    gu = g0 * GUV[f, 0, 0] + g1 * GUV[f, 1, 0] + g2 * GUV[f, 2, 0]
-                    gv = g0 * GUV[f, 0, 1] + g1 * GUV[f, 1, 1] + g2 * GUV[f, 2, 1]
-                    readable, l0, l1, l2 = _map_bilinear(GE, GOK, gu, gv)
-                    if readable:
-                        e0 += b0 * r0 * l0
-                        e1 += b1 * r1 * l1
-                        e2 += b2 * r2 * l2
-                        break
-            b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
-            if depth > bounces:  # Russian roulette: go on with the albedo's largest part
-                q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
-                if hash3(ki, j, (seed * 64 + vertex) * 8 + 5) >= q:
+                    q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
+                    q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
+                    q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
+                else:
+                    q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
+                    q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
+                    q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
+                if em.k > 0:
+                    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, 0, x0, x1, x2, n0, n1, n2,
+                                                                           q0, q1, q2)
+                    if row >= 0 and p_n > 0:
+                        f = em.faces[row]
+                        cos_x = _dot(n0, n1, n2, w0, w1, w2)
+                        cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
+                        if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                            tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, w0, w1, w2, dist)
+                            cast += tried
+                            if free:
+                                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                                p_b = cos_x / math.pi
+                                wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
+                                e0 += b0 * l0 * wgt
+                                e1 += b1 * l1 * wgt
+                                e2 += b2 * l2 * wgt
+                # the bounce
+                if first:
+                    u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
+                    u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
+                else:
+                    u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
+                    u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
+                d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
+                cosp = _dot(d0, d1, d2, n0, n1, n2)
+                if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0:
+                    break  # into its own surface
+                _set_ray(b, bi, o0, o1, o2, d0, d1, d2, 4.0)
+                bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
+                intersect1(scene, ptr, 0)
+                cast += 1
+                if bi[18] == _INVALID:  # the sky
+                    if sky.mode != 0:
+                        r, g, bl = sky_radiance(sky, d0, d1, d2)
+                        e0 += b0 * math.pi * r
+                        e1 += b1 * math.pi * g
+                        e2 += b2 * math.pi * bl
                     break
-                b0, b1, b2 = b0 / q, b1 / q, b2 / q
-            if b0 <= 0 and b1 <= 0 and b2 <= 0:
-                break
-            sgn = -1.0 if cos_in > 0 else 1.0
-            gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
-            s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
-            s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
-            s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
-            s0, s1, s2 = _unit3(s0, s1, s2)
-            if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
-                s0, s1, s2 = -s0, -s1, -s2
-            if s0 == 0 and s1 == 0 and s2 == 0:
-                s0, s1, s2 = gy0, gy1, gy2
-            x0, x1, x2 = y0, y1, y2
-            n0, n1, n2 = s0, s1, s2
-            ng0, ng1, ng2 = gy0, gy1, gy2
-        E[i, 0], E[i, 1], E[i, 2] = e0, e1, e2
+                f = np.int64(bi[17])
+                cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
+                if cos_in > 0 and not geo.two_sided[f]:
+                    if first:
+                        n_in += 1
+                    break
+                g1, g2 = float(b[15]), float(b[16])
+                g0 = 1.0 - g1 - g2
+                a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
+                y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
+                y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
+                y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
+                if geo.emits[f]:
+                    dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
+                    l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                    p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
+                    p_b = cosp / math.pi
+                    w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
+                    e0 += b0 * l0 * w
+                    e1 += b1 * l1 * w
+                    e2 += b2 * l2 * w
+                depth = vertex + 1  # reflections at the hit
+                if depth > bounces and not roulette:
+                    break
+                r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
+                if gather and first and cos_in < 0:
+                    far = (y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2 > GNEAR[f] * GNEAR[f]
+                    if far:  # the light leaving the landing point, from the first pass's map
+                        gu = g0 * GUV[f, 0, 0] + g1 * GUV[f, 1, 0] + g2 * GUV[f, 2, 0]
+                        gv = g0 * GUV[f, 0, 1] + g1 * GUV[f, 1, 1] + g2 * GUV[f, 2, 1]
+                        readable, l0, l1, l2 = _map_bilinear(GE, GOK, gu, gv)
+                        if readable:
+                            e0 += b0 * r0 * l0
+                            e1 += b1 * r1 * l1
+                            e2 += b2 * r2 * l2
+                            break
+                b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
+                if depth > bounces:  # Russian roulette: go on with the albedo's largest part
+                    q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
+                    if hash3(ki, j, (seed * 64 + vertex) * 8 + 5) >= q:
+                        break
+                    b0, b1, b2 = b0 / q, b1 / q, b2 / q
+                if b0 <= 0 and b1 <= 0 and b2 <= 0:
+                    break
+                sgn = -1.0 if cos_in > 0 else 1.0
+                gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
+                s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
+                s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
+                s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
+                s0, s1, s2 = _unit3(s0, s1, s2)
+                if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
+                    s0, s1, s2 = -s0, -s1, -s2
+                if s0 == 0 and s1 == 0 and s2 == 0:
+                    s0, s1, s2 = gy0, gy1, gy2
+                x0, x1, x2 = y0, y1, y2
+                n0, n1, n2 = s0, s1, s2
+                ng0, ng1, ng2 = gy0, gy1, gy2
+            t_0 += e0
+            t_1 += e1
+            t_2 += e2
+            lum = 0.2126 * e0 + 0.7152 * e1 + 0.0722 * e2
+            t_q += lum * lum
+        S[i, 0], S[i, 1], S[i, 2] = t_0, t_1, t_2
+        SQ[i] = t_q
+        inside[i] = n_in
     return cast
 
 

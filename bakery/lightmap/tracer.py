@@ -187,44 +187,50 @@ class Tracer:
 
     # -- paths ----------------------------------------------------------------------------------------
 
-    def irradiance(self, x: np.ndarray, n: np.ndarray, ng: np.ndarray, key: np.ndarray, j: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
-        """Irradiance estimates at points, one path each.
+    def paths(self, x: np.ndarray, n: np.ndarray, ng: np.ndarray, key: np.ndarray, j0: np.ndarray,
+              count: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Irradiance estimates at points, count[i] paths from point i, summed per point.
 
         x (m, 3) points; n (m, 3) unit shading normals; ng (m, 3) unit geometric normals on the
-        same side; key (m,) int64 each path's texel, j (m,) int64 its number among the texel's
-        paths (they seed it, and pick its low-discrepancy numbers at the first vertex).
+        same side; key (m,) int64 each point's texel; point i's paths are its texel's paths
+        j0[i] .. j0[i] + count[i] - 1 (their numbers seed them and pick their low-discrepancy
+        numbers at the first vertex).
 
-        Returns (E (m, 3) float64, inside (m,) bool: the first bounce left through the back of a
-        single-sided surface, the point is inside something)."""
+        Returns per point (E (m, 3) float64 the sum of its paths' estimates, (m,) the sum of
+        their luminances' squares, (m,) int64 how many of them left through the back of a
+        single-sided surface at the first bounce: the point is inside something)."""
         from bakery.lightmap import kernels as K
 
         o = self.options
         m = len(x)
-        E = np.zeros((m, 3))
-        inside = np.zeros(m, bool)
+        S, SQ, inside = np.zeros((m, 3)), np.zeros(m), np.zeros(m, np.int64)
         if not m:
-            return E, inside
+            return S, SQ, inside
         c = np.ascontiguousarray
-        jj = c(j, np.int64)
-        need = int(jj.max()) + 1
+        j0, count = c(j0, np.int64), c(count, np.int64)
+        need = int((j0 + count).max())
         if len(self._ld) < need:  # the first-vertex numbers, made once for the largest path count
             self._ld = K.ld_table(need)
         ld = self._ld
+        # parallel tasks of about _PATHS_PER_TASK paths each, whole points
+        csum = np.cumsum(count)
+        cuts = np.searchsorted(csum, np.arange(_PATHS_PER_TASK, int(csum[-1]), _PATHS_PER_TASK), side="right")
+        bounds = np.unique(np.r_[0, cuts, m]).astype(np.int64)
         native = self.caster.native()
-        rays = np.zeros(-(-m // _PATHS_PER_TASK), np.int64)
+        rays = np.zeros(len(bounds) - 1, np.int64)
         if self.gather is None:
             ge, ok, guv, near = np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.uint8), np.zeros((1, 3, 2)), \
                 np.zeros(1)
         else:
             ge, ok, guv, near = self.gather
         with self._lock:
-            K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), jj, o.seed, ld,
-                          o.bounces, o.roulette, o.max_depth, self.geo, self.shading, self.lights, self.em, self.sky,
-                          native.scene, native.intersect1, native.occluded1, self.gather is not None, c(ge, np.float32),
-                          c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), _PATHS_PER_TASK, E, inside, rays)
+            K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), j0, count, bounds,
+                          o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading, self.lights, self.em,
+                          self.sky, native.scene, native.intersect1, native.occluded1, self.gather is not None,
+                          c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
+                          rays)
         self.rays += int(rays.sum())
-        return E, inside
+        return S, SQ, inside
 
 
 def _no_emitters():
