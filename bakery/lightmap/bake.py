@@ -161,13 +161,14 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
         "atlas": atlas,
         "counts": {"texels": int(coverage.sum()), "points": int(len(texel)), "points_inside": int((~valid).sum()),
                    "texels_inside": missed, "paths": int(noise["paths"]), "rays": int(tracer.rays),
+                   "path_shadow_rays": int(tracer.path_rays[0]), "path_bounce_rays": int(tracer.path_rays[1]),
                    "triangles": int(mesh.n_faces), "lights": len(scene.lights),
                    "emissive_triangles": int(len(scene.emissive_faces))},
         "noise": {"relative_std_error_mean": noise["relative"], "meaning": "the mean over texels of the standard "
                   "error of the texel's estimate over its luminance"},
         "irradiance": {"min": float(Eimg[coverage].min()), "max": float(Eimg[coverage].max()),
                        "units": "the lights' intensity per mesh unit squared (I cos / s^2)"},
-        "rays_per_second": float(tracer.rays / max(timer.t.get("trace", 0.0), 1e-9)),
+        "rays_per_second": float(tracer.path_rays.sum() / max(timer.t.get("trace", 0.0), 1e-9)),  # the paths'
         "timings": dict(timer.t),
         "warnings": warnings,
     }

@@ -10,11 +10,16 @@ percent of noise per texel even at hundreds of samples. So, from a shading point
   over its squared distance (Conty Estevez and Kulla 2018, one level); a cluster wholly below
   x's horizon or facing away from x is never chosen, and contributes nothing;
 - within a cluster of at most 16 triangles, a triangle is chosen in proportion to its emitted
-  luminance times the solid angle it covers times its largest cosine at x (Van Oosterom and
-  Strackee's solid angle); in bigger clusters (over 1024 emissive triangles) by power;
-- on the triangle, a direction uniform over its solid angle (Arvo 1995), so that a uniform
-  emitter fully in view leaves only the cosine at x to vary; a triangle that covers less than
-  1e-3 sr is sampled uniformly by area instead, where the two are alike.
+  luminance times the solid angle it covers (taken as area x cosine / distance^2 at its
+  centroid: a few operations, where the exact one takes an arc tangent) times how far its
+  corners rise above x's horizon (0 when none does); in bigger clusters (over 1024 emissive
+  triangles) by power;
+- on a triangle near x (its longest edge longer than x's distance to its plane, Cycles' rule):
+  a direction uniform over its solid angle, computed exactly (Van Oosterom and Strackee; Arvo
+  1995), so that a uniform emitter fully in view leaves only the cosine at x to vary (below
+  1e-3 sr by area: Arvo's formulas lose their precision there); on a farther one a point
+  uniform over its area, where the two samplings differ little and area sampling costs a few
+  operations instead of a few dozen.
 
 kernels.emitter_pdf gives the density, per solid angle, of the same choice for a direction that
 found an emitter by itself (the bounce), for multiple importance sampling. Here: the clusters.
@@ -83,6 +88,9 @@ class EmitterSet:
         self.row = np.full(len(faces), -1, np.int64)
         self.row[emit_faces] = np.arange(k)
         self.cluster = np.repeat(np.arange(len(starts)), np.diff(self.start))
+        edges = self.tri[:, [1, 2, 0]] - self.tri
+        self.edge2 = np.einsum("ijk,ijk->ij", edges, edges).max(axis=1, initial=0.0)  # the longest edge squared
+        self.centroid = self.tri.mean(axis=1)
         self._clusters()
 
     @property
@@ -120,4 +128,4 @@ class EmitterSet:
                         c(self.two_sided), c(self.power), c(self.start), c(self.centre), c(self.radius),
                         c(self.axis), c(self.cos_beta), c(self.sin_beta), c(self.c_power), c(self.c_two_sided),
                         c(self.cluster), bool(self.coarse), int(self.size),
-                        np.r_[0.0, np.cumsum(self.power)])
+                        np.r_[0.0, np.cumsum(self.power)], c(self.edge2), c(self.centroid))

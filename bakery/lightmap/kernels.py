@@ -30,10 +30,10 @@ Geometry = namedtuple("Geometry", "V F VN FN two_sided emits row center inv_scal
 Shading = namedtuple("Shading", "material albedo emission color_tex emission_tex tex_flat tex_off tex_w tex_h uv")
 Lights = namedtuple("Lights", "kind pos dir col cos_out cos_in far")
 Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start centre radius axis cos_b sin_b "
-                      "c_power c_two cluster coarse size cum")
+                      "c_power c_two cluster coarse size cum edge2 cen")
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
 
-SOLID_MIN = 1e-3  # sr: a triangle covering less is sampled by area (emitters.py)
+SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
                        [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
 _K1 = np.uint64(0x9E3779B97F4A7C15)
@@ -106,11 +106,32 @@ def _basis(n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
+def sincos_turns(t):
+    """(sin, cos) of 2 pi t for t in [0, 1], to 2e-9: the quadrant, then the octant's Taylor
+    polynomials (a few multiplies where libm's sincos takes a call and its argument reduction)."""
+    q4 = t * 4.0
+    q = min(int(q4), 3)
+    f = q4 - q
+    x = (f if f <= 0.5 else 1.0 - f) * (0.5 * math.pi)  # 0 .. pi / 4
+    x2 = x * x
+    sx = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))))
+    cx = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))))
+    s, c = (sx, cx) if f <= 0.5 else (cx, sx)  # of the angle within the quadrant
+    if q == 0:
+        return s, c
+    if q == 1:
+        return c, -s
+    if q == 2:
+        return -s, -c
+    return -c, s
+
+
+@njit(cache=True, inline="always")
 def _cosine(n0, n1, n2, u1, u2):
     t0, t1, t2, s0, s1, s2 = _basis(n0, n1, n2)
     r = math.sqrt(u1)
-    phi = 2.0 * math.pi * u2
-    lx, ly, lz = r * math.cos(phi), r * math.sin(phi), math.sqrt(max(1.0 - u1, 0.0))
+    sp, cp = sincos_turns(u2)
+    lx, ly, lz = r * cp, r * sp, math.sqrt(max(1.0 - u1, 0.0))
     return lx * t0 + ly * s0 + lz * n0, lx * t1 + ly * s1 + lz * n1, lx * t2 + ly * s2 + lz * n2
 
 
@@ -169,28 +190,48 @@ def _cluster_weight(em, c, x0, x1, x2, n0, n1, n2):
 
 @njit(cache=True, inline="always")
 def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
-    """(weight, solid angle) of emitter row t from x (normal n): its radiance x its solid angle
-    x (its largest vertex cosine at x + 1e-3); 0 where x is behind it or it is below x's
-    horizon."""
+    """The importance of emitter row t from x (normal n): its radiance x its solid angle (taken
+    as area x cosine / distance^2 at its centroid, at most 2 pi) x (its corners' largest height
+    above x's horizon over the centroid's distance, at most 1, + 1e-3); 0 where x is behind it
+    or it is wholly below x's horizon."""
+    A0, A1, A2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
+    h = -_dot(A0, A1, A2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2])  # x's height over its plane
+    if not em.two[t] and h <= 0:
+        return 0.0  # x is behind it
+    up = max(max(_dot(A0, A1, A2, n0, n1, n2),
+                 _dot(em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2, n0, n1, n2)),
+             _dot(em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2, n0, n1, n2))
+    if up <= 0:
+        return 0.0  # below x's horizon
+    v0, v1, v2 = em.cen[t, 0] - x0, em.cen[t, 1] - x1, em.cen[t, 2] - x2
+    d2 = v0 * v0 + v1 * v1 + v2 * v2
+    if d2 <= 0:
+        return 0.0
+    d = math.sqrt(d2)
+    return em.rad[t] * min(em.area[t] * abs(h) / (d2 * d), 2.0 * math.pi) * (min(up / d, 1.0) + 1e-3)
+
+
+@njit(cache=True, inline="always")
+def _near_solid(em, t, x0, x1, x2):
+    """Emitter row t's solid angle from x where it is near x (its longest edge longer than x's
+    distance to its plane: Cycles' rule), else 0 (it is sampled by area), and the unit vectors
+    to its corners (Van Oosterom and Strackee's formula)."""
     a0, a1, a2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
-    if not em.two[t] and -_dot(a0, a1, a2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2]) <= 0:
-        return 0.0, 0.0  # x is behind it
+    h = _dot(a0, a1, a2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2])
+    if em.edge2[t] <= h * h:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     b0, b1, b2 = em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2
     c0, c1, c2 = em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2
     la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if la <= 0 or lb <= 0 or lc <= 0:
-        return 0.0, 0.0
-    up = max(max(_dot(a0, a1, a2, n0, n1, n2) / la, _dot(b0, b1, b2, n0, n1, n2) / lb),
-             _dot(c0, c1, c2, n0, n1, n2) / lc)
-    if up <= 0:
-        return 0.0, 0.0  # below x's horizon
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     num = abs(a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0))
     den = la * lb * lc + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
         + _dot(b0, b1, b2, c0, c1, c2) * la
-    om = 2.0 * math.atan2(num, den)
-    return em.rad[t] * om * (up + 1e-3), om
+    ia, ib, ic = 1.0 / la, 1.0 / lb, 1.0 / lc
+    return 2.0 * math.atan2(num, den), a0 * ia, a1 * ia, a2 * ia, b0 * ib, b1 * ib, b2 * ib, c0 * ic, c1 * ic, c2 * ic
 
 
 @njit(cache=True, inline="always")
@@ -215,8 +256,7 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
         return a0, a1, a2
     cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) / (lp * lq), -1.0), 1.0)
     sin_a = math.sqrt(max(1.0 - cos_a * cos_a, 0.0))
-    part = u1 * area
-    sp, cp = math.sin(part), math.cos(part)
+    sp, cp = sincos_turns(u1 * area / (2.0 * math.pi))  # of u1 x area
     s = sp * cos_a - cp * sin_a  # sin(part - alpha)
     t = cp * cos_a + sp * sin_a  # cos(part - alpha)
     u = t - cos_a
@@ -236,35 +276,42 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
 
 
 @njit(cache=True, inline="always")
-def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
-    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
-    (3), pdf per solid angle); row -1 when nothing can light x. W, O (m, max(size, clusters)):
-    scratch rows i for the cluster weights, then the triangle weights and solid angles."""
+def _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0):
+    """(cluster, its probability, u0 rescaled within it) by the clusters' weights from x; (-1,
+    0, 0) when none can light x. W (m, clusters): scratch row i."""
     C = len(em.start) - 1
-    cl = 0
-    p_c = 1.0
-    if C > 1:
-        total = 0.0
-        for c in range(C):
-            w = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
-            W[i, c] = w
-            total += w
-        if total <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        target = u0 * total
-        acc = 0.0
-        cl = C - 1
-        wc = 0.0
-        for c in range(C):
-            wc = W[i, c]
-            if acc + wc > target or c == C - 1:
-                cl = c
-                break
-            acc += wc
-        if wc <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        p_c = wc / total
-        u0 = min(max((target - acc) / wc, 0.0), 1.0 - 1e-16)
+    if C == 1:
+        return 0, 1.0, u0
+    total = 0.0
+    for c in range(C):
+        w = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+        W[i, c] = w
+        total += w
+    if total <= 0:
+        return -1, 0.0, 0.0
+    target = u0 * total
+    acc = 0.0
+    cl = C - 1
+    wc = 0.0
+    for c in range(C):
+        wc = W[i, c]
+        if acc + wc > target or c == C - 1:
+            cl = c
+            break
+        acc += wc
+    if wc <= 0:
+        return -1, 0.0, 0.0
+    return cl, wc / total, min(max((target - acc) / wc, 0.0), 1.0 - 1e-16)
+
+
+@njit(cache=True, inline="always")
+def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
+    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
+    (3), pdf per solid angle); row -1 when nothing can light x. W (m, max(size, clusters)):
+    scratch rows i for the cluster weights, then the triangle weights."""
+    cl, p_c, u0 = _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0)
+    if cl < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:  # by power: a binary search in the cumulative power
         target = em.cum[lo] + u0 * (em.cum[hi] - em.cum[lo])
@@ -277,40 +324,35 @@ def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
                 a = mid + 1
         row = a
         p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
-        wt, om = _triangle_weight(em, row, x0, x1, x2, n0, n1, n2)
-        if wt <= 0:
+        if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     else:
         tt = 0.0
         for t in range(lo, hi):
-            w, o = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
+            w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
             W[i, t - lo] = w
-            O[i, t - lo] = o
             tt += w
         if tt <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        # the first row whose running sum passes the target: counted, not searched (no branch
+        # on the numbers for the processor to mispredict)
         target = u0 * tt
         acc = 0.0
-        row = hi - 1
-        wt = 0.0
-        for t in range(lo, hi):
-            wt = W[i, t - lo]
-            if acc + wt > target or t == hi - 1:
-                row = t
-                break
-            acc += wt
+        k = 0
+        for t in range(hi - lo):
+            acc += W[i, t]
+            k += acc <= target
+        row = lo + min(k, hi - lo - 1)
+        wt = W[i, row - lo]
         if wt <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         p_t = wt / tt
-        om = O[i, row - lo]
     A0, A1, A2 = em.tri[row, 0, 0], em.tri[row, 0, 1], em.tri[row, 0, 2]
     B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
     C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
     nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
-    if om >= SOLID_MIN:
-        a0, a1, a2 = _unit3(A0 - x0, A1 - x1, A2 - x2)
-        b0, b1, b2 = _unit3(B0 - x0, B1 - x1, B2 - x2)
-        c0, c1, c2 = _unit3(C0 - x0, C1 - x1, C2 - x2)
+    om, a0, a1, a2, b0, b1, b2, c0, c1, c2 = _near_solid(em, row, x0, x1, x2)
+    if om >= SOLID_MIN:  # uniform over its solid angle
         w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, u1, u2)
         wn = _dot(w0, w1, w2, nf0, nf1, nf2)
         if abs(wn) < 1e-300:
@@ -318,25 +360,23 @@ def emitter_sample(em, W, O, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         tpl = _dot(A0 - x0, A1 - x1, A2 - x2, nf0, nf1, nf2) / wn
         if tpl <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        y0, y1, y2 = x0 + tpl * w0, x1 + tpl * w1, x2 + tpl * w2
-        pdf = p_c * p_t / om
-        dist = tpl
-    else:
-        su = math.sqrt(u1)
-        g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
-        y0 = g0 * A0 + g1 * B0 + g2 * C0
-        y1 = g0 * A1 + g1 * B1 + g2 * C1
-        y2 = g0 * A2 + g1 * B2 + g2 * C2
-        dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
-        if dist <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        w0, w1, w2 = (y0 - x0) / dist, (y1 - x1) / dist, (y2 - x2) / dist
-        cos_y = abs(_dot(w0, w1, w2, nf0, nf1, nf2))
-        if cos_y <= 1e-12:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        pdf = p_c * p_t * dist * dist / (em.area[row] * cos_y)
-    g0, g1, g2 = _barycentric(em.tri, row, y0, y1, y2)
-    return row, w0, w1, w2, dist, g0, g1, g2, pdf
+        g0, g1, g2 = _barycentric(em.tri, row, x0 + tpl * w0, x1 + tpl * w1, x2 + tpl * w2)
+        return row, w0, w1, w2, tpl, g0, g1, g2, p_c * p_t / om
+    # uniform over its area
+    su = math.sqrt(u1)
+    g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
+    y0 = g0 * A0 + g1 * B0 + g2 * C0 - x0
+    y1 = g0 * A1 + g1 * B1 + g2 * C1 - x1
+    y2 = g0 * A2 + g1 * B2 + g2 * C2 - x2
+    d2 = y0 * y0 + y1 * y1 + y2 * y2
+    if d2 <= 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dist = math.sqrt(d2)
+    w0, w1, w2 = y0 / dist, y1 / dist, y2 / dist
+    cos_y = abs(_dot(w0, w1, w2, nf0, nf1, nf2))
+    if cos_y <= 1e-12:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return row, w0, w1, w2, dist, g0, g1, g2, p_c * p_t * d2 / (em.area[row] * cos_y)
 
 
 @njit(cache=True, inline="always")
@@ -355,21 +395,21 @@ def emitter_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
         p_c = _cluster_weight(em, cl, x0, x1, x2, n0, n1, n2) / total
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:
-        wt, om = _triangle_weight(em, row, x0, x1, x2, n0, n1, n2)
-        if wt <= 0:
+        if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
             return 0.0
         p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
     else:
         tt = 0.0
-        wt, om = 0.0, 0.0
+        wt = 0.0
         for t in range(lo, hi):
-            w, o = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
+            w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
             tt += w
             if t == row:
-                wt, om = w, o
+                wt = w
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
+    om = _near_solid(em, row, x0, x1, x2)[0]
     if om >= SOLID_MIN:
         return p_c * p_t / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
@@ -489,11 +529,10 @@ def sky_radiance(sky, d0, d1, d2):
     fy = y - y0
     x1 = min(x0 + 1, w - 1)
     y1 = min(y0 + 1, h - 1)
-    out = np.empty(3)
-    for k in range(3):
-        out[k] = ((img[y0, x0, k] * (1 - fx) + img[y0, x1, k] * fx) * (1 - fy)
-                  + (img[y1, x0, k] * (1 - fx) + img[y1, x1, k] * fx) * fy)
-    return out[0], out[1], out[2]
+    w00, w01, w10, w11 = (1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy
+    return (img[y0, x0, 0] * w00 + img[y0, x1, 0] * w01 + img[y1, x0, 0] * w10 + img[y1, x1, 0] * w11,
+            img[y0, x0, 1] * w00 + img[y0, x1, 1] * w01 + img[y1, x0, 1] * w10 + img[y1, x1, 1] * w11,
+            img[y0, x0, 2] * w00 + img[y0, x1, 2] * w01 + img[y1, x0, 2] * w10 + img[y1, x1, 2] * w11)
 
 
 # -- arrays without reference counts ------------------------------------------------------------------
@@ -533,7 +572,7 @@ def _borrow_all(geo, sh, lights, em, sky):
                     lights.far)
     em = Emitters(em.k, b(em.faces), b(em.tri), b(em.nrm), b(em.area), b(em.rad), b(em.two), b(em.power), b(em.start),
                   b(em.centre), b(em.radius), b(em.axis), b(em.cos_b), b(em.sin_b), b(em.c_power), b(em.c_two),
-                  b(em.cluster), em.coarse, em.size, b(em.cum))
+                  b(em.cluster), em.coarse, em.size, b(em.cum), b(em.edge2), b(em.cen))
     sky = Sky(sky.mode, b(sky.color), b(sky.cube))
     return geo, sh, lights, em, sky
 
@@ -597,12 +636,23 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
     return 1, b[8] >= 0  # Embree sets tfar to -inf when something is in the way
 
 
+# -- the kernels: a task's paths one vertex at a time ----------------------------------------------
+
+# columns of a task's path state (a float64 row per path)
+_X, _N, _NG, _B, _E, _O, _W, _DE, _C, _D, _CP, _HU, _HV = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25, 28, 29, 30
+_FLOATS = 31
+# and its integers: the point, the path's number in its texel, whether the emitter sample is
+# to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside
+_I, _J, _CAND, _HIT, _IN = 0, 1, 2, 3, 4
+_INTS = 5
+
+
 @njit(cache=True, parallel=True)
 def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
                 sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays):
-    """count[i] paths from every point i, start to end (module docstring), their rays cast by
-    Embree as they go (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene
-    `scene`), summed per point.
+    """count[i] paths from every point i (module docstring), their rays cast by Embree
+    (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`), summed
+    per point.
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
@@ -612,185 +662,275 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
     2) each face's corners) where the texels read are whole (GOK (res, res) uint8): a final
     gather. Writes per point S (m, 3) the sum of its paths' estimates, SQ (m,) the sum of their
     luminances' squares, inside (m,) how many of them left through the back of a single-sided
-    surface at the first bounce; rays (tasks,) the rays each task cast."""
-    for task in prange(len(bounds) - 1):
-        rays[task] = _trace_task(bounds[task], bounds[task + 1], X0, N0, NG0, key, j0, count, seed, ld, bounces,
-                                 roulette, max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, gather,
-                                 GE, GOK, GUV, GNEAR, S, SQ, inside)
-
-
-@njit(cache=True)
-def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside):
-    """trace_paths for points lo..hi-1, in one thread (a separate function: numba compiles
-    the parallel loop around it quickly). Returns the rays cast."""
-    nl = len(lights.kind)
+    surface at the first bounce; rays (tasks, 2) the shadow rays and the bounce rays each task
+    cast."""
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
-    words = np.zeros(_RAY_WORDS + 4, np.float32)
+    for task in prange(len(bounds) - 1):
+        lo, hi = bounds[task], bounds[task + 1]
+        n = 0
+        for i in range(lo, hi):
+            n += count[i]
+        # the task's state, ray buffer and scratch, owned here for the call (it borrows them)
+        F = np.empty((n, _FLOATS))
+        I = np.empty((n, _INTS), np.int64)
+        act = np.empty(n, np.int64)
+        words = np.zeros(_RAY_WORDS + 4, np.float32)
+        scratch = np.empty((1, width))
+        rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo,
+                                 sh, lights, em, sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S,
+                                 SQ, inside, F, I, act, words, scratch)
+
+
+@njit(cache=True, fastmath={'contract', 'arcp', 'nsz'})
+def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
+                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words,
+                scratch):
+    """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
+    parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
+    passes: the arithmetic of the samples (the emitter point and the bounce), the rays, the
+    hits; each pass a loop whose iterations are independent, which the processor overlaps (a
+    path's own chain of square roots, divisions and branches, followed alone, leaves it waiting
+    most of the time). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
+    (_RAY_WORDS + 4,) float32 the ray's buffer; scratch (1, width) the emitters' weights.
+    Returns the shadow rays and the bounce rays cast.
+
+    The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
+    frees a local array after its last use, not at the function's end."""
     align = ((16 - words.ctypes.data % 16) % 16) // 4
     b = _borrowed(words[align:align + _RAY_WORDS])
     bi = _borrowed(b.view(np.uint32))
     ptr = b.ctypes.data
-    scratch = np.empty((2, 1, width))
-    W = _borrowed(scratch[0])
-    O = _borrowed(scratch[1])
+    W = _borrowed(scratch)
+    F, I, act, key, ld = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
-    cast = 0
+    p = 0
     for i in range(lo, hi):
-        ki = key[i]
-        t_0, t_1, t_2, t_q, n_in = 0.0, 0.0, 0.0, 0.0, 0
         for j in range(j0[i], j0[i] + count[i]):
-            x0, x1, x2 = X0[i, 0], X0[i, 1], X0[i, 2]
-            n0, n1, n2 = N0[i, 0], N0[i, 1], N0[i, 2]
-            ng0, ng1, ng2 = NG0[i, 0], NG0[i, 1], NG0[i, 2]
-            b0, b1, b2 = 1.0, 1.0, 1.0
-            e0, e1, e2 = 0.0, 0.0, 0.0
-            for vertex in range(max_depth):
-                first = vertex == 0
-                o0, o1, o2 = _local(geo, x0, x1, x2, ng0, ng1, ng2)
-                # next-event estimation: every punctual light
-                for l in range(nl):
-                    kind = lights.kind[l]
-                    if kind == 2:  # directional
-                        t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
-                        dist = lights.far
-                        fall = 1.0
-                    else:
-                        v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
-                        s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
-                        dist = math.sqrt(s2)
-                        t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
-                        fall = 1.0 / s2
-                        if kind == 1:  # spot: glTF's smooth falloff between the cone angles
-                            cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
-                            co, ci = lights.cos_out[l], lights.cos_in[l]
-                            k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
-                            fall *= k * k
-                    cos = _dot(n0, n1, n2, t0, t1, t2)
-                    if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
-                        continue
-                    tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
-                    cast += tried
-                    if free:
-                        w = cos * fall
-                        e0 += b0 * lights.col[l, 0] * w
-                        e1 += b1 * lights.col[l, 1] * w
-                        e2 += b2 * lights.col[l, 2] * w
-                # next-event estimation: one point of the emitters
-                if first:
-                    q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
-                    q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
-                    q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
-                else:
-                    q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
-                    q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
-                    q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
-                if em.k > 0:
-                    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, O, 0, x0, x1, x2, n0, n1, n2,
-                                                                           q0, q1, q2)
-                    if row >= 0 and p_n > 0:
-                        f = em.faces[row]
-                        cos_x = _dot(n0, n1, n2, w0, w1, w2)
-                        cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
-                        if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                            tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, w0, w1, w2, dist)
-                            cast += tried
-                            if free:
-                                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-                                p_b = cos_x / math.pi
-                                wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
-                                e0 += b0 * l0 * wgt
-                                e1 += b1 * l1 * wgt
-                                e2 += b2 * l2 * wgt
-                # the bounce
-                if first:
-                    u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
-                    u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
-                else:
-                    u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
-                    u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
-                d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
-                cosp = _dot(d0, d1, d2, n0, n1, n2)
-                if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0:
-                    break  # into its own surface
-                _set_ray(b, bi, o0, o1, o2, d0, d1, d2, 4.0)
-                bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
-                intersect1(scene, ptr, 0)
-                cast += 1
-                if bi[18] == _INVALID:  # the sky
-                    if sky.mode != 0:
-                        r, g, bl = sky_radiance(sky, d0, d1, d2)
-                        e0 += b0 * math.pi * r
-                        e1 += b1 * math.pi * g
-                        e2 += b2 * math.pi * bl
-                    break
-                f = np.int64(bi[17])
-                cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
-                if cos_in > 0 and not geo.two_sided[f]:
-                    if first:
-                        n_in += 1
-                    break
-                g1, g2 = float(b[15]), float(b[16])
-                g0 = 1.0 - g1 - g2
-                a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
-                y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
-                y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
-                y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
-                if geo.emits[f]:
-                    dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
-                    l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-                    p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
-                    p_b = cosp / math.pi
-                    w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
-                    e0 += b0 * l0 * w
-                    e1 += b1 * l1 * w
-                    e2 += b2 * l2 * w
-                depth = vertex + 1  # reflections at the hit
-                if depth > bounces and not roulette:
-                    break
-                r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
-                if gather and first and cos_in < 0:
-                    far = (y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2 > GNEAR[f] * GNEAR[f]
-                    if far:  # the light leaving the landing point, from the first pass's map
-                        gu = g0 * GUV[f, 0, 0] + g1 * GUV[f, 1, 0] + g2 * GUV[f, 2, 0]
-                        gv = g0 * GUV[f, 0, 1] + g1 * GUV[f, 1, 1] + g2 * GUV[f, 2, 1]
-                        readable, l0, l1, l2 = _map_bilinear(GE, GOK, gu, gv)
-                        if readable:
-                            e0 += b0 * r0 * l0
-                            e1 += b1 * r1 * l1
-                            e2 += b2 * r2 * l2
-                            break
-                b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
-                if depth > bounces:  # Russian roulette: go on with the albedo's largest part
-                    q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
-                    if hash3(ki, j, (seed * 64 + vertex) * 8 + 5) >= q:
-                        break
-                    b0, b1, b2 = b0 / q, b1 / q, b2 / q
-                if b0 <= 0 and b1 <= 0 and b2 <= 0:
-                    break
-                sgn = -1.0 if cos_in > 0 else 1.0
-                gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
-                s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
-                s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
-                s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
-                s0, s1, s2 = _unit3(s0, s1, s2)
-                if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
-                    s0, s1, s2 = -s0, -s1, -s2
-                if s0 == 0 and s1 == 0 and s2 == 0:
-                    s0, s1, s2 = gy0, gy1, gy2
-                x0, x1, x2 = y0, y1, y2
-                n0, n1, n2 = s0, s1, s2
-                ng0, ng1, ng2 = gy0, gy1, gy2
-            t_0 += e0
-            t_1 += e1
-            t_2 += e2
-            lum = 0.2126 * e0 + 0.7152 * e1 + 0.0722 * e2
-            t_q += lum * lum
-        S[i, 0], S[i, 1], S[i, 2] = t_0, t_1, t_2
-        SQ[i] = t_q
-        inside[i] = n_in
-    return cast
+            for k in range(3):
+                F[p, _X + k] = X0[i, k]
+                F[p, _N + k] = N0[i, k]
+                F[p, _NG + k] = NG0[i, k]
+                F[p, _B + k] = 1.0
+                F[p, _E + k] = 0.0
+            I[p, _I], I[p, _J], I[p, _IN] = i, j, 0
+            act[p] = p
+            p += 1
+    live = p
+    shadow = 0
+    bounce = 0
+    for vertex in range(max_depth):
+        if live == 0:
+            break
+        for q in range(live):
+            _sample(act[q], vertex, F, I, key, seed, ld, geo, sh, em, W)
+        for q in range(live):
+            s_q, b_q = _rays(act[q], F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr)
+            shadow += s_q
+            bounce += b_q
+        kept = 0
+        for q in range(live):
+            if _hit(act[q], vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV,
+                    GNEAR, b):
+                act[kept] = act[q]
+                kept += 1
+        live = kept
+    # each point's sums, its paths in order
+    for q in range(p):
+        i = I[q, _I]
+        e0, e1, e2 = F[q, _E], F[q, _E + 1], F[q, _E + 2]
+        S[i, 0] += e0
+        S[i, 1] += e1
+        S[i, 2] += e2
+        lum = 0.2126 * e0 + 0.7152 * e1 + 0.0722 * e2
+        SQ[i] += lum * lum
+        inside[i] += I[q, _IN]
+    return shadow, bounce
+
+
+@njit(cache=True, inline="always")
+def _sample(p, vertex, F, I, key, seed, ld, geo, sh, em, W):
+    """Path p at this vertex: its ray origin, its emitter sample (direction, distance and the
+    light it brings if nothing is in the way, multiple importance sampling's weight in it), its
+    bounce's direction."""
+    x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
+    n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
+    ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
+    ki, j = key[I[p, _I]], I[p, _J]
+    F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
+    first = vertex == 0
+    if first:
+        q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
+        q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
+        q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
+    else:
+        q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
+        q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
+        q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
+    cand = 0
+    if em.k > 0:
+        row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
+        if row >= 0 and p_n > 0:
+            f = em.faces[row]
+            cos_x = _dot(n0, n1, n2, w0, w1, w2)
+            cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
+            if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+                p_b = cos_x / math.pi
+                wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
+                F[p, _W], F[p, _W + 1], F[p, _W + 2], F[p, _DE] = w0, w1, w2, dist
+                F[p, _C] = F[p, _B] * l0 * wgt
+                F[p, _C + 1] = F[p, _B + 1] * l1 * wgt
+                F[p, _C + 2] = F[p, _B + 2] * l2 * wgt
+                cand = 1
+    I[p, _CAND] = cand
+    if first:
+        u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
+        u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
+    else:
+        u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
+        u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
+    d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
+    F[p, _D], F[p, _D + 1], F[p, _D + 2] = d0, d1, d2
+    F[p, _CP] = _dot(d0, d1, d2, n0, n1, n2)
+    I[p, _HIT] = -2 if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0 else -1  # into its own surface: not cast
+
+
+@njit(cache=True, inline="always")
+def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
+    """Path p's rays at this vertex: a shadow ray to every punctual light (their light added
+    where it arrives), one to its emitter sample (the same), its bounce (the face it hits, -1
+    for the sky, and where on it). Returns the shadow rays and the bounce rays cast."""
+    o0, o1, o2 = F[p, _O], F[p, _O + 1], F[p, _O + 2]
+    cast = 0
+    bounce = 0
+    nl = len(lights.kind)
+    if nl:
+        x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
+        n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
+        ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
+        for l in range(nl):
+            kind = lights.kind[l]
+            if kind == 2:  # directional
+                t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
+                dist = lights.far
+                fall = 1.0
+            else:
+                v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
+                s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
+                dist = math.sqrt(s2)
+                t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
+                fall = 1.0 / s2
+                if kind == 1:  # spot: glTF's smooth falloff between the cone angles
+                    cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
+                    co, ci = lights.cos_out[l], lights.cos_in[l]
+                    k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
+                    fall *= k * k
+            cos = _dot(n0, n1, n2, t0, t1, t2)
+            if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
+                continue
+            tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
+            cast += tried
+            if free:
+                w = cos * fall
+                for k in range(3):
+                    F[p, _E + k] += F[p, _B + k] * lights.col[l, k] * w
+    if I[p, _CAND]:
+        tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, F[p, _W], F[p, _W + 1], F[p, _W + 2],
+                              F[p, _DE])
+        cast += tried
+        if free:
+            for k in range(3):
+                F[p, _E + k] += F[p, _C + k]
+    if I[p, _HIT] == -1:
+        _set_ray(b, bi, o0, o1, o2, F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
+        bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
+        intersect1(scene, ptr, 0)
+        bounce = 1
+        if bi[18] != _INVALID:
+            I[p, _HIT] = np.int64(bi[17])
+            F[p, _HU], F[p, _HV] = float(b[15]), float(b[16])
+    return cast, bounce
+
+
+@njit(cache=True, inline="always")
+def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b):
+    """Path p's bounce at this vertex: the sky where it missed, the emission it found, the
+    albedo, the final gather, Russian roulette, and its next vertex. Returns whether the path
+    goes on."""
+    f = I[p, _HIT]
+    if f == -2:
+        return False  # into its own surface
+    b0, b1, b2 = F[p, _B], F[p, _B + 1], F[p, _B + 2]
+    d0, d1, d2 = F[p, _D], F[p, _D + 1], F[p, _D + 2]
+    if f == -1:  # the sky
+        if sky.mode != 0:
+            r, g, bl = sky_radiance(sky, d0, d1, d2)
+            F[p, _E] += b0 * math.pi * r
+            F[p, _E + 1] += b1 * math.pi * g
+            F[p, _E + 2] += b2 * math.pi * bl
+        return False
+    first = vertex == 0
+    cos_in = _dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], d0, d1, d2)
+    if cos_in > 0 and not geo.two_sided[f]:
+        if first:
+            I[p, _IN] = 1
+        return False
+    x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
+    g1, g2 = F[p, _HU], F[p, _HV]
+    g0 = 1.0 - g1 - g2
+    a, bb, c = geo.F[f, 0], geo.F[f, 1], geo.F[f, 2]
+    y0 = g0 * geo.V[a, 0] + g1 * geo.V[bb, 0] + g2 * geo.V[c, 0]
+    y1 = g0 * geo.V[a, 1] + g1 * geo.V[bb, 1] + g2 * geo.V[c, 1]
+    y2 = g0 * geo.V[a, 2] + g1 * geo.V[bb, 2] + g2 * geo.V[c, 2]
+    if geo.emits[f]:
+        n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
+        dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
+        l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+        p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
+        p_b = F[p, _CP] / math.pi
+        w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
+        F[p, _E] += b0 * l0 * w
+        F[p, _E + 1] += b1 * l1 * w
+        F[p, _E + 2] += b2 * l2 * w
+    depth = vertex + 1  # reflections at the hit
+    if depth > bounces and not roulette:
+        return False
+    r0, r1, r2 = albedo(geo, sh, f, g0, g1, g2)
+    if gather and first and cos_in < 0:
+        far = (y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2 > GNEAR[f] * GNEAR[f]
+        if far:  # the light leaving the landing point, from the first pass's map
+            gu = g0 * GUV[f, 0, 0] + g1 * GUV[f, 1, 0] + g2 * GUV[f, 2, 0]
+            gv = g0 * GUV[f, 0, 1] + g1 * GUV[f, 1, 1] + g2 * GUV[f, 2, 1]
+            readable, l0, l1, l2 = _map_bilinear(GE, GOK, gu, gv)
+            if readable:
+                F[p, _E] += b0 * r0 * l0
+                F[p, _E + 1] += b1 * r1 * l1
+                F[p, _E + 2] += b2 * r2 * l2
+                return False
+    b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
+    if depth > bounces:  # Russian roulette: go on with the albedo's largest part
+        q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
+        if hash3(key[I[p, _I]], I[p, _J], (seed * 64 + vertex) * 8 + 5) >= q:
+            return False
+        b0, b1, b2 = b0 / q, b1 / q, b2 / q
+    if b0 <= 0 and b1 <= 0 and b2 <= 0:
+        return False
+    sgn = -1.0 if cos_in > 0 else 1.0
+    gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
+    s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
+    s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
+    s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
+    s0, s1, s2 = _unit3(s0, s1, s2)
+    if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
+        s0, s1, s2 = -s0, -s1, -s2
+    if s0 == 0 and s1 == 0 and s2 == 0:
+        s0, s1, s2 = gy0, gy1, gy2
+    F[p, _X], F[p, _X + 1], F[p, _X + 2] = y0, y1, y2
+    F[p, _N], F[p, _N + 1], F[p, _N + 2] = s0, s1, s2
+    F[p, _NG], F[p, _NG + 1], F[p, _NG + 2] = gy0, gy1, gy2
+    F[p, _B], F[p, _B + 1], F[p, _B + 2] = b0, b1, b2
+    return True
 
 
 def ld_table(n: int) -> np.ndarray:

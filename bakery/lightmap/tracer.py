@@ -69,7 +69,8 @@ class Tracer:
         self.area = 0.5 * area2
         self.two_sided = scene.double_sided()
         self.surface = Surface(mesh)
-        self.rays = 0
+        self.rays = 0  # every ray cast
+        self.path_rays = np.zeros(2, np.int64)  # the paths' shadow rays and bounce rays
         self._ld = np.zeros((0, 5))
         # one batch of paths at a time: the kernel is parallel already, and numba's threading layer may
         # not take launches from several threads at once (a bake's tiles run in threads)
@@ -217,7 +218,7 @@ class Tracer:
         cuts = np.searchsorted(csum, np.arange(_PATHS_PER_TASK, int(csum[-1]), _PATHS_PER_TASK), side="right")
         bounds = np.unique(np.r_[0, cuts, m]).astype(np.int64)
         native = self.caster.native()
-        rays = np.zeros(len(bounds) - 1, np.int64)
+        rays = np.zeros((len(bounds) - 1, 2), np.int64)
         if self.gather is None:
             ge, ok, guv, near = np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.uint8), np.zeros((1, 3, 2)), \
                 np.zeros(1)
@@ -230,6 +231,7 @@ class Tracer:
                           c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
                           rays)
         self.rays += int(rays.sum())
+        self.path_rays += rays.sum(axis=0)
         return S, SQ, inside
 
 
@@ -239,7 +241,7 @@ def _no_emitters():
     z3 = np.zeros((0, 3))
     return Emitters(0, np.zeros(0, np.int64), np.zeros((0, 3, 3)), z3, np.zeros(0), np.zeros(0), np.zeros(0, bool),
                     np.zeros(0), np.zeros(1, np.int64), z3, np.zeros(0), z3, np.zeros(0), np.zeros(0), np.zeros(0),
-                    np.zeros(0, bool), np.zeros(0, np.int64), False, 1, np.zeros(1))
+                    np.zeros(0, bool), np.zeros(0, np.int64), False, 1, np.zeros(1), np.zeros(0), z3)
 
 
 def _resize(img: np.ndarray, size: int) -> np.ndarray:

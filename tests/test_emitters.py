@@ -1,0 +1,92 @@
+"""The emitter sampling of the light-map tracer (bakery.lightmap.emitters, kernels.emitter_sample):
+the density it reports is the one emitter_pdf gives the same point (what multiple importance
+sampling weighs the bounce against), near triangles (sampled over their solid angle) and far
+ones (by area) alike; and 1 / density averages to the solid angle the emitters cover: no
+direction is missed or counted twice."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from bakery.lightmap import kernels as K
+from bakery.lightmap.emitters import EmitterSet
+
+
+def _emitters(two_sided=False):
+    """A unit quad (two triangles) in the plane y = 1 facing down, and a small triangle far off
+    to the side facing down too."""
+    v = np.array([[0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1], [5, 1.5, 0], [5.2, 1.5, 0], [5, 1.5, 0.2]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    area = np.linalg.norm(fn, axis=1) / 2
+    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    fn[fn[:, 1] > 0] *= -1  # facing down
+    return EmitterSet(v, f, fn, area, np.arange(3), np.array([1.0, 1.0, 2.0]), np.full(3, two_sided))
+
+
+@njit
+def _draw(em, x, n, m, seed):
+    """m samples from x (normal n): (rows, their reported densities, emitter_pdf's, the
+    cosines at x)."""
+    W = np.empty((1, 64))
+    rows = np.empty(m, np.int64)
+    p = np.zeros(m)
+    q = np.zeros(m)
+    c = np.zeros(m)
+    for s in range(m):
+        u0, u1, u2 = K.hash3(seed, s, 0), K.hash3(seed, s, 1), K.hash3(seed, s, 2)
+        row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], u0,
+                                                                   u1, u2)
+        rows[s] = row
+        if row >= 0:
+            p[s] = pdf
+            q[s] = K.emitter_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist)
+            c[s] = w0 * n[0] + w1 * n[1] + w2 * n[2]
+    return rows, p, q, c
+
+
+def _solid(tri, x):
+    a, b, c = tri - x
+    return K.solid_angle(a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2])
+
+
+@pytest.mark.parametrize("height", [0.02, 0.3, 0.9, 3.0])
+def test_density_matches_emitter_pdf_and_inverse_density_averages_to_the_solid_angle(height):
+    """From under the quad at heights that make it near (sampled over its solid angle) and far
+    (by area): every sample's density equals emitter_pdf's to 1e-9, and the mean of 1 / density
+    is the quad's and the small triangle's solid angles within 1 % (the triangle is far from
+    every point, so some of these mix both ways)."""
+    es = _emitters()
+    em = es.kernel_tuple()
+    x = np.array([0.3, 1.0 - height, 0.6])
+    n = np.array([0.0, 1.0, 0.0])
+    m = 200_000
+    rows, p, q, _ = _draw(em, x, n, m, 7)
+    ok = rows >= 0
+    assert ok.mean() > 0.99
+    assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0), np.abs(p[ok] / q[ok] - 1).max()
+    quad = es.row[0]
+    assert (es.edge2[quad] > (1.0 - x[1]) ** 2) == (height < np.sqrt(2))  # near: over its solid angle
+    exact = sum(_solid(es.tri[t], x) for t in range(3))  # rows in any order
+    est = np.where(ok, 1.0 / np.where(ok, p, 1.0), 0.0).mean()
+    assert abs(est / exact - 1) < 0.01, (est, exact)
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_an_emitter_x_is_behind_or_below_the_horizon_of_adds_nothing(two_sided):
+    """Above the quad, under the small triangle (both face down): single-sided, only the
+    triangle is drawn (x is behind the quad); two-sided, the quad may be drawn too, but only
+    below x's horizon, where it is thrown away. Either way the directions above the horizon
+    have emitter_pdf's density and cover the triangle's solid angle."""
+    x = np.array([0.5, 1.4, 0.5])
+    up = np.array([0.0, 1.0, 0.0])
+    es = _emitters(two_sided)
+    rows, p, q, cos = _draw(es.kernel_tuple(), x, up, 100_000, 3)
+    ok = rows >= 0
+    assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0)
+    above = ok & (cos > 0)
+    assert set(es.faces[rows[above]]) == {2}
+    if not two_sided:
+        assert (es.faces[rows[ok]] == 2).all()
+    est = np.where(above, 1.0 / np.where(ok, p, 1.0), 0.0).mean()
+    assert abs(est / _solid(es.tri[es.row[2]], x) - 1) < 0.01, (est, _solid(es.tri[es.row[2]], x))
