@@ -200,13 +200,18 @@ def main() -> None:
     rates = ray_rate(scene)
     r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)
     rate = r.report["rays_per_second"]
+    c = r.report["counts"]
+    mix = (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates["intersect"]
+                                                             + c["path_shadow_rays"] / rates["occluded"])
     print("## Ray rate (Cornell box, 2 threads)\n")
     print("| | M rays/s |\n|---|---|")
     print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
     print(f"| Embree intersect with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
     print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
+    print(f"| Embree alone on the bake's mix ({c['path_bounce_rays']:,} bounce, {c['path_shadow_rays']:,} shadow "
+          f"rays) | {mix / 1e6:.2f} |")
     print(f"| bakery lightmap ({counts[-1]} samples, all its rays) | {rate / 1e6:.2f} "
-          f"({rate / rates['intersect'] * 100:.0f} % of intersect) |\n")
+          f"({rate / rates['intersect'] * 100:.0f} % of intersect, {rate / mix * 100:.0f} % of the mix) |\n")
     bounces_table(scene, ref, cov, res)
     real_scene(min(res, 128), 64 if args.quick else 256)
 
