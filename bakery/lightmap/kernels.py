@@ -1,13 +1,15 @@
 """The path tracer's work, compiled with numba (cached on disk after the first run).
 
-`trace_paths` follows each path from its texel's point to its end in one compiled loop, its
-rays cast by Embree as it goes, and sums each point's paths where they end (rtcIntersect1 and rtcOccluded1 through their C entry points, on
-the RayCaster's own scene: no arrays of rays in between, no Python per step). At each vertex:
-next-event estimation (a shadow ray to every punctual light, one to a point of the emitters,
-weighted against the bounce's chance of the same point by the power heuristic), the bounce
-(cosine-weighted) and its hit: the sky where it misses, the emission it finds (weighted the other
-way), the albedo, Russian roulette, the next vertex. The arrays the kernel reads are bundled in
-named tuples (Geometry, Shading, Lights, Emitters, Sky) built by tracer.py.
+`trace_paths` gives each core tasks of whole texel points, about 256 paths, and follows a
+task's paths one vertex at a time, all of them: a pass computing their samples, a pass casting
+their rays through Embree's C entry points (rtcIntersect1, rtcOccluded1, on the RayCaster's own
+scene: no arrays of rays in between, no Python per step), a pass over the hits; each point's
+paths summed where they end. At each vertex: next-event estimation (a shadow ray to every
+punctual light, one to a point of the emitters, weighted against the bounce's chance of the same
+point by the power heuristic), the bounce (cosine-weighted) and its hit: the sky where it misses,
+the emission it finds (weighted the other way), the albedo, Russian roulette, the next vertex.
+The arrays the kernel reads are bundled in named tuples (Geometry, Shading, Lights, Emitters,
+Sky) built by tracer.py.
 
 Random numbers: at a texel's own point (the first vertex) its paths take low-discrepancy
 numbers (the bounce the Sobol' (0, 2)-sequence, the emitter sample Halton's in bases 3, 5 and

@@ -2,15 +2,16 @@
 
 E(p) = integral over the hemisphere of L_in(p, w) cos(theta) dw, in the units of the lights
 (a point light of intensity I: I cos / s^2; an emitter of radiance L: the integral of L cos over
-the solid angle it covers). Each path is followed from start to end in compiled code that casts
-its rays through Embree's own single-ray calls (kernels.py), the paths spread over the cores.
+the solid angle it covers). The paths are followed in compiled code that casts their rays
+through Embree's own single-ray calls (kernels.py), spread over the cores.
 
 At each vertex x (the texel's point first):
 
 - next-event estimation to every punctual light (point, spot, directional: a shadow ray each)
   and to one point of the emissive triangles (emitters.py: chosen by their importance from x,
-  uniform over the chosen one's solid angle), that one weighted against the bounce's own
-  chance of finding it (multiple importance sampling, power heuristic);
+  uniform over the chosen one's solid angle when it is near, over its area when not), that one
+  weighted against the bounce's own chance of finding it (multiple importance sampling, power
+  heuristic);
 - a cosine-weighted bounce: its hit adds its emission (weighted the other way), a miss the sky;
 - the throughput is multiplied by the albedo at the hit (Lambertian: its base colour, factor x
   texture); after `bounces` reflections a path ends, or, with Russian roulette, goes on with the
