@@ -35,6 +35,9 @@ Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start cent
                       "c_power c_two cluster coarse size cum edge2 cen")
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
 
+# the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
+# never the assumption that no value is NaN or infinite (the checks for them must stay)
+_FAST = {'contract', 'arcp', 'nsz'}
 SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
                        [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
@@ -381,7 +384,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     return row, w0, w1, w2, dist, g0, g1, g2, p_c * p_t * d2 / (em.area[row] * cos_y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=_FAST)
 def emitter_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
     """The density per solid angle with which emitter_sample from x gives the point at
     direction d, distance dist, on emitter row."""
@@ -505,7 +508,7 @@ def emission(geo, sh, f, g0, g1, g2):
     return _factor_texture(geo, sh, f, g0, g1, g2, sh.emission, sh.emission_tex)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=_FAST)
 def sky_radiance(sky, d0, d1, d2):
     if sky.mode == 0:
         return 0.0, 0.0, 0.0
@@ -683,7 +686,7 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
                                  SQ, inside, F, I, act, words, scratch)
 
 
-@njit(cache=True, fastmath={'contract', 'arcp', 'nsz'})
+@njit(cache=True, fastmath=_FAST)
 def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
                 sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words,
                 scratch):
