@@ -40,7 +40,7 @@ def _draw(em, x, n, m, seed):
         rows[s] = row
         if row >= 0:
             p[s] = pdf
-            q[s] = K.emitter_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist)
+            q[s] = K.emitter_pdf(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist)
             c[s] = w0 * n[0] + w1 * n[1] + w2 * n[2]
     return rows, p, q, c
 

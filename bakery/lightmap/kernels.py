@@ -281,17 +281,36 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
 
 
 @njit(cache=True, inline="always")
+def _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2):
+    """Every cluster's weight from x into scratch row W[i, :C]; returns their sum."""
+    total = 0.0
+    for c in range(len(em.start) - 1):
+        w = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+        W[i, c] = w
+        total += w
+    return total
+
+
+@njit(cache=True, inline="always")
+def _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2):
+    """The weights from x of emitter rows lo..hi-1 (a cluster) into scratch row W[i, :hi - lo];
+    returns their sum."""
+    tt = 0.0
+    for t in range(lo, hi):
+        w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
+        W[i, t - lo] = w
+        tt += w
+    return tt
+
+
+@njit(cache=True, inline="always")
 def _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0):
     """(cluster, its probability, u0 rescaled within it) by the clusters' weights from x; (-1,
     0, 0) when none can light x. W (m, clusters): scratch row i."""
     C = len(em.start) - 1
     if C == 1:
         return 0, 1.0, u0
-    total = 0.0
-    for c in range(C):
-        w = _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
-        W[i, c] = w
-        total += w
+    total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
     if total <= 0:
         return -1, 0.0, 0.0
     target = u0 * total
@@ -332,11 +351,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     else:
-        tt = 0.0
-        for t in range(lo, hi):
-            w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
-            W[i, t - lo] = w
-            tt += w
+        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
         if tt <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         # the first row whose running sum passes the target: counted, not searched (no branch
@@ -385,32 +400,24 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
 
 
 @njit(cache=True, fastmath=_FAST)
-def emitter_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
+def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
     """The density per solid angle with which emitter_sample from x gives the point at
-    direction d, distance dist, on emitter row."""
-    C = len(em.start) - 1
+    direction d, distance dist, on emitter row (W, i: the same scratch row)."""
     cl = em.cluster[row]
     p_c = 1.0
-    if C > 1:
-        total = 0.0
-        for c in range(C):
-            total += _cluster_weight(em, c, x0, x1, x2, n0, n1, n2)
+    if len(em.start) > 2:
+        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
         if total <= 0:
             return 0.0
-        p_c = _cluster_weight(em, cl, x0, x1, x2, n0, n1, n2) / total
+        p_c = W[i, cl] / total
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:
         if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
             return 0.0
         p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
     else:
-        tt = 0.0
-        wt = 0.0
-        for t in range(lo, hi):
-            w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
-            tt += w
-            if t == row:
-                wt = w
+        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
+        wt = W[i, row - lo]
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
@@ -736,7 +743,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         kept = 0
         for q in range(live):
             if _hit(act[q], vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV,
-                    GNEAR, b):
+                    GNEAR, b, W):
                 act[kept] = act[q]
                 kept += 1
         live = kept
@@ -859,7 +866,7 @@ def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
 
 
 @njit(cache=True, inline="always")
-def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b):
+def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b, W):
     """Path p's bounce at this vertex: the sky where it missed, the emission it found, the
     albedo, the final gather, Russian roulette, and its next vertex. Returns whether the path
     goes on."""
@@ -892,7 +899,7 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
         n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
         dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
         l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
-        p_n = emitter_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
+        p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
         p_b = F[p, _CP] / math.pi
         w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
         F[p, _E] += b0 * l0 * w
