@@ -46,8 +46,12 @@ def _draw(em, x, n, m, seed):
 
 
 def _solid(tri, x):
+    """The solid angle of triangle tri (3, 3) seen from x (Van Oosterom and Strackee 1983)."""
     a, b, c = tri - x
-    return K.solid_angle(a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2])
+    la, lb, lc = np.linalg.norm(a), np.linalg.norm(b), np.linalg.norm(c)
+    num = abs(np.dot(a, np.cross(b, c)))
+    den = la * lb * lc + np.dot(a, b) * lc + np.dot(a, c) * lb + np.dot(b, c) * la
+    return 2.0 * np.arctan2(num, den)
 
 
 @pytest.mark.parametrize("height", [0.02, 0.3, 0.9, 3.0])

@@ -143,19 +143,6 @@ def _cosine(n0, n1, n2, u1, u2):
 # -- the emitters ------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def solid_angle(a0, a1, a2, b0, b1, b2, c0, c1, c2):
-    """The solid angle of a triangle seen from the origin, vertices relative to it (Van Oosterom
-    and Strackee 1983)."""
-    la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-    lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
-    lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    num = abs(a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0))
-    den = la * lb * lc + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
-        + _dot(b0, b1, b2, c0, c1, c2) * la
-    return 2.0 * math.atan2(num, den)
-
-
-@njit(cache=True, inline="always")
 def _cluster_weight(em, c, x0, x1, x2, n0, n1, n2):
     """A cluster's importance from x (normal n): its power times bounds of the cosines at both
     ends over its squared distance; 0 only where nothing of it can light x."""
