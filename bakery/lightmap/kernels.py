@@ -36,7 +36,9 @@ Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start cent
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
 
 # the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
-# never the assumption that no value is NaN or infinite (the checks for them must stay)
+# never the assumption that no value is NaN or infinite (the checks for them must stay). With
+# numpy's error model a division by zero gives inf or NaN instead of raising: no test and branch
+# at every division (the kernel guards its own denominators).
 _FAST = {'contract', 'arcp', 'nsz'}
 SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
@@ -386,7 +388,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     return row, w0, w1, w2, dist, g0, g1, g2, p_c * p_t * d2 / (em.area[row] * cos_y)
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
     """The density per solid angle with which emitter_sample from x gives the point at
     direction d, distance dist, on emitter row (W, i: the same scratch row)."""
@@ -502,7 +504,7 @@ def emission(geo, sh, f, g0, g1, g2):
     return _factor_texture(geo, sh, f, g0, g1, g2, sh.emission, sh.emission_tex)
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def sky_radiance(sky, d0, d1, d2):
     if sky.mode == 0:
         return 0.0, 0.0, 0.0
@@ -646,9 +648,9 @@ _I, _J, _CAND, _HIT, _IN = 0, 1, 2, 3, 4
 _INTS = 5
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays):
+                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
     (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`), summed
     per point.
@@ -662,25 +664,41 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
     gather. Writes per point S (m, 3) the sum of its paths' estimates, SQ (m,) the sum of their
     luminances' squares, inside (m,) how many of them left through the back of a single-sided
     surface at the first bounce; rays (tasks, 2) the shadow rays and the bounce rays each task
-    cast."""
+    cast. workers: the threads' number (numba.get_num_threads())."""
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
-    for task in prange(len(bounds) - 1):
-        lo, hi = bounds[task], bounds[task + 1]
-        n = 0
-        for i in range(lo, hi):
-            n += count[i]
-        # the task's state, ray buffer and scratch, owned here for the call (it borrows them)
-        F = np.empty((n, _FLOATS))
-        I = np.empty((n, _INTS), np.int64)
-        act = np.empty(n, np.int64)
+    tasks = len(bounds) - 1
+    most = 1
+    for task in range(tasks):
+        most = max(most, _paths_of(count, bounds[task], bounds[task + 1]))
+    # one worker per thread, dealt the tasks in turn (neighbouring tasks, alike in cost, go to
+    # different threads), each with its own state, ray buffer and scratch for the call: made once,
+    # not per task (a task's state, ~64 KB, allocated and freed each time costs the page faults
+    # of a heap that grows and shrinks, ~10 % of the trace). The worker's arrays are owned by it
+    # (the task borrows them).
+    for w in prange(workers):
+        F = np.empty((most, _FLOATS))
+        I = np.empty((most, _INTS), np.int64)
+        act = np.empty(most, np.int64)
         words = np.zeros(_RAY_WORDS + 4, np.float32)
         scratch = np.empty((1, width))
-        rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo,
-                                 sh, lights, em, sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S,
-                                 SQ, inside, F, I, act, words, scratch)
+        for task in range(w, tasks, workers):
+            lo, hi = bounds[task], bounds[task + 1]
+            n = _paths_of(count, lo, hi)
+            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette,
+                                                       max_depth, geo, sh, lights, em, sky, scene, intersect1,
+                                                       occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n],
+                                                       I[:n], act[:n], words, scratch)
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, inline="always")
+def _paths_of(count, lo, hi):
+    n = 0
+    for i in range(lo, hi):
+        n += count[i]
+    return n
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
                 sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words,
                 scratch):

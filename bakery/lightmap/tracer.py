@@ -201,6 +201,8 @@ class Tracer:
         Returns per point (E (m, 3) float64 the sum of its paths' estimates, (m,) the sum of
         their luminances' squares, (m,) int64 how many of them left through the back of a
         single-sided surface at the first bounce: the point is inside something)."""
+        import numba
+
         from bakery.lightmap import kernels as K
 
         o = self.options
@@ -230,7 +232,7 @@ class Tracer:
                           o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading, self.lights, self.em,
                           self.sky, native.scene, native.intersect1, native.occluded1, self.gather is not None,
                           c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
-                          rays)
+                          rays, numba.get_num_threads())
         self.rays += int(rays.sum())
         self.path_rays += rays.sum(axis=0)
         return S, SQ, inside
