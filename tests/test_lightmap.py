@@ -231,6 +231,72 @@ def _one_line_failure(args, tmp_path, needle):
     assert not out.exists()
 
 
+def _with_lights(path, lights, nodes):
+    """Rewrite the GLB at path with KHR_lights_punctual lights (their definitions) on extra
+    nodes (glTF node dicts naming them), placed by the nodes' own transforms."""
+    import struct
+
+    data = open(path, "rb").read()
+    jlen = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20:20 + jlen])
+    rest = data[20 + jlen:]
+    doc.setdefault("extensionsUsed", []).append("KHR_lights_punctual")
+    doc.setdefault("extensions", {})["KHR_lights_punctual"] = {"lights": lights}
+    first = len(doc["nodes"])
+    doc["nodes"] += [dict(nd, extensions={"KHR_lights_punctual": {"light": i}}) for i, nd in enumerate(nodes)]
+    doc["scenes"][doc.get("scene", 0)]["nodes"] += list(range(first, first + len(nodes)))
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    out = struct.pack("<III", 0x46546C67, 2, 12 + 8 + len(js) + len(rest)) + struct.pack("<II", len(js), 0x4E4F534A)
+    open(path, "wb").write(out + js + rest)
+
+
+def test_punctual_lights_are_read_from_the_gltf_nodes_that_place_them(tmp_path):
+    """KHR_lights_punctual in a GLB, each light placed by its node: a point light by its
+    translation (E = I cos / s^2), a spot turned down by its node's rotation (shining along the
+    node's -Z: straight down, E = I / h^2 under it, its cone angles read), a directional light by
+    a parent node's rotation; `bakery lightmap` on the file bakes what they give."""
+    from bakery.lightmap.scene import load_scene
+
+    path = str(tmp_path / "lit.glb")
+    write_scene(LightScene(mesh=_plane(), lights=[], path="p"), path)
+    down = [-np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)]  # -90 degrees about x: -Z to -Y
+    _with_lights(path, [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.25]},
+                        {"type": "spot", "intensity": 5.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.6}},
+                        {"type": "directional", "intensity": 2.0}],
+                 [{"translation": [0.3, 1.5, -0.2]},
+                  {"translation": [-1.0, 2.0, 1.0], "rotation": down},
+                  {"matrix": [1, 0, 0, 0, 0, 0, -1, 0, 0, 1, 0, 0, 0, 0, 0, 1]}])  # -90 about x too
+    scene = load_scene(path)
+    kinds = [x.kind for x in scene.lights]
+    assert kinds == ["point", "spot", "directional"]
+    point, spot, sun = scene.lights
+    assert np.allclose(point.position, (0.3, 1.5, -0.2)) and point.intensity == 3.0
+    assert np.allclose(point.color, (1.0, 0.5, 0.25))
+    assert np.allclose(spot.position, (-1.0, 2.0, 1.0)) and np.allclose(spot.direction, (0, -1, 0), atol=1e-12)
+    assert (spot.inner, spot.outer) == (0.2, 0.6)
+    assert np.allclose(sun.direction, (0, -1, 0), atol=1e-12)
+    out = str(tmp_path / "out")
+    got = CliRunner().invoke(cli, ["lightmap", path, "-o", out, "--res", "32", "--samples", "4", "--quiet"])
+    assert got.exit_code == 0, got.output
+    r = bake_lightmap(scene, LightmapOptions(res=32, samples=4))
+    texel, _, P = _texel_points(r, 32)
+    n = np.bincount(texel, minlength=32 * 32)
+    d = P - np.array(point.position)
+    s = np.linalg.norm(d, axis=1)
+    exact = 3.0 * 1.5 / s ** 3 + 2.0  # the point light, red; the sun from straight above
+    v = P - np.array(spot.position)
+    cos_d = -v[:, 1] / np.linalg.norm(v, axis=1)  # the angle off the spot's axis
+    c_o, c_i = np.cos(0.6), np.cos(0.2)
+    k = np.clip((cos_d - c_o) / (c_i - c_o), 0, 1)
+    exact = exact + 5.0 * k * k * 2.0 / np.linalg.norm(v, axis=1) ** 3
+    exact = np.bincount(texel, weights=exact, minlength=32 * 32)
+    ok = n > 0
+    assert np.allclose(r.E.reshape(-1, 3)[ok, 0], exact[ok] / n[ok], rtol=1e-4)
+    E, _ = read_image(os.path.join(out, "lightmap.exr"))
+    assert np.allclose(E[..., 0], r.E[..., 0], rtol=1e-5, atol=1e-7)
+
+
 def test_a_scene_nothing_lights_fails_in_one_line(tmp_path):
     scene = LightScene(mesh=_plane(), lights=[], path="p")
     _one_line_failure([write_scene(scene, str(tmp_path / "dark.glb"))], tmp_path, "no light, no emitter and no sky")

@@ -114,10 +114,10 @@ def load_scene(path: str) -> LightScene:
     mesh = load_mesh(path, what="scene", texture=False)
     lights = []
     if path.lower().endswith((".glb", ".gltf")):
-        from bakery.mesh import _gltf_document
+        from bakery.mesh import gltf_json
 
         try:
-            doc, _ = _gltf_document(path)
+            doc = gltf_json(path)  # the lights: the document alone, not its buffers again
         except InputError:
             raise
         except Exception as exc:  # noqa: BLE001 - load_mesh read it; its lights are what is wrong
