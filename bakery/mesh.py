@@ -534,25 +534,6 @@ def _read_plain(path: str, gltf: tuple | None):
         return None  # trimesh reads it, or says why it cannot
 
 
-def gltf_json(path: str) -> dict:
-    """The JSON document of a .glb or .gltf alone: a .glb's header and JSON chunk read, not its
-    binary chunk; a .gltf's buffers not decoded."""
-    import json
-    import struct
-
-    with open(path, "rb") as fh:
-        if not path.lower().endswith(".glb"):
-            return json.loads(fh.read())
-        head = fh.read(20)
-        if len(head) < 20:
-            raise ValueError("truncated GLB header")
-        jlen = struct.unpack_from("<I", head, 12)[0]
-        chunk = fh.read(jlen)
-        if len(chunk) < jlen:
-            raise ValueError("truncated GLB JSON chunk")
-        return json.loads(chunk)
-
-
 def _gltf_document(path: str) -> tuple[dict, bytes]:
     """The JSON document and binary chunk of a .glb (or a .gltf with its first buffer)."""
     import json

@@ -255,7 +255,7 @@ def test_punctual_lights_are_read_from_the_gltf_nodes_that_place_them(tmp_path):
     """KHR_lights_punctual in a GLB, each light placed by its node: a point light by its
     translation (E = I cos / s^2), a spot turned down by its node's rotation (shining along the
     node's -Z: straight down, E = I / h^2 under it, its cone angles read), a directional light by
-    a parent node's rotation; `bakery lightmap` on the file bakes what they give."""
+    its node's matrix; `bakery lightmap` on the file bakes what they give."""
     from bakery.lightmap.scene import load_scene
 
     path = str(tmp_path / "lit.glb")
@@ -295,6 +295,18 @@ def test_punctual_lights_are_read_from_the_gltf_nodes_that_place_them(tmp_path):
     assert np.allclose(r.E.reshape(-1, 3)[ok, 0], exact[ok] / n[ok], rtol=1e-4)
     E, _ = read_image(os.path.join(out, "lightmap.exr"))
     assert np.allclose(E[..., 0], r.E[..., 0], rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("light, needle", [({"type": "point", "intensity": float("nan")}, "light 0's intensity is nan"),
+                                           ({"type": "spot", "spot": {"outerConeAngle": float("inf")}},
+                                            "light 0's outerConeAngle is inf"),
+                                           ({"type": "point", "color": [1, "red", 1]}, "light 0's color"),
+                                           ({"type": "area"}, "light 0 is of type 'area'")])
+def test_a_light_the_scene_cannot_hold_fails_in_one_line_naming_the_file(tmp_path, light, needle):
+    path = str(tmp_path / "bad.glb")
+    write_scene(LightScene(mesh=_plane(), lights=[], path="p"), path)
+    _with_lights(path, [light], [{"translation": [0.0, 1.0, 0.0]}])
+    _one_line_failure([path], tmp_path, f"scene {path}: {needle}")
 
 
 def test_a_scene_nothing_lights_fails_in_one_line(tmp_path):

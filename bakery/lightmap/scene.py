@@ -102,10 +102,20 @@ def gltf_lights(doc: dict) -> list[Light]:
         n = np.linalg.norm(direction)
         direction = direction / n if n > 0 else np.array([0.0, 0.0, -1.0])
         spot = d.get("spot", {})
+        values = {"color": d.get("color", (1.0, 1.0, 1.0)), "intensity": d.get("intensity", 1.0),
+                  "innerConeAngle": spot.get("innerConeAngle", 0.0),
+                  "outerConeAngle": spot.get("outerConeAngle", np.pi / 4)}
+        for name, v in values.items():
+            try:
+                ok = bool(np.isfinite(np.asarray(v, np.float64)).all())
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise InputError(f"light {ref}'s {name} is {v!r}, not a finite number")
         out.append(Light(kind=kind, position=tuple(pos[:3] / pos[3]), direction=tuple(direction),
-                         color=tuple(float(c) for c in d.get("color", (1.0, 1.0, 1.0))),
-                         intensity=float(d.get("intensity", 1.0)), inner=float(spot.get("innerConeAngle", 0.0)),
-                         outer=float(spot.get("outerConeAngle", np.pi / 4)), name=d.get("name", "")))
+                         color=tuple(float(c) for c in values["color"]), intensity=float(values["intensity"]),
+                         inner=float(values["innerConeAngle"]), outer=float(values["outerConeAngle"]),
+                         name=d.get("name", "")))
     return out
 
 
@@ -114,15 +124,15 @@ def load_scene(path: str) -> LightScene:
     mesh = load_mesh(path, what="scene", texture=False)
     lights = []
     if path.lower().endswith((".glb", ".gltf")):
-        from bakery.mesh import gltf_json
+        from bakery.mesh import _gltf_document
 
         try:
-            doc = gltf_json(path)  # the lights: the document alone, not its buffers again
-        except InputError:
-            raise
+            doc, _ = _gltf_document(path)
+            lights = gltf_lights(doc)
+        except InputError as exc:
+            raise InputError(f"scene {path}: {exc}") from None
         except Exception as exc:  # noqa: BLE001 - load_mesh read it; its lights are what is wrong
-            raise InputError(f"{path}: its lights cannot be read ({type(exc).__name__})") from None
-        lights = gltf_lights(doc)
+            raise InputError(f"scene {path}: its lights cannot be read ({type(exc).__name__})") from None
     for m in mesh.materials:  # a texture the scene names but lacks: before the slow part
         for slot in ("base_color", "emissive"):
             tex = m.textures.get(slot)
