@@ -13,8 +13,9 @@ Sky) built by tracer.py.
 
 Random numbers: at a texel's own point (the first vertex) its paths take low-discrepancy
 numbers (the bounce the Sobol' (0, 2)-sequence, the emitter sample Halton's in bases 3, 5 and
-7, over the texel's path index, shifted per texel), deeper vertices a hash of (texel, path,
-vertex, dimension): the same bytes on every run and machine, however the work is split.
+7, over the texel's path index, shifted per texel), deeper vertices three draws of a SplitMix64
+stream seeded by a hash of (texel, path, vertex), each cut into two 32-bit numbers: the same
+bytes on every run and machine, however the work is split.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array
 
-Geometry = namedtuple("Geometry", "V F VN FN two_sided emits row center inv_scale offset")
+Geometry = namedtuple("Geometry", "V F VN FN flat two_sided emits row center inv_scale offset")
 Shading = namedtuple("Shading", "material albedo emission color_tex emission_tex tex_flat tex_off tex_w tex_h uv")
 Lights = namedtuple("Lights", "kind pos dir col cos_out cos_in far")
 Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start centre radius axis cos_b sin_b "
@@ -60,10 +61,23 @@ def _mix(z):
 
 
 @njit(cache=True, inline="always")
+def _hash64(a, b, c):
+    return _mix(np.uint64(a) * _K1 + _mix(np.uint64(b) * _K2 + np.uint64(c) * _K3))
+
+
+@njit(cache=True, inline="always")
 def hash3(a, b, c):
     """A uniform number in [0, 1) from three non-negative integers."""
-    z = _mix(np.uint64(a) * _K1 + _mix(np.uint64(b) * _K2 + np.uint64(c) * _K3))
-    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return float(_hash64(a, b, c) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, inline="always")
+def _halves(base, k):
+    """Two uniform numbers in [0, 1) (32 bits each) from draw k of the SplitMix64 stream
+    seeded by base: _mix(base + (k + 1) x the golden ratio)."""
+    z = _mix(base + np.uint64(k + 1) * _K1)
+    return (float(z >> np.uint64(32)) * (1.0 / 4294967296.0),
+            float(z & np.uint64(0xFFFFFFFF)) * (1.0 / 4294967296.0))
 
 
 @njit(cache=True)
@@ -320,7 +334,9 @@ def _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0):
 @njit(cache=True, inline="always")
 def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
-    (3), pdf per solid angle); row -1 when nothing can light x. W (m, max(size, clusters)):
+    (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
+    triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
+    distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
     scratch rows i for the cluster weights, then the triangle weights."""
     cl, p_c, u0 = _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0)
     if cl < 0:
@@ -369,8 +385,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         tpl = _dot(A0 - x0, A1 - x1, A2 - x2, nf0, nf1, nf2) / wn
         if tpl <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        g0, g1, g2 = _barycentric(em.tri, row, x0 + tpl * w0, x1 + tpl * w1, x2 + tpl * w2)
-        return row, w0, w1, w2, tpl, g0, g1, g2, p_c * p_t / om
+        return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p_c * p_t / om
     # uniform over its area
     su = math.sqrt(u1)
     g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
@@ -565,8 +580,8 @@ def _borrowed(typingctx, arr):
 def _borrow_all(geo, sh, lights, em, sky):
     """The kernel's tables with borrowed arrays (_borrowed)."""
     b = _borrowed
-    geo = Geometry(b(geo.V), b(geo.F), b(geo.VN), b(geo.FN), b(geo.two_sided), b(geo.emits), b(geo.row),
-                   b(geo.center), geo.inv_scale, geo.offset)
+    geo = Geometry(b(geo.V), b(geo.F), b(geo.VN), b(geo.FN), b(geo.flat), b(geo.two_sided), b(geo.emits),
+                   b(geo.row), b(geo.center), geo.inv_scale, geo.offset)
     sh = Shading(b(sh.material), b(sh.albedo), b(sh.emission), b(sh.color_tex), b(sh.emission_tex), b(sh.tex_flat),
                  b(sh.tex_off), b(sh.tex_w), b(sh.tex_h), b(sh.uv))
     lights = Lights(b(lights.kind), b(lights.pos), b(lights.dir), b(lights.col), b(lights.cos_out), b(lights.cos_in),
@@ -640,8 +655,10 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
 # columns of a task's path state (a float64 row per path)
+# (_U: the first vertex's five numbers, made once per point; _RR: the vertex's roulette number)
 _X, _N, _NG, _B, _E, _O, _W, _DE, _C, _D, _CP, _HU, _HV = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25, 28, 29, 30
-_FLOATS = 31
+_U, _RR = 31, 36
+_FLOATS = 37
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
 # to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside
 _I, _J, _CAND, _HIT, _IN = 0, 1, 2, 3, 4
@@ -723,7 +740,13 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
     p = 0
     for i in range(lo, hi):
+        # the texel's shift of the low-discrepancy numbers (the same for all its points)
+        ki = key[i]
+        h0, h1, h2 = hash3(ki, seed, 0), hash3(ki, seed, 1), hash3(ki, seed, 2)
+        h3, h4 = hash3(ki, seed, 3), hash3(ki, seed, 4)
         for j in range(j0[i], j0[i] + count[i]):
+            F[p, _U], F[p, _U + 1], F[p, _U + 2] = _frac(ld[j, 0] + h0), _frac(ld[j, 1] + h1), _frac(ld[j, 2] + h2)
+            F[p, _U + 3], F[p, _U + 4] = _frac(ld[j, 3] + h3), _frac(ld[j, 4] + h4)
             for k in range(3):
                 F[p, _X + k] = X0[i, k]
                 F[p, _N + k] = N0[i, k]
@@ -740,7 +763,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         if live == 0:
             break
         for q in range(live):
-            _sample(act[q], vertex, F, I, key, seed, ld, geo, sh, em, W)
+            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W)
         for q in range(live):
             s_q, b_q = _rays(act[q], F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr)
             shadow += s_q
@@ -766,7 +789,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
 
 
 @njit(cache=True, inline="always")
-def _sample(p, vertex, F, I, key, seed, ld, geo, sh, em, W):
+def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
     """Path p at this vertex: its ray origin, its emitter sample (direction, distance and the
     light it brings if nothing is in the way, multiple importance sampling's weight in it), its
     bounce's direction."""
@@ -775,15 +798,13 @@ def _sample(p, vertex, F, I, key, seed, ld, geo, sh, em, W):
     ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
     ki, j = key[I[p, _I]], I[p, _J]
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
-    first = vertex == 0
-    if first:
-        q0 = _frac(ld[j, 2] + hash3(ki, seed, 2))
-        q1 = _frac(ld[j, 3] + hash3(ki, seed, 3))
-        q2 = _frac(ld[j, 4] + hash3(ki, seed, 4))
-    else:
-        q0 = hash3(ki, j, (seed * 64 + vertex) * 8 + 2)
-        q1 = hash3(ki, j, (seed * 64 + vertex) * 8 + 3)
-        q2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 4)
+    if vertex == 0:
+        u1, u2, q0, q1, q2 = F[p, _U], F[p, _U + 1], F[p, _U + 2], F[p, _U + 3], F[p, _U + 4]
+    else:  # three draws of a stream seeded by (texel, path, vertex): six 32-bit numbers
+        base = _hash64(ki, j, seed * 64 + vertex)
+        u1, u2 = _halves(base, 0)
+        q0, q1 = _halves(base, 1)
+        q2, F[p, _RR] = _halves(base, 2)
     cand = 0
     if em.k > 0:
         row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
@@ -792,6 +813,8 @@ def _sample(p, vertex, F, I, key, seed, ld, geo, sh, em, W):
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
             cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
             if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                if g0 < 0 and sh.emission_tex[sh.material[f]] >= 0:
+                    g0, g1, g2 = _barycentric(em.tri, row, x0 + dist * w0, x1 + dist * w1, x2 + dist * w2)
                 l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
                 p_b = cos_x / math.pi
                 wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
@@ -801,12 +824,6 @@ def _sample(p, vertex, F, I, key, seed, ld, geo, sh, em, W):
                 F[p, _C + 2] = F[p, _B + 2] * l2 * wgt
                 cand = 1
     I[p, _CAND] = cand
-    if first:
-        u1 = _frac(ld[j, 0] + hash3(ki, seed, 0))
-        u2 = _frac(ld[j, 1] + hash3(ki, seed, 1))
-    else:
-        u1 = hash3(ki, j, (seed * 64 + vertex) * 8)
-        u2 = hash3(ki, j, (seed * 64 + vertex) * 8 + 1)
     d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
     F[p, _D], F[p, _D + 1], F[p, _D + 2] = d0, d1, d2
     F[p, _CP] = _dot(d0, d1, d2, n0, n1, n2)
@@ -928,21 +945,25 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
     b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
     if depth > bounces:  # Russian roulette: go on with the albedo's largest part
         q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
-        if hash3(key[I[p, _I]], I[p, _J], (seed * 64 + vertex) * 8 + 5) >= q:
+        rr = F[p, _RR] if vertex > 0 else hash3(key[I[p, _I]], I[p, _J], seed * 64 * 8 + 5)
+        if rr >= q:
             return False
         b0, b1, b2 = b0 / q, b1 / q, b2 / q
     if b0 <= 0 and b1 <= 0 and b2 <= 0:
         return False
     sgn = -1.0 if cos_in > 0 else 1.0
     gy0, gy1, gy2 = sgn * geo.FN[f, 0], sgn * geo.FN[f, 1], sgn * geo.FN[f, 2]
-    s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
-    s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
-    s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
-    s0, s1, s2 = _unit3(s0, s1, s2)
-    if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
-        s0, s1, s2 = -s0, -s1, -s2
-    if s0 == 0 and s1 == 0 and s2 == 0:
+    if geo.flat[f]:  # its corners' normals are its own
         s0, s1, s2 = gy0, gy1, gy2
+    else:
+        s0 = g0 * geo.VN[a, 0] + g1 * geo.VN[bb, 0] + g2 * geo.VN[c, 0]
+        s1 = g0 * geo.VN[a, 1] + g1 * geo.VN[bb, 1] + g2 * geo.VN[c, 1]
+        s2 = g0 * geo.VN[a, 2] + g1 * geo.VN[bb, 2] + g2 * geo.VN[c, 2]
+        s0, s1, s2 = _unit3(s0, s1, s2)
+        if _dot(s0, s1, s2, gy0, gy1, gy2) < 0:
+            s0, s1, s2 = -s0, -s1, -s2
+        if s0 == 0 and s1 == 0 and s2 == 0:
+            s0, s1, s2 = gy0, gy1, gy2
     F[p, _X], F[p, _X + 1], F[p, _X + 2] = y0, y1, y2
     F[p, _N], F[p, _N + 1], F[p, _N + 2] = s0, s1, s2
     F[p, _NG], F[p, _NG + 1], F[p, _NG + 2] = gy0, gy1, gy2

@@ -83,8 +83,9 @@ class Tracer:
         row = np.full(mesh.n_faces, -1, np.int64) if emitters is None else emitters.row
         self.emits = row >= 0
         self.geo = K.Geometry(c(mesh.vertices, np.float64), c(mesh.faces, np.int64), c(mesh.normals, np.float64),
-                              c(self.fn), c(self.two_sided), c(self.emits), c(row),
-                              c(self.caster.center, np.float64), float(1.0 / self.caster.scale), _OFFSET)
+                              c(self.fn), c(_flat(mesh.normals, mesh.faces, self.fn)), c(self.two_sided),
+                              c(self.emits), c(row), c(self.caster.center, np.float64),
+                              float(1.0 / self.caster.scale), _OFFSET)
         self.em = emitters.kernel_tuple() if emitters is not None else _no_emitters()
         self.lights = self._lights()
         self.sky = self._sky()
@@ -236,6 +237,15 @@ class Tracer:
         self.rays += int(rays.sum())
         self.path_rays += rays.sum(axis=0)
         return S, SQ, inside
+
+
+def _flat(normals: np.ndarray, faces: np.ndarray, fn: np.ndarray) -> np.ndarray:
+    """(F,) bool: the faces whose corners' normals are all their face normal (within 0.003
+    degrees): their shading normal is the face's, with no interpolation to do."""
+    vn = normals[faces]  # (F, 3, 3)
+    ln = np.linalg.norm(vn, axis=2)
+    cos = np.einsum("fkj,fj->fk", vn, fn) / np.maximum(ln, 1e-300)
+    return (cos > 1.0 - 1e-9).all(axis=1) & (np.linalg.norm(fn, axis=1) > 0)
 
 
 def _no_emitters():

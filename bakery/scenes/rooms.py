@@ -100,14 +100,17 @@ def parallel_plates(side: float = 1.0, gap: float = 0.5, radiance: float = 1.0, 
     return b.scene("plates")
 
 
-def plate_form_factor(x: np.ndarray, y: np.ndarray, gap: float, side: float = 1.0) -> np.ndarray:
-    """The form factor from points (x, y, 0) (facing +z) to the square [0, side]^2 at height
-    gap facing down: the sum over the four rectangles the point's foot divides it into of the
-    corner formula F = (A / sqrt(1 + A^2) atan(B / sqrt(1 + A^2)) + B / sqrt(1 + B^2)
-    atan(A / sqrt(1 + B^2))) / (2 pi), A and B the rectangle's sides over the gap."""
+def plate_form_factor(x: np.ndarray, y: np.ndarray, gap: float, side: float | tuple[float, float] = 1.0
+                      ) -> np.ndarray:
+    """The form factor from points (x, y, 0) (facing +z) to the square [0, side]^2 (or the
+    rectangle [0, side[0]] x [0, side[1]]) at height gap facing down: the sum over the four
+    rectangles the point's foot divides it into of the corner formula F = (A / sqrt(1 + A^2)
+    atan(B / sqrt(1 + A^2)) + B / sqrt(1 + B^2) atan(A / sqrt(1 + B^2))) / (2 pi), A and B the
+    rectangle's sides over the gap."""
+    sx, sy = (side, side) if np.isscalar(side) else side
     total = np.zeros(np.broadcast(x, y).shape)
-    for a in (x, side - x):
-        for b in (y, side - y):
+    for a in (x, sx - x):
+        for b in (y, sy - y):
             sa = np.sign(a)
             sb = np.sign(b)
             A, B = np.abs(a) / gap, np.abs(b) / gap
