@@ -94,3 +94,31 @@ def test_an_emitter_x_is_behind_or_below_the_horizon_of_adds_nothing(two_sided):
         assert (es.faces[rows[ok]] == 2).all()
     est = np.where(above, 1.0 / np.where(ok, p, 1.0), 0.0).mean()
     assert abs(est / _solid(es.tri[es.row[2]], x) - 1) < 0.01, (est, _solid(es.tri[es.row[2]], x))
+
+
+@njit
+def _trig(t, y, x):
+    sc = np.empty((len(t), 2))
+    for i in range(len(t)):
+        sc[i, 0], sc[i, 1] = K.sincos_turns(t[i])
+    at = np.empty(len(y))
+    for i in range(len(y)):
+        at[i] = K.atan2_upper(y[i], x[i])
+    return sc, at
+
+
+def test_the_kernels_branch_free_sine_cosine_and_arc_tangent_match_libm():
+    """sincos_turns (the bounce's and Arvo's angles) to 2e-10 over [0, 1]; atan2_upper (the
+    emitters' solid angles) to 3e-13 over 60 decades of both arguments, and at atan2(0, +-0),
+    (y, 0), (0, x) exactly as libm."""
+    rng = np.random.default_rng(3)
+    t = np.r_[np.linspace(0, 1, 100_001), rng.random(100_000)]
+    y = np.abs(rng.normal(size=200_000)) * 10.0 ** rng.uniform(-30, 30, 200_000)
+    x = rng.normal(size=200_000) * 10.0 ** rng.uniform(-30, 30, 200_000)
+    edge_y = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1e-300, 1e300])
+    edge_x = np.array([0.0, -0.0, 0.0, 1.0, -1.0, -1e300, 1e-300])
+    sc, at = _trig(t, np.r_[y, edge_y], np.r_[x, edge_x])
+    assert np.abs(sc[:, 0] - np.sin(2 * np.pi * t)).max() < 2e-10
+    assert np.abs(sc[:, 1] - np.cos(2 * np.pi * t)).max() < 2e-10
+    assert np.abs(at[:len(y)] - np.arctan2(y, x)).max() < 3e-13
+    assert np.array_equal(at[len(y):], np.arctan2(edge_y, edge_x))

@@ -120,7 +120,7 @@ def _dot(a0, a1, a2, b0, b1, b2):
 @njit(cache=True, inline="always")
 def _basis(n0, n1, n2):
     """Two unit tangents completing a unit normal (Duff et al. 2017)."""
-    s = 1.0 if n2 >= 0 else -1.0
+    s = math.copysign(1.0, n2)
     a = -1.0 / (s + n2)
     b = n0 * n1 * a
     return 1.0 + s * n0 * n0 * a, s * b, -s * n0, b, s + n1 * n1 * a, -n1
@@ -128,31 +128,57 @@ def _basis(n0, n1, n2):
 
 @njit(cache=True, inline="always")
 def sincos_turns(t):
-    """(sin, cos) of 2 pi t for t in [0, 1], to 2e-9: the quadrant, then the octant's Taylor
-    polynomials (a few multiplies where libm's sincos takes a call and its argument reduction)."""
-    q4 = t * 4.0
-    q = min(int(q4), 3)
-    f = q4 - q
-    x = (f if f <= 0.5 else 1.0 - f) * (0.5 * math.pi)  # 0 .. pi / 4
-    x2 = x * x
-    sx = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))))
-    cx = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))))
-    s, c = (sx, cx) if f <= 0.5 else (cx, sx)  # of the angle within the quadrant
-    if q == 0:
-        return s, c
-    if q == 1:
-        return c, -s
-    if q == 2:
-        return -s, -c
-    return -c, s
+    """(sin, cos) of 2 pi t for t in [0, 1], to 2e-10, without a branch (a random angle's
+    quadrant, tested, mispredicts: ~25 cycles a call): of theta = pi (t - 1/2) in [-pi/2, pi/2]
+    by Taylor polynomials to the 15th and 14th powers, then the double angle (2 pi t = 2 theta
+    + pi)."""
+    th = (t - 0.5) * math.pi
+    x2 = th * th
+    s = th * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (
+        1.0 - x2 / 110.0 * (1.0 - x2 / 156.0 * (1.0 - x2 / 210.0)))))))
+    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (
+        1.0 - x2 / 90.0 * (1.0 - x2 / 132.0 * (1.0 - x2 / 182.0))))))
+    return -2.0 * s * c, 2.0 * s * s - 1.0
+
+
+_ATAN = (0.9999999999992716, -0.3333333327839156, 0.19999993189346602, -0.14285391272652326,
+         0.11103535112082505, -0.08993218832180719, 0.06977011483341528, -0.03770183833030796)
+
+
+@njit(cache=True, inline="always")
+def atan2_upper(y, x):
+    """atan2(y, x) for y >= 0, in [0, pi], to 3e-13, without a branch (libm's takes ~55 cycles
+    a call on random angles, mostly mispredicted branches): the octant folded by min, max and
+    sign blends, then atan(w) = w P(w^2) on |w| <= tan(pi / 8), P fitted on Chebyshev nodes."""
+    ax = abs(x)
+    mn = min(y, ax)
+    mx = max(y, ax)
+    if mx <= 0:  # atan2(0, +-0), as libm has it
+        return 0.0 if math.copysign(1.0, x) > 0 else math.pi
+    big = 0.5 + math.copysign(0.5, mn - 0.41421356237309503 * mx)  # 1 where mn / mx > tan(pi / 8)
+    w = (mn - big * mx) / (mx + big * mn)  # mn / mx, or (mn - mx) / (mn + mx)
+    s = w * w
+    p = _ATAN[7]
+    for k in range(6, -1, -1):
+        p = p * s + _ATAN[k]
+    r = w * p + big * (0.25 * math.pi)  # atan(mn / mx)
+    r += (0.5 + math.copysign(0.5, y - ax)) * (0.5 * math.pi - 2.0 * r)  # atan(y / |x|)
+    return r + (0.5 - math.copysign(0.5, x)) * (math.pi - 2.0 * r)
+
+
+@njit(cache=True, inline="always")
+def _sqrt32(x):
+    """The square root of a random number in float32 (half the cost of float64's; the
+    numbers have 32 bits, the rays are float32)."""
+    return float(math.sqrt(np.float32(x)))
 
 
 @njit(cache=True, inline="always")
 def _cosine(n0, n1, n2, u1, u2):
     t0, t1, t2, s0, s1, s2 = _basis(n0, n1, n2)
-    r = math.sqrt(u1)
+    r = _sqrt32(u1)
     sp, cp = sincos_turns(u2)
-    lx, ly, lz = r * cp, r * sp, math.sqrt(max(1.0 - u1, 0.0))
+    lx, ly, lz = r * cp, r * sp, _sqrt32(max(1.0 - u1, 0.0))
     return lx * t0 + ly * s0 + lz * n0, lx * t1 + ly * s1 + lz * n1, lx * t2 + ly * s2 + lz * n2
 
 
@@ -215,8 +241,8 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
     d2 = v0 * v0 + v1 * v1 + v2 * v2
     if d2 <= 0:
         return 0.0
-    d = math.sqrt(d2)
-    return em.rad[t] * min(em.area[t] * abs(h) / (d2 * d), 2.0 * math.pi) * (min(up / d, 1.0) + 1e-3)
+    inv = 1.0 / (d2 * math.sqrt(d2))  # 1 / d^3
+    return em.rad[t] * min(em.area[t] * abs(h) * inv, 2.0 * math.pi) * (min(up * d2 * inv, 1.0) + 1e-3)
 
 
 @njit(cache=True, inline="always")
@@ -235,11 +261,13 @@ def _near_solid(em, t, x0, x1, x2):
     lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if la <= 0 or lb <= 0 or lc <= 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    num = abs(a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0))
-    den = la * lb * lc + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
+    num = 2.0 * em.area[t] * abs(h)  # |a . (b x c)| = |a . ((b - a) x (c - a))|
+    lll = la * lb * lc
+    den = lll + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
         + _dot(b0, b1, b2, c0, c1, c2) * la
-    ia, ib, ic = 1.0 / la, 1.0 / lb, 1.0 / lc
-    return 2.0 * math.atan2(num, den), a0 * ia, a1 * ia, a2 * ia, b0 * ib, b1 * ib, b2 * ib, c0 * ic, c1 * ic, c2 * ic
+    inv = 1.0 / lll
+    ia, ib, ic = lb * lc * inv, la * lc * inv, la * lb * inv
+    return 2.0 * atan2_upper(num, den), a0 * ia, a1 * ia, a2 * ia, b0 * ib, b1 * ib, b2 * ib, c0 * ic, c1 * ic, c2 * ic
 
 
 @njit(cache=True, inline="always")
@@ -262,7 +290,8 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
     lq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
     if lp <= 0 or lq <= 0:
         return a0, a1, a2
-    cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) / (lp * lq), -1.0), 1.0)
+    inv_pq = 1.0 / (lp * lq)
+    cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) * inv_pq, -1.0), 1.0)
     sin_a = math.sqrt(max(1.0 - cos_a * cos_a, 0.0))
     sp, cp = sincos_turns(u1 * area / (2.0 * math.pi))  # of u1 x area
     s = sp * cos_a - cp * sin_a  # sin(part - alpha)
@@ -273,7 +302,8 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
     if abs(den) < 1e-300:
         den = 1e-300
     q = min(max(((v * t - u * s) * cos_a - v) / den, -1.0), 1.0)
-    e0, e1, e2 = q0 / lq, q1 / lq, q2 / lq
+    il = lp * inv_pq  # 1 / lq
+    e0, e1, e2 = q0 * il, q1 * il, q2 * il
     sq = math.sqrt(max(1.0 - q * q, 0.0))
     h0, h1, h2 = q * a0 + sq * e0, q * a1 + sq * e1, q * a2 + sq * e2
     hb = _dot(h0, h1, h2, b0, b1, b2)
@@ -387,7 +417,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p_c * p_t / om
     # uniform over its area
-    su = math.sqrt(u1)
+    su = _sqrt32(u1)
     g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
     y0 = g0 * A0 + g1 * B0 + g2 * C0 - x0
     y1 = g0 * A1 + g1 * B1 + g2 * C1 - x1
@@ -396,11 +426,14 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     if d2 <= 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
-    w0, w1, w2 = y0 / dist, y1 / dist, y2 / dist
-    cos_y = abs(_dot(w0, w1, w2, nf0, nf1, nf2))
-    if cos_y <= 1e-12:
+    yn = abs(_dot(y0, y1, y2, nf0, nf1, nf2))  # the distance x the cosine at the emitter
+    if yn <= 1e-12 * dist:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    return row, w0, w1, w2, dist, g0, g1, g2, p_c * p_t * d2 / (em.area[row] * cos_y)
+    # one division for the direction and the density d^2 / (area cos): r = 1 / (area yn dist)
+    ayn = em.area[row] * yn
+    r = 1.0 / (ayn * dist)
+    ind = ayn * r  # 1 / dist
+    return row, y0 * ind, y1 * ind, y2 * ind, dist, g0, g1, g2, p_c * p_t * d2 * d2 * r
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
