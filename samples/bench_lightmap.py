@@ -10,7 +10,7 @@ prints the manual's tables (docs/).
    no more (--no-roulette: what Cycles' bake with 4 diffuse bounces computes), and with 4
    bounces then Russian roulette (every bounce: more light than Cycles' bake holds).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
-3. The ray rate of the bakes against Embree's own (embreex, random rays in the same scene, bounce
+3. The ray rate of the bakes against Embree's own just before and after (embreex, random rays in the same scene, bounce
    rays and shadow rays, both threads).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
@@ -197,8 +197,13 @@ def main() -> None:
         return
     gathered(res, counts)
     scene, ref, cov = convergence(res, counts, roulette=True)
-    rates = ray_rate(scene)
+    # Embree's rates just before and just after the bake, averaged: this machine's speed drifts
+    # by up to 1.4x over minutes, and a single measurement at another moment than the bake's
+    # would compare the two at different speeds
+    before = ray_rate(scene)
     r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)
+    after = ray_rate(scene)
+    rates = {k: (before[k] + after[k]) / 2 for k in before}
     rate = r.report["rays_per_second"]
     c = r.report["counts"]
     mix = (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates["intersect"]

@@ -222,7 +222,7 @@ def _trace(tracer, texel, cell, P, N, G, options, res, timer, progress, *, sampl
     E_sum = np.zeros((n_pts, 3))
     E_sq = np.zeros(n_pts)
     inside_n = np.zeros(n_pts)
-    budget = 1 << 19  # paths at a time
+    budget = 1 << 20  # paths at a time (a call's last tasks leave a thread idle: not too many calls)
     t0 = time.perf_counter()
     total = int(per_point.sum())
     done = 0
