@@ -10,8 +10,8 @@ prints the manual's tables (docs/).
    no more (--no-roulette: what Cycles' bake with 4 diffuse bounces computes), and with 4
    bounces then Russian roulette (every bounce: more light than Cycles' bake holds).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
-3. The ray rate of the bakes against Embree's own just before and after (embreex, random rays in the same scene, bounce
-   rays and shadow rays, both threads).
+3. The ray rate of the bakes against Embree's own, measured just before and just after the bake
+   (embreex, random rays in the same scene, bounce rays and shadow rays, both threads).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
 5. A real scene: Keenan Crane's spot (its texture its albedo) on the Cornell box's floor: RMS
