@@ -248,26 +248,27 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
 @njit(cache=True, inline="always")
 def _near_solid(em, t, x0, x1, x2):
     """Emitter row t's solid angle from x where it is near x (its longest edge longer than x's
-    distance to its plane: Cycles' rule), else 0 (it is sampled by area), and the unit vectors
-    to its corners (Van Oosterom and Strackee's formula)."""
+    distance to its plane: Cycles' rule), else 0 (it is sampled by area), the unit vectors to
+    its corners (Van Oosterom and Strackee's formula) and their triple product's size."""
     a0, a1, a2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
     h = _dot(a0, a1, a2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2])
     if em.edge2[t] <= h * h:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     b0, b1, b2 = em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2
     c0, c1, c2 = em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2
     la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if la <= 0 or lb <= 0 or lc <= 0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     num = 2.0 * em.area[t] * abs(h)  # |a . (b x c)| = |a . ((b - a) x (c - a))|
     lll = la * lb * lc
     den = lll + _dot(a0, a1, a2, b0, b1, b2) * lc + _dot(a0, a1, a2, c0, c1, c2) * lb \
         + _dot(b0, b1, b2, c0, c1, c2) * la
     inv = 1.0 / lll
     ia, ib, ic = lb * lc * inv, la * lc * inv, la * lb * inv
-    return 2.0 * atan2_upper(num, den), a0 * ia, a1 * ia, a2 * ia, b0 * ib, b1 * ib, b2 * ib, c0 * ic, c1 * ic, c2 * ic
+    return (2.0 * atan2_upper(num, den), a0 * ia, a1 * ia, a2 * ia, b0 * ib, b1 * ib, b2 * ib, c0 * ic, c1 * ic,
+            c2 * ic, num * inv)
 
 
 @njit(cache=True, inline="always")
@@ -279,9 +280,11 @@ def _unit3(a0, a1, a2):
 
 
 @njit(cache=True, inline="always")
-def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
+def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
     """A direction uniform over the spherical triangle of unit vectors a, b, c of solid angle
-    `area` (Arvo 1995; the angle at a by its sine and cosine, no inverse trigonometry)."""
+    `area` and triple product |a . (b x c)| = det (Arvo 1995; the angle at a by its sine and
+    cosine, no inverse trigonometry: its sine det / (|a x b| |a x c|), exact for thin angles
+    where sqrt(1 - cos^2) is not)."""
     ab = _dot(a0, a1, a2, b0, b1, b2)
     ac = _dot(a0, a1, a2, c0, c1, c2)
     p0, p1, p2 = b0 - ab * a0, b1 - ab * a1, b2 - ab * a2  # towards b, tangent at a
@@ -292,7 +295,7 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, u1, u2):
         return a0, a1, a2
     inv_pq = 1.0 / (lp * lq)
     cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) * inv_pq, -1.0), 1.0)
-    sin_a = math.sqrt(max(1.0 - cos_a * cos_a, 0.0))
+    sin_a = min(det * inv_pq, 1.0)
     sp, cp = sincos_turns(u1 * area / (2.0 * math.pi))  # of u1 x area
     s = sp * cos_a - cp * sin_a  # sin(part - alpha)
     t = cp * cos_a + sp * sin_a  # cos(part - alpha)
@@ -406,9 +409,9 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
     C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
     nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
-    om, a0, a1, a2, b0, b1, b2, c0, c1, c2 = _near_solid(em, row, x0, x1, x2)
+    om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
     if om >= SOLID_MIN:  # uniform over its solid angle
-        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, u1, u2)
+        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, det, u1, u2)
         wn = _dot(w0, w1, w2, nf0, nf1, nf2)
         if abs(wn) < 1e-300:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -772,11 +775,16 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
     p = 0
+    last = -1
+    h0 = h1 = h2 = h3 = h4 = 0.0
     for i in range(lo, hi):
-        # the texel's shift of the low-discrepancy numbers (the same for all its points)
+        # the texel's shift of the low-discrepancy numbers (the same for all its points, which
+        # come one after another)
         ki = key[i]
-        h0, h1, h2 = hash3(ki, seed, 0), hash3(ki, seed, 1), hash3(ki, seed, 2)
-        h3, h4 = hash3(ki, seed, 3), hash3(ki, seed, 4)
+        if ki != last:
+            h0, h1, h2 = hash3(ki, seed, 0), hash3(ki, seed, 1), hash3(ki, seed, 2)
+            h3, h4 = hash3(ki, seed, 3), hash3(ki, seed, 4)
+            last = ki
         for j in range(j0[i], j0[i] + count[i]):
             F[p, _U], F[p, _U + 1], F[p, _U + 2] = _frac(ld[j, 0] + h0), _frac(ld[j, 1] + h1), _frac(ld[j, 2] + h2)
             F[p, _U + 3], F[p, _U + 4] = _frac(ld[j, 3] + h3), _frac(ld[j, 4] + h4)
