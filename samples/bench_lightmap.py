@@ -31,6 +31,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CYCLES = ((0.032, 33.0), (0.017, 144.0), (0.009, 554.0))  # (relative RMS, seconds): Blender 4.2, CPU, 256^2
+RATE_RUNS = 5  # bakes for the ray rate (its median)
 
 
 def _bake(scene, **kw):
@@ -152,6 +153,39 @@ def ray_rate(scene):
     return rates
 
 
+def ray_rate_table(scene, res, samples, n_runs):
+    """The ray rate of a bake (4 bounces then roulette) against Embree's own."""
+    # Embree's rates just before and just after each bake, averaged, over several bakes: this
+    # machine's speed drifts by up to 1.4x over minutes, and a single measurement at another moment
+    # than the bake's compares the two at different speeds
+    runs = []
+    for _ in range(n_runs):
+        before = ray_rate(scene)
+        r, _ = _bake(scene, res=res, samples=samples, bounces=4)
+        after = ray_rate(scene)
+        rates = {k: (before[k] + after[k]) / 2 for k in before}
+        runs.append((r.report["rays_per_second"] / rates["intersect"], r, rates))
+    runs.sort(key=lambda x: x[0])
+    ratios = [x[0] for x in runs]
+    _, r, rates = runs[len(runs) // 2]  # the median run
+    rate = r.report["rays_per_second"]
+    c = r.report["counts"]
+    mix = (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates["intersect"]
+                                                             + c["path_shadow_rays"] / rates["occluded"])
+    print(f"## Ray rate (Cornell box, 2 threads; the median of {len(runs)} bakes, each between two "
+          "measurements of Embree's)\n")
+    print("| | M rays/s |\n|---|---|")
+    print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
+    print(f"| Embree intersect with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
+    print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
+    print(f"| Embree alone on the bake's mix ({c['path_bounce_rays']:,} bounce, {c['path_shadow_rays']:,} shadow "
+          f"rays) | {mix / 1e6:.2f} |")
+    print(f"| bakery lightmap ({samples} samples, all its rays) | {rate / 1e6:.2f} "
+          f"({rate / rates['intersect'] * 100:.1f} % of intersect, {rate / mix * 100:.0f} % of the mix) |\n")
+    print(f"Of Embree's intersect rate over the {len(runs)} bakes: "
+          + ", ".join(f"{x * 100:.1f} %" for x in ratios) + "\n")
+
+
 def bounces_table(scene, ref, cov, res):
     print(f"## Bounces and roulette (Cornell box {res}^2, 256 samples): bias against the converged bake\n")
     print("| bounces | roulette | mean / converged | relative RMS | time s |")
@@ -189,34 +223,22 @@ def main() -> None:
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--quick", action="store_true", help="64^2 and fewer samples (a check that it runs)")
     ap.add_argument("--gather-only", action="store_true", help="only the 4-bounce tables, path tracing and --gather")
+    ap.add_argument("--rate-only", action="store_true", help="only the ray rate against Embree's")
     args = ap.parse_args()
     res = 64 if args.quick else args.res
     counts = (16, 64) if args.quick else (16, 64, 256)
+    if args.rate_only:
+        from bakery.scenes.rooms import cornell_box
+
+        _bake(cornell_box(), res=16, samples=4)  # compiled before the first measurement
+        ray_rate_table(cornell_box(), res, counts[-1], 1 if args.quick else RATE_RUNS)
+        return
     if args.gather_only:
         gathered(res, counts)
         return
     gathered(res, counts)
     scene, ref, cov = convergence(res, counts, roulette=True)
-    # Embree's rates just before and just after the bake, averaged: this machine's speed drifts
-    # by up to 1.4x over minutes, and a single measurement at another moment than the bake's
-    # would compare the two at different speeds
-    before = ray_rate(scene)
-    r, _ = _bake(scene, res=res, samples=counts[-1], bounces=4)
-    after = ray_rate(scene)
-    rates = {k: (before[k] + after[k]) / 2 for k in before}
-    rate = r.report["rays_per_second"]
-    c = r.report["counts"]
-    mix = (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates["intersect"]
-                                                             + c["path_shadow_rays"] / rates["occluded"])
-    print("## Ray rate (Cornell box, 2 threads)\n")
-    print("| | M rays/s |\n|---|---|")
-    print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
-    print(f"| Embree intersect with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
-    print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
-    print(f"| Embree alone on the bake's mix ({c['path_bounce_rays']:,} bounce, {c['path_shadow_rays']:,} shadow "
-          f"rays) | {mix / 1e6:.2f} |")
-    print(f"| bakery lightmap ({counts[-1]} samples, all its rays) | {rate / 1e6:.2f} "
-          f"({rate / rates['intersect'] * 100:.0f} % of intersect, {rate / mix * 100:.0f} % of the mix) |\n")
+    ray_rate_table(scene, res, counts[-1], 1 if args.quick else RATE_RUNS)
     bounces_table(scene, ref, cov, res)
     real_scene(min(res, 128), 64 if args.quick else 256)
 
