@@ -132,19 +132,32 @@ def gathered(res, counts):
 
 
 def ray_rate(scene):
+    """Embree's rates on 2M random rays in the scene (origins in the box, directions uniform),
+    both threads: through embreex's batch calls, and through its C entry points in a compiled
+    loop (kernels.cast_rays: nothing around each call, as the tracer casts its own)."""
+    import numba
+
+    from bakery.lightmap.kernels import cast_rays
     from bakery.lightmap.tracer import TraceOptions, Tracer
 
     tr = Tracer(scene, TraceOptions())
+    nat = tr.caster.native()
     rng = np.random.default_rng(1)
     n = 2_000_000
     o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
     d = rng.normal(size=(n, 3))
     d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
     t = np.full(n, 10.0, np.float32)
+    out = np.empty(n, np.int32)
+    w = numba.get_num_threads()
     rates = {}
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
                      ("intersect with hit data", lambda: tr.caster.raw(o, d, t)),
-                     ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3))):
+                     ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3)),
+                     ("native intersect", lambda: cast_rays(o, d, t, nat.scene, nat.intersect1, nat.occluded1, False,
+                                                            out, w)),
+                     ("native occluded", lambda: cast_rays(o, d, t * np.float32(0.3), nat.scene, nat.intersect1,
+                                                           nat.occluded1, True, out, w))):
         fn()
         t0 = time.perf_counter()
         fn()
@@ -164,26 +177,34 @@ def ray_rate_table(scene, res, samples, n_runs):
         r, _ = _bake(scene, res=res, samples=samples, bounces=4)
         after = ray_rate(scene)
         rates = {k: (before[k] + after[k]) / 2 for k in before}
-        runs.append((r.report["rays_per_second"] / rates["intersect"], r, rates))
+        runs.append((r.report["rays_per_second"] / rates["native intersect"], r, rates))
     runs.sort(key=lambda x: x[0])
-    ratios = [x[0] for x in runs]
     _, r, rates = runs[len(runs) // 2]  # the median run
     rate = r.report["rays_per_second"]
     c = r.report["counts"]
-    mix = (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates["intersect"]
-                                                             + c["path_shadow_rays"] / rates["occluded"])
+
+    def mix(i, o):
+        return (c["path_shadow_rays"] + c["path_bounce_rays"]) / (c["path_bounce_rays"] / rates[i]
+                                                                 + c["path_shadow_rays"] / rates[o])
+
+    native_mix, mix_x = mix("native intersect", "native occluded"), mix("intersect", "occluded")
     print(f"## Ray rate (Cornell box, 2 threads; the median of {len(runs)} bakes, each between two "
           "measurements of Embree's)\n")
     print("| | M rays/s |\n|---|---|")
-    print(f"| Embree intersect (random rays, embreex) | {rates['intersect'] / 1e6:.2f} |")
-    print(f"| Embree intersect with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
-    print(f"| Embree occluded (random rays, embreex) | {rates['occluded'] / 1e6:.2f} |")
+    print("| Embree intersect, its C entry point in a compiled loop (random rays) | "
+          f"{rates['native intersect'] / 1e6:.2f} |")
+    print(f"| Embree occluded, the same | {rates['native occluded'] / 1e6:.2f} |")
+    print(f"| Embree intersect through embreex's batch call | {rates['intersect'] / 1e6:.2f} |")
+    print(f"| the same with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
+    print(f"| Embree occluded through embreex | {rates['occluded'] / 1e6:.2f} |")
     print(f"| Embree alone on the bake's mix ({c['path_bounce_rays']:,} bounce, {c['path_shadow_rays']:,} shadow "
-          f"rays) | {mix / 1e6:.2f} |")
+          f"rays), C entry points (embreex) | {native_mix / 1e6:.2f} ({mix_x / 1e6:.2f}) |")
     print(f"| bakery lightmap ({samples} samples, all its rays) | {rate / 1e6:.2f} "
-          f"({rate / rates['intersect'] * 100:.1f} % of intersect, {rate / mix * 100:.0f} % of the mix) |\n")
-    print(f"Of Embree's intersect rate over the {len(runs)} bakes: "
-          + ", ".join(f"{x * 100:.1f} %" for x in ratios) + "\n")
+          f"({rate / rates['native intersect'] * 100:.1f} % of Embree's intersect, "
+          f"{rate / rates['intersect'] * 100:.1f} % of embreex's; {rate / native_mix * 100:.0f} % of the mix) |\n")
+    print(f"Of Embree's intersect rate (C entry point) over the {len(runs)} bakes: "
+          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + "; of embreex's: "
+          + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
 
 
 def bounces_table(scene, ref, cov, res):

@@ -48,32 +48,22 @@ def test_hit_distance_on_a_plane_is_exact():
 
 
 def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkeypatch):
-    """The light-map tracer's single-ray entry points, on embreex's own scene and on a scene
-    built beside it when embreex's layout is unknown: the same hits as embreex's batch call."""
+    """The light-map tracer's single-ray entry points (kernels.cast_rays: one worker per
+    thread, as the tracer casts), on embreex's own scene and on a scene built beside it when
+    embreex's layout is unknown: the same hits as embreex's batch call."""
     import ctypes
 
-    from numba import njit
+    import numba
 
-    @njit
+    from bakery.lightmap.kernels import cast_rays
+
     def first_hits(intersect1, occluded1, scene, o32, d32, t32):
-        words = np.zeros(36, np.float32)
-        a = ((16 - words.ctypes.data % 16) % 16) // 4
-        b = words[a:a + 32]
-        bi = b.view(np.uint32)
-        prim = np.empty(len(o32), np.int64)
-        blocked = np.empty(len(o32), np.bool_)
-        for i in range(len(o32)):
-            for q in range(3):
-                b[q], b[4 + q] = o32[i, q], d32[i, q]
-            b[3], b[7], b[8] = 0.0, 0.0, t32[i]
-            bi[9], bi[10], bi[11] = 0xFFFFFFFF, 0, 0
-            bi[17], bi[18], bi[19] = 0xFFFFFFFF, 0xFFFFFFFF, 0xFFFFFFFF
-            intersect1(scene, b.ctypes.data, 0)
-            prim[i] = -1 if bi[18] == 0xFFFFFFFF else np.int64(bi[17])
-            b[8] = t32[i] * 0.5
-            occluded1(scene, b.ctypes.data, 0)
-            blocked[i] = b[8] < 0
-        return prim, blocked
+        prim = np.empty(len(o32), np.int32)
+        blocked = np.empty(len(o32), np.int32)
+        workers = numba.get_num_threads()
+        cast_rays(o32, d32, t32, scene, intersect1, occluded1, False, prim, workers)
+        cast_rays(o32, d32, t32 * np.float32(0.5), scene, intersect1, occluded1, True, blocked, workers)
+        return prim, blocked.astype(bool)
 
     mesh = displaced_sphere(subdivisions=3)
     o, d = _rays(5000, np.random.default_rng(2))

@@ -688,6 +688,32 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
     return 1, b[8] >= 0  # Embree sets tfar to -inf when something is in the way
 
 
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def cast_rays(O, D, T, scene, intersect1, occluded1, occluded, out, workers):
+    """Rays cast one at a time through Embree's own entry points, one worker per thread, as
+    the tracer casts its own: O, D (n, 3) float32 origins and directions in the scene's local
+    frame, T (n,) float32 lengths; out (n,) int32 the triangle each hits (-1 none), or with
+    occluded whether something is in the way (1) or not (0). Embree's rate with nothing around
+    each call but the ray's 48 bytes: what samples/bench_lightmap.py measures the tracer's rays
+    against."""
+    n = len(O)
+    for w in prange(workers):
+        words = np.zeros(_RAY_WORDS + 4, np.float32)
+        align = ((16 - words.ctypes.data % 16) % 16) // 4
+        b = _borrowed(words[align:align + _RAY_WORDS])
+        bi = _borrowed(b.view(np.uint32))
+        ptr = b.ctypes.data
+        for i in range(w, n, workers):
+            _set_ray(b, bi, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+            if occluded:
+                occluded1(scene, ptr, 0)
+                out[i] = 1 if b[8] < 0 else 0
+            else:
+                bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID
+                intersect1(scene, ptr, 0)
+                out[i] = np.int32(bi[17]) if bi[18] != _INVALID else -1
+
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
 # columns of a task's path state (a float64 row per path)
