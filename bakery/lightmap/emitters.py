@@ -119,13 +119,20 @@ class EmitterSet:
         self.c_power = np.bincount(c, weights=self.power, minlength=C)
         self.c_two_sided = np.bincount(c, weights=self.two_sided.astype(float), minlength=C) > 0
 
-    def kernel_tuple(self):
-        """The arrays as kernels.Emitters."""
+    def kernel_tuple(self, factor=None, texture=None):
+        """The arrays as kernels.Emitters; factor (k, 3) and texture (k,) each row's emitted
+        radiance factor and emissive texture (an index into the tracer's texture table, -1 for
+        none): by default the row's luminance, untextured."""
         from bakery.lightmap.kernels import Emitters
 
         c = np.ascontiguousarray
+        if factor is None:
+            factor = np.repeat(self.radiance[:, None], 3, axis=1)
+        if texture is None:
+            texture = np.full(self.k, -1, np.int64)
         return Emitters(self.k, c(self.faces), c(self.tri), c(self.normal), c(self.area), c(self.radiance),
                         c(self.two_sided), c(self.power), c(self.start), c(self.centre), c(self.radius),
                         c(self.axis), c(self.cos_beta), c(self.sin_beta), c(self.c_power), c(self.c_two_sided),
                         c(self.cluster), bool(self.coarse), int(self.size),
-                        np.r_[0.0, np.cumsum(self.power)], c(self.edge2), c(self.centroid))
+                        np.r_[0.0, np.cumsum(self.power)], c(self.edge2), c(self.centroid),
+                        c(factor, np.float64), c(texture, np.int64))

@@ -33,7 +33,7 @@ Geometry = namedtuple("Geometry", "V F VN FN flat two_sided emits row center inv
 Shading = namedtuple("Shading", "material albedo emission color_tex emission_tex tex_flat tex_off tex_w tex_h uv")
 Lights = namedtuple("Lights", "kind pos dir col cos_out cos_in far")
 Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start centre radius axis cos_b sin_b "
-                      "c_power c_two cluster coarse size cum edge2 cen")
+                      "c_power c_two cluster coarse size cum edge2 cen fac etex")
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
 
 # the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
@@ -168,8 +168,9 @@ def atan2_upper(y, x):
 
 @njit(cache=True, inline="always")
 def _sqrt32(x):
-    """The square root of a random number in float32 (half the cost of float64's; the
-    numbers have 32 bits, the rays are float32)."""
+    """A square root in float32 (half the cost of float64's) where 7 digits are all there
+    is: of a random number (32 bits), of 1 - cos^2 for a direction's sine (the rays are
+    float32)."""
     return float(math.sqrt(np.float32(x)))
 
 
@@ -307,12 +308,12 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
     q = min(max(((v * t - u * s) * cos_a - v) / den, -1.0), 1.0)
     il = lp * inv_pq  # 1 / lq
     e0, e1, e2 = q0 * il, q1 * il, q2 * il
-    sq = math.sqrt(max(1.0 - q * q, 0.0))
+    sq = _sqrt32(max(1.0 - q * q, 0.0))
     h0, h1, h2 = q * a0 + sq * e0, q * a1 + sq * e1, q * a2 + sq * e2
     hb = _dot(h0, h1, h2, b0, b1, b2)
     z = min(max(1.0 - u2 * (1.0 - hb), -1.0), 1.0)
     f0, f1, f2 = _unit3(h0 - hb * b0, h1 - hb * b1, h2 - hb * b2)
-    sz = math.sqrt(max(1.0 - z * z, 0.0))
+    sz = _sqrt32(max(1.0 - z * z, 0.0))
     return z * b0 + sz * f0, z * b1 + sz * f1, z * b2 + sz * f2
 
 
@@ -624,7 +625,7 @@ def _borrow_all(geo, sh, lights, em, sky):
                     lights.far)
     em = Emitters(em.k, b(em.faces), b(em.tri), b(em.nrm), b(em.area), b(em.rad), b(em.two), b(em.power), b(em.start),
                   b(em.centre), b(em.radius), b(em.axis), b(em.cos_b), b(em.sin_b), b(em.c_power), b(em.c_two),
-                  b(em.cluster), em.coarse, em.size, b(em.cum), b(em.edge2), b(em.cen))
+                  b(em.cluster), em.coarse, em.size, b(em.cum), b(em.edge2), b(em.cen), b(em.fac), b(em.etex))
     sky = Sky(sky.mode, b(sky.color), b(sky.cube))
     return geo, sh, lights, em, sky
 
@@ -876,13 +877,18 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
     if em.k > 0:
         row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
         if row >= 0 and p_n > 0:
-            f = em.faces[row]
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
-            cos_y = -_dot(geo.FN[f, 0], geo.FN[f, 1], geo.FN[f, 2], w0, w1, w2)
-            if cos_x > 0 and (cos_y > 0 or geo.two_sided[f]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                if g0 < 0 and sh.emission_tex[sh.material[f]] >= 0:
-                    g0, g1, g2 = _barycentric(em.tri, row, x0 + dist * w0, x1 + dist * w1, x2 + dist * w2)
-                l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+            cos_y = -_dot(em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2], w0, w1, w2)
+            if cos_x > 0 and (cos_y > 0 or em.two[row]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
+                # the emitted radiance: the row's factor, times its texture where it has one
+                l0, l1, l2 = em.fac[row, 0], em.fac[row, 1], em.fac[row, 2]
+                tex = em.etex[row]
+                if tex >= 0:
+                    if g0 < 0:
+                        g0, g1, g2 = _barycentric(em.tri, row, x0 + dist * w0, x1 + dist * w1, x2 + dist * w2)
+                    tu, tv = _face_uv(geo, sh, em.faces[row], g0, g1, g2)
+                    t0, t1, t2 = _texel(sh, tex, tu, tv)
+                    l0, l1, l2 = l0 * t0, l1 * t1, l2 * t2
                 p_b = cos_x / math.pi
                 wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
                 F[p, _W], F[p, _W + 1], F[p, _W + 2], F[p, _DE] = w0, w1, w2, dist

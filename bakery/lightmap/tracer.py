@@ -86,7 +86,11 @@ class Tracer:
                               c(self.fn), c(_flat(mesh.normals, mesh.faces, self.fn)), c(self.two_sided),
                               c(self.emits), c(row), c(self.caster.center, np.float64),
                               float(1.0 / self.caster.scale), _OFFSET)
-        self.em = emitters.kernel_tuple() if emitters is not None else _no_emitters()
+        if emitters is None:
+            self.em = _no_emitters()
+        else:  # each row's material: its emission factor and texture, read where a sample lands
+            m = self.shading.material[emitters.faces]
+            self.em = emitters.kernel_tuple(self.shading.emission[m], self.shading.emission_tex[m])
         self.lights = self._lights()
         self.sky = self._sky()
         # the final gather's (first pass's map, its whole texels, light-map UVs per face corner, near
@@ -254,7 +258,8 @@ def _no_emitters():
     z3 = np.zeros((0, 3))
     return Emitters(0, np.zeros(0, np.int64), np.zeros((0, 3, 3)), z3, np.zeros(0), np.zeros(0), np.zeros(0, bool),
                     np.zeros(0), np.zeros(1, np.int64), z3, np.zeros(0), z3, np.zeros(0), np.zeros(0), np.zeros(0),
-                    np.zeros(0, bool), np.zeros(0, np.int64), False, 1, np.zeros(1), np.zeros(0), z3)
+                    np.zeros(0, bool), np.zeros(0, np.int64), False, 1, np.zeros(1), np.zeros(0), z3, z3,
+                    np.zeros(0, np.int64))
 
 
 def _resize(img: np.ndarray, size: int) -> np.ndarray:
