@@ -47,21 +47,27 @@ def test_furnace_irradiance_is_pi_l_over_one_minus_rho(bounces, roulette, factor
     assert np.allclose(E[:, 0], E[:, 1]) and np.allclose(E[:, 0], E[:, 2])
 
 
+def _receiver_texels(r, res, gap, side=1.0):
+    """The plates' bake r: (its E, the exact pi F (plate_form_factor over `side`) averaged over
+    each texel's points) at the receiver's texels whose points are all on the receiver."""
+    texel, face, P = _texel_points(r, res)
+    recv = r.mesh.material[face] == 0
+    whole = np.bincount(texel[recv], minlength=res * res) == np.bincount(texel, minlength=res * res)
+    n = np.bincount(texel[recv], minlength=res * res)
+    exact = np.bincount(texel[recv], weights=np.pi * plate_form_factor(P[recv, 0], P[recv, 1], gap, side),
+                        minlength=res * res)
+    sel = whole & (n > 0)
+    return r.E.reshape(-1, 3)[sel, 0], exact[sel] / n[sel]
+
+
 @pytest.mark.parametrize("gap", [0.5, 0.15])
 def test_parallel_plates_every_texel_within_one_percent_of_the_form_factor(gap):
     """A unit-square emitter of radiance 1 over a black receiver: E = pi F(point, rectangle),
     averaged over each texel's points, within 1 % at every receiver texel."""
     res = 32
-    r = bake_lightmap(parallel_plates(gap=gap), LightmapOptions(res=res))
-    texel, face, P = _texel_points(r, res)
-    recv = r.mesh.material[face] == 0
-    whole = np.bincount(texel[recv], minlength=res * res) == np.bincount(texel, minlength=res * res)
-    n = np.bincount(texel[recv], minlength=res * res)
-    exact = np.bincount(texel[recv], weights=np.pi * plate_form_factor(P[recv, 0], P[recv, 1], gap),
-                        minlength=res * res)
-    sel = whole & (n > 0)
-    err = r.E.reshape(-1, 3)[sel, 0] / (exact[sel] / n[sel]) - 1
-    assert sel.sum() > 150
+    got, exact = _receiver_texels(bake_lightmap(parallel_plates(gap=gap), LightmapOptions(res=res)), res, gap)
+    err = got / exact - 1
+    assert len(got) > 150
     assert np.abs(err).max() < 0.01, np.abs(err).max()
 
 
@@ -85,16 +91,9 @@ def test_an_emissive_texture_lights_by_its_texels(gap, n):
     mats[1] = dataclasses.replace(mats[1], textures={"emissive": Texture("half.png", _image=img)})
     mesh = dataclasses.replace(scene.mesh, uv=scene.mesh.vertices[:, :2].copy(), materials=tuple(mats))
     r = bake_lightmap(LightScene(mesh=mesh, lights=[], path="plates"), LightmapOptions(res=res))
-    texel, face, P = _texel_points(r, res)
-    recv = r.mesh.material[face] == 0
-    whole = np.bincount(texel[recv], minlength=res * res) == np.bincount(texel, minlength=res * res)
-    m = np.bincount(texel[recv], minlength=res * res)
-    exact = np.bincount(texel[recv], weights=np.pi * plate_form_factor(P[recv, 0], P[recv, 1], gap, (0.5, 1.0)),
-                        minlength=res * res)
-    sel = whole & (m > 0)
-    exact = exact[sel] / m[sel]
-    err = (r.E.reshape(-1, 3)[sel, 0] - exact) / exact.max()
-    assert sel.sum() > 150 and exact.max() > 5 * exact.min()
+    got, exact = _receiver_texels(r, res, gap, (0.5, 1.0))
+    err = (got - exact) / exact.max()
+    assert len(got) > 150 and exact.max() > 5 * exact.min()
     assert np.abs(err).max() < 0.02 and np.sqrt((err ** 2).mean()) < 0.005, (np.abs(err).max(), err)
 
 

@@ -531,16 +531,20 @@ def _face_uv(geo, sh, f, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def _factor_texture(geo, sh, f, g0, g1, g2, factors, textures):
-    """A material channel at a point of face f: its factor (per material) x its texture, if any."""
-    m = sh.material[f]
-    r, g, b = factors[m, 0], factors[m, 1], factors[m, 2]
-    t = textures[m]
+def _times_texture(geo, sh, f, t, r, g, b, g0, g1, g2):
+    """A factor (r, g, b) times texture t (-1: none) at barycentrics g of face f."""
     if t >= 0:
         u, v = _face_uv(geo, sh, f, g0, g1, g2)
         t0, t1, t2 = _texel(sh, t, u, v)
         r, g, b = r * t0, g * t1, b * t2
     return r, g, b
+
+
+@njit(cache=True, inline="always")
+def _factor_texture(geo, sh, f, g0, g1, g2, factors, textures):
+    """A material channel at a point of face f: its factor (per material) x its texture, if any."""
+    m = sh.material[f]
+    return _times_texture(geo, sh, f, textures[m], factors[m, 0], factors[m, 1], factors[m, 2], g0, g1, g2)
 
 
 @njit(cache=True, inline="always")
@@ -551,9 +555,11 @@ def albedo(geo, sh, f, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def emission(geo, sh, f, g0, g1, g2):
-    """The linear emitted radiance (factor x strength x texture) at a point of face f."""
-    return _factor_texture(geo, sh, f, g0, g1, g2, sh.emission, sh.emission_tex)
+def emitted(em, geo, sh, row, g0, g1, g2):
+    """The linear emitted radiance (factor x strength x texture) at barycentrics g of emitter
+    row `row` (Emitters keeps each row's factor and texture: no lookup of its face's material)."""
+    return _times_texture(geo, sh, em.faces[row], em.etex[row], em.fac[row, 0], em.fac[row, 1], em.fac[row, 2],
+                          g0, g1, g2)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -678,16 +684,40 @@ def _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar):
 
 
 @njit(cache=True, inline="always")
+def _ray_buffer(words):
+    """The RTCRayHit in words ((_RAY_WORDS + 4,) float32, owned by the caller and outliving the
+    use): (its float32 words, the same as uint32, its address), 16-byte aligned."""
+    align = ((16 - words.ctypes.data % 16) % 16) // 4
+    b = _borrowed(words[align:align + _RAY_WORDS])
+    return b, _borrowed(b.view(np.uint32)), b.ctypes.data
+
+
+@njit(cache=True, inline="always")
+def _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, tfar):
+    """Whether something is in the way of the ray from o along d, tfar long (rtcOccluded1)."""
+    _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar)
+    occluded1(scene, ptr, 0)
+    return b[8] < 0  # Embree sets tfar to -inf when something is in the way
+
+
+@njit(cache=True, inline="always")
+def _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, tfar):
+    """The triangle the ray from o along d, tfar long, hits first, -1 for none (rtcIntersect1;
+    its u, v left in b[15], b[16])."""
+    _set_ray(b, bi, o0, o1, o2, d0, d1, d2, tfar)
+    bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
+    intersect1(scene, ptr, 0)
+    return np.int64(bi[17]) if bi[18] != _INVALID else -1
+
+
+@njit(cache=True, inline="always")
 def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
     """A shadow ray from the local origin o along d to just short of dist (mesh units): (rays
     cast 0 or 1, free). Nothing is cast where that leaves no length (free False)."""
     reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
     if np.float32(reach) <= 0:
         return 0, False
-    _set_ray(b, bi, o0, o1, o2, d0, d1, d2, reach)
-    occluded1(scene, ptr, 0)
-    return 1, b[8] >= 0  # Embree sets tfar to -inf when something is in the way
-
+    return 1, not _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, reach)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -701,19 +731,13 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, occluded, out, workers):
     n = len(O)
     for w in prange(workers):
         words = np.zeros(_RAY_WORDS + 4, np.float32)
-        align = ((16 - words.ctypes.data % 16) % 16) // 4
-        b = _borrowed(words[align:align + _RAY_WORDS])
-        bi = _borrowed(b.view(np.uint32))
-        ptr = b.ctypes.data
+        b, bi, ptr = _ray_buffer(words)
         for i in range(w, n, workers):
-            _set_ray(b, bi, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+            o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
             if occluded:
-                occluded1(scene, ptr, 0)
-                out[i] = 1 if b[8] < 0 else 0
+                out[i] = _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, T[i])
             else:
-                bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID
-                intersect1(scene, ptr, 0)
-                out[i] = np.int32(bi[17]) if bi[18] != _INVALID else -1
+                out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
 
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
@@ -793,10 +817,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
 
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
     frees a local array after its last use, not at the function's end."""
-    align = ((16 - words.ctypes.data % 16) % 16) // 4
-    b = _borrowed(words[align:align + _RAY_WORDS])
-    bi = _borrowed(b.view(np.uint32))
-    ptr = b.ctypes.data
+    b, bi, ptr = _ray_buffer(words)
     W = _borrowed(scratch)
     F, I, act, key, ld = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
@@ -864,12 +885,11 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
     x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
     n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
     ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
-    ki, j = key[I[p, _I]], I[p, _J]
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
     if vertex == 0:
         u1, u2, q0, q1, q2 = F[p, _U], F[p, _U + 1], F[p, _U + 2], F[p, _U + 3], F[p, _U + 4]
     else:  # three draws of a stream seeded by (texel, path, vertex): six 32-bit numbers
-        base = _hash64(ki, j, seed * 64 + vertex)
+        base = _hash64(key[I[p, _I]], I[p, _J], seed * 64 + vertex)
         u1, u2 = _halves(base, 0)
         q0, q1 = _halves(base, 1)
         q2, F[p, _RR] = _halves(base, 2)
@@ -880,15 +900,9 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
             cos_y = -_dot(em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2], w0, w1, w2)
             if cos_x > 0 and (cos_y > 0 or em.two[row]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
-                # the emitted radiance: the row's factor, times its texture where it has one
-                l0, l1, l2 = em.fac[row, 0], em.fac[row, 1], em.fac[row, 2]
-                tex = em.etex[row]
-                if tex >= 0:
-                    if g0 < 0:
-                        g0, g1, g2 = _barycentric(em.tri, row, x0 + dist * w0, x1 + dist * w1, x2 + dist * w2)
-                    tu, tv = _face_uv(geo, sh, em.faces[row], g0, g1, g2)
-                    t0, t1, t2 = _texel(sh, tex, tu, tv)
-                    l0, l1, l2 = l0 * t0, l1 * t1, l2 * t2
+                if g0 < 0 and em.etex[row] >= 0:  # a solid-angle sample on a textured emitter
+                    g0, g1, g2 = _barycentric(em.tri, row, x0 + dist * w0, x1 + dist * w1, x2 + dist * w2)
+                l0, l1, l2 = emitted(em, geo, sh, row, g0, g1, g2)
                 p_b = cos_x / math.pi
                 wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
                 F[p, _W], F[p, _W + 1], F[p, _W + 2], F[p, _DE] = w0, w1, w2, dist
@@ -950,12 +964,10 @@ def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
             for k in range(3):
                 F[p, _E + k] += F[p, _C + k]
     if I[p, _HIT] == -1:
-        _set_ray(b, bi, o0, o1, o2, F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
-        bi[17], bi[18], bi[19] = _INVALID, _INVALID, _INVALID  # primID, geomID, instID
-        intersect1(scene, ptr, 0)
+        f = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
         bounce = 1
-        if bi[18] != _INVALID:
-            I[p, _HIT] = np.int64(bi[17])
+        if f >= 0:
+            I[p, _HIT] = f
             F[p, _HU], F[p, _HV] = float(b[15]), float(b[16])
     return cast, bounce
 
@@ -993,7 +1005,7 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
     if geo.emits[f]:
         n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
         dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
-        l0, l1, l2 = emission(geo, sh, f, g0, g1, g2)
+        l0, l1, l2 = emitted(em, geo, sh, geo.row[f], g0, g1, g2)
         p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
         p_b = F[p, _CP] / math.pi
         w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
