@@ -134,7 +134,8 @@ def gathered(res, counts):
 def ray_rate(scene):
     """Embree's rates on 2M random rays in the scene (origins in the box, directions uniform),
     both threads: through embreex's batch calls, and through its C entry points in a compiled
-    loop (kernels.cast_rays: nothing around each call, as the tracer casts its own)."""
+    loop (kernels.cast_rays: nothing around each call, as the tracer casts its own), one ray at
+    a time and in 8-ray packets (the tracer's way where the processor has them)."""
     import numba
 
     from bakery.lightmap.kernels import cast_rays
@@ -142,6 +143,7 @@ def ray_rate(scene):
 
     tr = Tracer(scene, TraceOptions())
     nat = tr.caster.native()
+    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
     rng = np.random.default_rng(1)
     n = 2_000_000
     o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
@@ -154,10 +156,10 @@ def ray_rate(scene):
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
                      ("intersect with hit data", lambda: tr.caster.raw(o, d, t)),
                      ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3)),
-                     ("native intersect", lambda: cast_rays(o, d, t, nat.scene, nat.intersect1, nat.occluded1, False,
-                                                            out, w)),
-                     ("native occluded", lambda: cast_rays(o, d, t * np.float32(0.3), nat.scene, nat.intersect1,
-                                                           nat.occluded1, True, out, w))):
+                     ("native intersect", lambda: cast_rays(o, d, t, *entry, False, False, out, w)),
+                     ("native occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, False, out, w)),
+                     ("packet intersect", lambda: cast_rays(o, d, t, *entry, False, True, out, w)),
+                     ("packet occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, True, out, w))):
         fn()
         t0 = time.perf_counter()
         fn()
@@ -194,6 +196,9 @@ def ray_rate_table(scene, res, samples, n_runs):
     print("| Embree intersect, its C entry point in a compiled loop (random rays) | "
           f"{rates['native intersect'] / 1e6:.2f} |")
     print(f"| Embree occluded, the same | {rates['native occluded'] / 1e6:.2f} |")
+    print("| Embree intersect, 8-ray packets of the same random rays (rtcIntersect8) | "
+          f"{rates['packet intersect'] / 1e6:.2f} |")
+    print(f"| Embree occluded, the same (rtcOccluded8) | {rates['packet occluded'] / 1e6:.2f} |")
     print(f"| Embree intersect through embreex's batch call | {rates['intersect'] / 1e6:.2f} |")
     print(f"| the same with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
     print(f"| Embree occluded through embreex | {rates['occluded'] / 1e6:.2f} |")
@@ -201,9 +206,12 @@ def ray_rate_table(scene, res, samples, n_runs):
           f"rays), C entry points (embreex) | {native_mix / 1e6:.2f} ({mix_x / 1e6:.2f}) |")
     print(f"| bakery lightmap ({samples} samples, all its rays) | {rate / 1e6:.2f} "
           f"({rate / rates['native intersect'] * 100:.1f} % of Embree's intersect, "
+          f"{rate / rates['packet intersect'] * 100:.1f} % of its packets', "
           f"{rate / rates['intersect'] * 100:.1f} % of embreex's; {rate / native_mix * 100:.0f} % of the mix) |\n")
     print(f"Of Embree's intersect rate (C entry point) over the {len(runs)} bakes: "
-          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + "; of embreex's: "
+          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + "; of its 8-ray packets': "
+          + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['packet intersect'] * 100:.1f} %" for x in runs)
+          + "; of embreex's: "
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
 
 

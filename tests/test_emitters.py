@@ -122,3 +122,68 @@ def test_the_kernels_branch_free_sine_cosine_and_arc_tangent_match_libm():
     assert np.abs(sc[:, 1] - np.cos(2 * np.pi * t)).max() < 2e-10
     assert np.abs(at[:len(y)] - np.arctan2(y, x)).max() < 3e-13
     assert np.array_equal(at[len(y):], np.arctan2(edge_y, edge_x))
+
+
+@njit
+def _draw_both(em, X, Nrm, seq, seed):
+    """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample and one by
+    emitter_sample_kept from the same numbers: (m, 9) each."""
+    W = np.empty((1, max(em.size, len(em.start) - 1)))
+    cache = K.new_cache(em)
+    a = np.empty((len(seq), 9))
+    b = np.empty((len(seq), 9))
+    for s in range(len(seq)):
+        i = seq[s]
+        x, n = X[i], Nrm[i]
+        u0, u1, u2 = K.hash3(seed, s, 0), K.hash3(seed, s, 1), K.hash3(seed, s, 2)
+        row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2],
+                                                                   u0, u1, u2)
+        a[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
+        row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample_kept(em, x[0], x[1], x[2], n[0], n[1], n[2], u0,
+                                                                        u1, u2, cache, i + 1)
+        b[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
+    return a, b
+
+
+def _many(n, walls):
+    """An n x n grid of quads (2 n^2 triangles) in the plane y = 1 facing down, and with walls
+    a grid of the same on the planes x = 0 and z = 0 facing in (more clusters, of other
+    facings)."""
+    s = np.linspace(0.0, 1.0, n + 1)
+    A, B = np.meshgrid(s, s, indexing="ij")
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    q = (i * (n + 1) + j).ravel()
+    quads = np.concatenate([np.stack([q, q + n + 1, q + n + 2], 1), np.stack([q, q + n + 2, q + 1], 1)])
+    planes = [np.stack([A.ravel(), np.ones(A.size), B.ravel()], 1)]
+    if walls:
+        planes += [np.stack([np.zeros(A.size), A.ravel(), B.ravel()], 1),
+                   np.stack([A.ravel(), B.ravel(), np.zeros(A.size)], 1)]
+    v = np.concatenate(planes)
+    f = np.concatenate([quads + k * A.size for k in range(len(planes))])
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    area = np.linalg.norm(fn, axis=1) / 2
+    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    inward = np.repeat(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])[:len(planes)], len(quads), 0)
+    fn *= np.where(np.einsum("ij,ij->i", fn, inward) < 0, -1.0, 1.0)[:, None]
+    lum = 1.0 + (np.arange(len(f)) % 7) / 7.0
+    return EmitterSet(v, f, fn, area, np.arange(len(f)), lum, np.zeros(len(f), bool))
+
+
+@pytest.mark.parametrize("kind", ["one cluster", "clusters", "coarse"])
+def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
+    """emitter_sample_kept (the first vertex: a point's paths one after another, what depends
+    on the point alone kept between them) gives emitter_sample's samples to the bit, the
+    points coming back in any order: one cluster (the quad and the far triangle), several
+    clusters of other facings (3 x 32 triangles), chosen by power among many (2 x 32^2)."""
+    es = {"one cluster": _emitters, "clusters": lambda: _many(4, True), "coarse": lambda: _many(32, False)}[kind]()
+    assert (es.n_clusters > 1) == (kind != "one cluster") and es.coarse == (kind == "coarse")
+    em = es.kernel_tuple()
+    rng = np.random.default_rng(5)
+    X = rng.uniform(0.05, 0.95, (6, 3))
+    X[0] = (0.5, 0.99, 0.5)  # near the grid: over solid angles
+    Nrm = rng.normal(size=(6, 3))
+    Nrm /= np.linalg.norm(Nrm, axis=1, keepdims=True)
+    seq = np.r_[np.repeat(np.arange(6), 40), rng.integers(0, 6, 400)].astype(np.int64)
+    a, b = _draw_both(em, X, Nrm, seq, 11)
+    assert (a[:, 0] >= 0).mean() > 0.2
+    assert np.array_equal(a, b)

@@ -200,6 +200,25 @@ def test_a_bake_is_deterministic_and_the_seed_changes_it():
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
+def test_rays_in_packets_of_eight_give_the_map_rays_one_at_a_time_give(monkeypatch):
+    """The tracer's rays go to Embree eight at a time where the processor traces packets
+    natively, else one at a time: the same map (Embree's packet and single-ray kernels find the
+    same hits), on the Cornell box with a point light and a spot besides its emitter."""
+    from bakery.bake import rays
+
+    lights = [Light("point", (0.3, 0.8, 0.4), (0, 0, -1), (1.0, 0.9, 0.8), 0.2),
+              Light("spot", (0.6, 0.9, 0.5), (0, -1, 0), (1, 1, 1), 0.5, 0.3, 0.6)]
+    scene = dataclasses.replace(cornell_box(), lights=lights)
+    opts = LightmapOptions(res=32, samples=16)
+    a = bake_lightmap(scene, opts)
+    monkeypatch.setattr(rays, "_packets", lambda lib, scene: False)
+    b = bake_lightmap(scene, opts)
+    assert a.report["counts"] == b.report["counts"]
+    assert abs(a.E.mean() / b.E.mean() - 1) < 1e-4
+    differ = ~np.isclose(a.E, b.E, rtol=1e-6, atol=1e-9).all(axis=2)
+    assert differ[a.coverage].mean() < 0.01
+
+
 def test_bake_light_with_bounces_inside_a_sphere_lit_from_its_centre():
     """`bakery bake --maps light --bounces`: inside a sphere of albedo 0.8 lit by a point light at
     its centre every point sees the same: E = (I / R^2) / (1 - 0.8) = 5 I / R^2 (direct: I / R^2)."""

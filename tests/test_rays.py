@@ -48,25 +48,28 @@ def test_hit_distance_on_a_plane_is_exact():
 
 
 def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkeypatch):
-    """The light-map tracer's single-ray entry points (kernels.cast_rays: one worker per
-    thread, as the tracer casts), on embreex's own scene and on a scene built beside it when
-    embreex's layout is unknown: the same hits as embreex's batch call."""
+    """The light-map tracer's entry points (kernels.cast_rays: one worker per thread, as the
+    tracer casts; rays one at a time and in packets of eight), on embreex's own scene and on a
+    scene built beside it when embreex's layout is unknown: the same hits as embreex's batch
+    call, 5,003 rays (the last packet not full)."""
     import ctypes
 
     import numba
 
     from bakery.lightmap.kernels import cast_rays
 
-    def first_hits(intersect1, occluded1, scene, o32, d32, t32):
-        prim = np.empty(len(o32), np.int32)
-        blocked = np.empty(len(o32), np.int32)
+    def first_hits(nat, o32, d32, t32, packets):
+        prim = np.full(len(o32), -7, np.int32)
+        blocked = np.full(len(o32), -7, np.int32)
         workers = numba.get_num_threads()
-        cast_rays(o32, d32, t32, scene, intersect1, occluded1, False, prim, workers)
-        cast_rays(o32, d32, t32 * np.float32(0.5), scene, intersect1, occluded1, True, blocked, workers)
+        entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
+        cast_rays(o32, d32, t32, *entry, False, packets, prim, workers)
+        cast_rays(o32, d32, t32 * np.float32(0.5), *entry, True, packets, blocked, workers)
+        assert set(np.unique(blocked)) <= {0, 1}
         return prim, blocked.astype(bool)
 
     mesh = displaced_sphere(subdivisions=3)
-    o, d = _rays(5000, np.random.default_rng(2))
+    o, d = _rays(5003, np.random.default_rng(2))
     ref = rays.RayCaster(mesh.vertices, mesh.faces)
     o32, d32 = ref.to_local(o), d.astype(np.float32)
     t32 = np.full(len(o), 2.0, np.float32)
@@ -78,10 +81,11 @@ def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkey
     for caster, owned in ((ref, False), (other, True)):
         nat = caster.native()
         assert (nat.owned is not None) == owned
-        prim, blocked = first_hits(nat.intersect1, nat.occluded1, nat.scene, o32, d32, t32)
-        assert (prim >= 0).mean() > 0.5
-        np.testing.assert_array_equal(prim, want)
-        np.testing.assert_array_equal(blocked, want_blocked)
+        for packets in (False, True) if nat.packets else (False,):
+            prim, blocked = first_hits(nat, o32, d32, t32, packets)
+            assert (prim >= 0).mean() > 0.5 and blocked.any() and not blocked.all()
+            np.testing.assert_array_equal(prim, want)
+            np.testing.assert_array_equal(blocked, want_blocked)
     assert isinstance(ref.native().scene, int) and ctypes.sizeof(ctypes.c_void_p) == 8
     ref.close()
     other.close()

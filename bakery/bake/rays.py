@@ -323,11 +323,18 @@ class NativeScene:
     """An RTCScene and the entry points compiled code calls on it: intersect1(scene, rayhit,
     args) and occluded1(scene, ray, args), every argument a 64-bit address (args 0: Embree's
     defaults). The ray and hit are Embree's RTCRayHit, 16-byte aligned: org, tnear, dir, time,
-    tfar, mask, id, flags, then Ng, u, v, primID, geomID, instID (32-bit words 0-19)."""
+    tfar, mask, id, flags, then Ng, u, v, primID, geomID, instID (32-bit words 0-19). The same
+    for 8 rays at once, intersect8(valid, scene, rayhit8, args) and occluded8(valid, scene,
+    ray8, args): valid eight int32 (-1 a ray to trace, 0 none), RTCRayHit8 each of those
+    fields as eight words in a row (org_x at 0, tfar at 64, u at 120, v at 128, primID at 136,
+    geomID at 144), both 32-byte aligned."""
 
     scene: int
     intersect1: object
     occluded1: object
+    intersect8: object
+    occluded8: object
+    packets: bool = False  # whether the device traces 8-ray packets natively (the last two)
     owned: tuple | None = None  # (device, scene) this object releases
 
     @classmethod
@@ -340,9 +347,11 @@ class NativeScene:
         u64 = ctypes.c_uint64
         proto = ctypes.CFUNCTYPE(None, u64, u64, u64)
         entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect1", "rtcOccluded1")]
+        proto8 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)
+        entry += [proto8(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect8", "rtcOccluded8")]
         handles = _handles(caster._scene) if caster.shared else None
         if handles is not None and handles[0]:
-            return cls(handles[0], *entry)
+            return cls(handles[0], *entry, packets=_packets(lib, handles[0]))
         vp = ctypes.c_void_p
         for name, res, args in (("rtcNewDevice", vp, [ctypes.c_char_p]), ("rtcNewScene", vp, [vp]),
                                 ("rtcCommitScene", None, [vp]), ("rtcReleaseScene", None, [vp])):
@@ -355,7 +364,7 @@ class NativeScene:
         if not _attach_triangles(lib, device, scene, *caster._buffers):
             raise RuntimeError("Embree could not make a scene for the light-map tracer")
         lib.rtcCommitScene(scene)
-        return cls(scene, *entry, owned=(device, scene))
+        return cls(scene, *entry, packets=_packets(lib, scene), owned=(device, scene))
 
     def release(self) -> None:
         if self.owned is not None:
@@ -363,6 +372,20 @@ class NativeScene:
             lib.rtcReleaseScene(self.owned[1])
             lib.rtcReleaseDevice(self.owned[0])
             self.owned = None
+
+
+def _packets(lib, scene: int) -> bool:
+    """Whether the device of an RTCScene traces 8-ray packets natively (Embree built with
+    packets, on a processor with AVX)."""
+    import ctypes
+
+    prop = lib.rtcGetDeviceProperty
+    prop.restype, prop.argtypes = ctypes.c_ssize_t, [ctypes.c_void_p, ctypes.c_int]
+    device = lib.rtcGetSceneDevice(scene)  # a new reference
+    try:
+        return bool(prop(device, 33))  # RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED
+    finally:
+        lib.rtcReleaseDevice(device)
 
 
 def _map_faces(hits: Hits, face_map: np.ndarray) -> Hits:

@@ -2,9 +2,13 @@
 
 `trace_paths` gives each core tasks of whole texel points, about 256 paths, and follows a
 task's paths one vertex at a time, all of them: a pass computing their samples, a pass casting
-their rays through Embree's C entry points (rtcIntersect1, rtcOccluded1, on the RayCaster's own
-scene: no arrays of rays in between, no Python per step), a pass over the hits; each point's
-paths summed where they end. At each vertex: next-event estimation (a shadow ray to every
+their rays through Embree's C entry points (on the RayCaster's own scene: no arrays of rays in
+between, no Python per step; shadow rays and bounces each gathered into 8-ray packets,
+rtcOccluded8 and rtcIntersect8, where the processor traces packets natively, else one at a time,
+rtcOccluded1 and rtcIntersect1: the same hits), a pass over the hits; each point's paths summed
+where they end. At the first vertex a point's paths share its position and normal: what the
+emitter sample takes from them alone (the emitters' weights, a near triangle's solid angle) is
+made once for them all (emitter_sample_kept). At each vertex: next-event estimation (a shadow ray to every
 punctual light, one to a point of the emitters, weighted against the bounce's chance of the same
 point by the power heuristic), the bounce (cosine-weighted) and its hit: the sky where it misses,
 the emission it finds (weighted the other way), the albedo, Russian roulette, the next vertex.
@@ -35,6 +39,22 @@ Lights = namedtuple("Lights", "kind pos dir col cos_out cos_in far")
 Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start centre radius axis cos_b sin_b "
                       "c_power c_two cluster coarse size cum edge2 cen fac etex")
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
+
+# what emitter_sample_kept keeps of one point for the next sample from it: key (3,) the point
+# whose cluster weights w[0] holds, the point and the cluster whose triangle weights w[1] holds;
+# total (2,) their sums; w (2, max(size, clusters)); solid (k, 11) emitter row r's _near_solid
+# from the point solid_key[r] (emitters chosen among by solid angle, not coarse; else (1, 11),
+# unused). A key 0 is no point.
+Cache = namedtuple("Cache", "key total w solid solid_key")
+
+
+@njit(cache=True)
+def new_cache(em):
+    """An empty Cache for the emitters em."""
+    rows = 1 if em.coarse else max(em.k, 1)
+    return Cache(np.zeros(3, np.int64), np.zeros(2), np.zeros((2, max(em.size, len(em.start) - 1, 1))),
+                 np.zeros((rows, 11)), np.zeros(rows, np.int64))
+
 
 # the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
 # never the assumption that no value is NaN or infinite (the checks for them must stay). With
@@ -341,13 +361,10 @@ def _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0):
-    """(cluster, its probability, u0 rescaled within it) by the clusters' weights from x; (-1,
-    0, 0) when none can light x. W (m, clusters): scratch row i."""
+def _pick_cluster(em, W, i, total, u0):
+    """(cluster, its probability, u0 rescaled within it) by the clusters' weights in W[i]
+    (their sum total); (-1, 0, 0) when none can light x."""
     C = len(em.start) - 1
-    if C == 1:
-        return 0, 1.0, u0
-    total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
     if total <= 0:
         return -1, 0.0, 0.0
     target = u0 * total
@@ -366,51 +383,50 @@ def _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0):
 
 
 @njit(cache=True, inline="always")
-def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
-    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
-    (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
-    triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
-    distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
-    scratch rows i for the cluster weights, then the triangle weights."""
-    cl, p_c, u0 = _cluster_choice(em, W, i, x0, x1, x2, n0, n1, n2, u0)
-    if cl < 0:
-        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    lo, hi = em.start[cl], em.start[cl + 1]
-    if em.coarse:  # by power: a binary search in the cumulative power
-        target = em.cum[lo] + u0 * (em.cum[hi] - em.cum[lo])
-        a, b = lo, hi - 1
-        while a < b:
-            mid = (a + b) // 2
-            if em.cum[mid + 1] > target:
-                b = mid
-            else:
-                a = mid + 1
-        row = a
-        p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
-        if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    else:
-        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
-        if tt <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        # the first row whose running sum passes the target: counted, not searched (no branch
-        # on the numbers for the processor to mispredict)
-        target = u0 * tt
-        acc = 0.0
-        k = 0
-        for t in range(hi - lo):
-            acc += W[i, t]
-            k += acc <= target
-        row = lo + min(k, hi - lo - 1)
-        wt = W[i, row - lo]
-        if wt <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        p_t = wt / tt
+def _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2):
+    """(row, its probability) in cluster rows lo..hi-1 of coarse emitters, by power (a binary
+    search in the cumulative power); row -1 when the row cannot light x."""
+    target = em.cum[lo] + u0 * (em.cum[hi] - em.cum[lo])
+    a, b = lo, hi - 1
+    while a < b:
+        mid = (a + b) // 2
+        if em.cum[mid + 1] > target:
+            b = mid
+        else:
+            a = mid + 1
+    if _triangle_weight(em, a, x0, x1, x2, n0, n1, n2) <= 0:
+        return -1, 0.0
+    return a, em.power[a] / max(em.cum[hi] - em.cum[lo], 1e-300)
+
+
+@njit(cache=True, inline="always")
+def _pick_row(W, j, lo, hi, tt, u0):
+    """(row, its probability) in cluster rows lo..hi-1 by their weights in W[j] (their sum tt);
+    row -1 when none can light x. The first row whose running sum passes the target: counted,
+    not searched (no branch on the numbers for the processor to mispredict)."""
+    if tt <= 0:
+        return -1, 0.0
+    target = u0 * tt
+    acc = 0.0
+    k = 0
+    for t in range(hi - lo):
+        acc += W[j, t]
+        k += acc <= target
+    row = lo + min(k, hi - lo - 1)
+    wt = W[j, row - lo]
+    if wt <= 0:
+        return -1, 0.0
+    return row, wt / tt
+
+
+@njit(cache=True, inline="always")
+def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2):
+    """emitter_sample's point on emitter row, chosen with probability p, from x (_near_solid's
+    om .. det from x: over its solid angle where near, else over its area)."""
     A0, A1, A2 = em.tri[row, 0, 0], em.tri[row, 0, 1], em.tri[row, 0, 2]
     B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
     C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
     nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
-    om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
     if om >= SOLID_MIN:  # uniform over its solid angle
         w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, det, u1, u2)
         wn = _dot(w0, w1, w2, nf0, nf1, nf2)
@@ -419,7 +435,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         tpl = _dot(A0 - x0, A1 - x1, A2 - x2, nf0, nf1, nf2) / wn
         if tpl <= 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p_c * p_t / om
+        return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p / om
     # uniform over its area
     su = _sqrt32(u1)
     g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
@@ -437,7 +453,77 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     ayn = em.area[row] * yn
     r = 1.0 / (ayn * dist)
     ind = ayn * r  # 1 / dist
-    return row, y0 * ind, y1 * ind, y2 * ind, dist, g0, g1, g2, p_c * p_t * d2 * d2 * r
+    return row, y0 * ind, y1 * ind, y2 * ind, dist, g0, g1, g2, p * d2 * d2 * r
+
+
+@njit(cache=True, inline="always")
+def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
+    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
+    (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
+    triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
+    distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
+    scratch row i for the cluster weights, then the triangle weights."""
+    p_c = 1.0
+    cl = 0
+    if len(em.start) > 2:
+        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
+        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
+        if cl < 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    lo, hi = em.start[cl], em.start[cl + 1]
+    if em.coarse:
+        row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
+    else:
+        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
+        row, p_t = _pick_row(W, i, lo, hi, tt, u0)
+    if row < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
+    return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
+
+
+@njit(cache=True, inline="always")
+def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
+    """emitter_sample from a point numbered `point` (> 0: the same x and n at every call with
+    it; a texel point's paths at their first vertex), keeping in cache what depends on x and n
+    alone (the weights, a near triangle's solid angle) for the next call from it: the same
+    samples to the bit."""
+    W = cache.w
+    i = 0
+    p_c = 1.0
+    cl = 0
+    if len(em.start) > 2:
+        if cache.key[0] == point:
+            total = cache.total[0]
+        else:
+            total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
+            cache.key[0], cache.total[0] = point, total
+        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
+        if cl < 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    lo, hi = em.start[cl], em.start[cl + 1]
+    if em.coarse:
+        row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
+        if row < 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
+        return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
+    j = i + 1
+    if cache.key[1] == point and cache.key[2] == cl:
+        tt = cache.total[1]
+    else:
+        tt = _triangle_weights(em, W, j, lo, hi, x0, x1, x2, n0, n1, n2)
+        cache.key[1], cache.key[2], cache.total[1] = point, cl, tt
+    row, p_t = _pick_row(W, j, lo, hi, tt, u0)
+    if row < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ns = cache.solid
+    if cache.solid_key[row] != point:
+        (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
+         ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
+        cache.solid_key[row] = point
+    return _on_row(em, row, p_c * p_t, x0, x1, x2, ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
+                   ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9], ns[row, 10], u1, u2)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -710,34 +796,102 @@ def _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, tfar):
     return np.int64(bi[17]) if bi[18] != _INVALID else -1
 
 
+# an RTCRayHit8: each field eight 32-bit words in a row (the ray's twelve, then the hit's Ng,
+# u, v, primID, geomID, instID, instPrimID), 32-byte aligned, then the eight lanes' valid mask
+_LANES = 8
+_P_TFAR, _P_MASK, _P_U, _P_V, _P_PRIM, _P_GEOM, _P_INST = 64, 72, 120, 128, 136, 144, 152
+_PACKET_WORDS = 168
+_VALID = -1  # a lane to trace
+
+
+@njit(cache=True, inline="always")
+def _packet_buffer(words):
+    """The RTCRayHit8 and its valid mask in words ((_PACKET_WORDS + _LANES + 8,) float32,
+    zeroed, owned by the caller and outliving the use): (its float32 words, the same as
+    uint32, its address, the mask (8,) int32, its address), both 32-byte aligned."""
+    align = ((32 - words.ctypes.data % 32) % 32) // 4
+    b = _borrowed(words[align:align + _PACKET_WORDS])
+    v = _borrowed(words[align + _PACKET_WORDS:align + _PACKET_WORDS + _LANES].view(np.int32))
+    return b, _borrowed(b.view(np.uint32)), b.ctypes.data, v, v.ctypes.data
+
+
+@njit(cache=True, inline="always")
+def _set_lane(b, bi, k, o0, o1, o2, d0, d1, d2, tfar):
+    """Lane k of the RTCRay8 at the start of b (bi the same words as uint32)."""
+    b[k], b[8 + k], b[16 + k], b[24 + k] = o0, o1, o2, 0.0
+    b[32 + k], b[40 + k], b[48 + k], b[56 + k] = d0, d1, d2, 0.0
+    b[_P_TFAR + k] = tfar
+    bi[_P_MASK + k], bi[_P_MASK + 8 + k], bi[_P_MASK + 16 + k] = _INVALID, 0, 0  # mask: every geometry; id; flags
+
+
+@njit(cache=True, inline="always")
+def _lane_hit(b, bi, k):
+    """The triangle lane k of the RTCRayHit8 hit after rtcIntersect8, -1 for none."""
+    return np.int64(bi[_P_PRIM + k]) if bi[_P_GEOM + k] != _INVALID else -1
+
+
+@njit(cache=True, inline="always")
+def _set_lane_hit(bi, k):
+    bi[_P_PRIM + k], bi[_P_GEOM + k], bi[_P_INST + k] = _INVALID, _INVALID, _INVALID
+
+
+@njit(cache=True, inline="always")
+def _reach(geo, dist):
+    """The length in the local frame of a shadow ray to just short of dist (mesh units) from an
+    offset origin, 0 where that leaves none."""
+    reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
+    return reach if np.float32(reach) > 0 else 0.0
+
+
 @njit(cache=True, inline="always")
 def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
     """A shadow ray from the local origin o along d to just short of dist (mesh units): (rays
     cast 0 or 1, free). Nothing is cast where that leaves no length (free False)."""
-    reach = max(dist * geo.inv_scale * (1.0 - 1e-4) - 2 * geo.offset, 0.0)
-    if np.float32(reach) <= 0:
+    reach = _reach(geo, dist)
+    if reach <= 0:
         return 0, False
     return 1, not _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, reach)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def cast_rays(O, D, T, scene, intersect1, occluded1, occluded, out, workers):
-    """Rays cast one at a time through Embree's own entry points, one worker per thread, as
-    the tracer casts its own: O, D (n, 3) float32 origins and directions in the scene's local
+def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occluded, packets, out, workers):
+    """Rays cast through Embree's own entry points, one worker per thread, as the tracer
+    casts its own: one at a time, or with packets eight at a time (the rays i .. i + 7 of a
+    worker's run of eights). O, D (n, 3) float32 origins and directions in the scene's local
     frame, T (n,) float32 lengths; out (n,) int32 the triangle each hits (-1 none), or with
     occluded whether something is in the way (1) or not (0). Embree's rate with nothing around
-    each call but the ray's 48 bytes: what samples/bench_lightmap.py measures the tracer's rays
+    each call but the rays' bytes: what samples/bench_lightmap.py measures the tracer's rays
     against."""
     n = len(O)
     for w in prange(workers):
         words = np.zeros(_RAY_WORDS + 4, np.float32)
         b, bi, ptr = _ray_buffer(words)
-        for i in range(w, n, workers):
-            o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
+        pwords = np.zeros(_PACKET_WORDS + _LANES + 8, np.float32)
+        pb, pbi, pptr, valid, vptr = _packet_buffer(pwords)
+        if not packets:
+            for i in range(w, n, workers):
+                o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
+                if occluded:
+                    out[i] = _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, T[i])
+                else:
+                    out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
+            continue
+        for i0 in range(w * _LANES, n, workers * _LANES):
+            m = min(_LANES, n - i0)
+            for k in range(_LANES):
+                valid[k] = _VALID if k < m else 0
+                if k < m:
+                    i = i0 + k
+                    _set_lane(pb, pbi, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+                    _set_lane_hit(pbi, k)
             if occluded:
-                out[i] = _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, T[i])
+                occluded8(vptr, scene, pptr, 0)
+                for k in range(m):
+                    out[i0 + k] = pb[_P_TFAR + k] < 0
             else:
-                out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
+                intersect8(vptr, scene, pptr, 0)
+                for k in range(m):
+                    out[i0 + k] = _lane_hit(pb, pbi, k)
 
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
@@ -754,10 +908,11 @@ _INTS = 5
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays, workers):
+                sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV, GNEAR, S, SQ,
+                inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
-    (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`), summed
-    per point.
+    (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`; with
+    packets, intersect8 and occluded8: rtcIntersect8 and rtcOccluded8), summed per point.
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
@@ -784,14 +939,18 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
         I = np.empty((most, _INTS), np.int64)
         act = np.empty(most, np.int64)
         words = np.zeros(_RAY_WORDS + 4, np.float32)
+        pwords = np.zeros((2, _PACKET_WORDS + _LANES + 8), np.float32)
+        slots = np.zeros(2 * _LANES, np.int64)
         scratch = np.empty((1, width))
+        cache = new_cache(em)
         for task in range(w, tasks, workers):
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
             rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette,
                                                        max_depth, geo, sh, lights, em, sky, scene, intersect1,
-                                                       occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n],
-                                                       I[:n], act[:n], words, scratch)
+                                                       occluded1, intersect8, occluded8, packets, gather, GE, GOK,
+                                                       GUV, GNEAR, S, SQ, inside, F[:n], I[:n], act[:n], words,
+                                                       pwords, slots, scratch, cache)
 
 
 @njit(cache=True, inline="always")
@@ -804,24 +963,31 @@ def _paths_of(count, lo, hi):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words,
-                scratch):
+                sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV, GNEAR, S, SQ,
+                inside, F, I, act, words, pwords, slots, scratch, cache):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
     passes: the arithmetic of the samples (the emitter point and the bounce), the rays, the
     hits; each pass a loop whose iterations are independent, which the processor overlaps (a
     path's own chain of square roots, divisions and branches, followed alone, leaves it waiting
     most of the time). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
-    (_RAY_WORDS + 4,) float32 the ray's buffer; scratch (1, width) the emitters' weights.
+    (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
+    the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
+    emitters' weights; cache (Cache) what the first vertex keeps of a point.
     Returns the shadow rays and the bounce rays cast.
 
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
     frees a local array after its last use, not at the function's end."""
     b, bi, ptr = _ray_buffer(words)
+    sb, sbi, sptr, valid, vptr = _packet_buffer(pwords[0])
+    bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
+    slots = _borrowed(slots)
     W = _borrowed(scratch)
     F, I, act, key, ld = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
+    cache = Cache(_borrowed(cache.key), _borrowed(cache.total), _borrowed(cache.w), _borrowed(cache.solid),
+                  _borrowed(cache.solid_key))
     p = 0
     last = -1
     h0 = h1 = h2 = h3 = h4 = 0.0
@@ -852,11 +1018,17 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         if live == 0:
             break
         for q in range(live):
-            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W)
-        for q in range(live):
-            s_q, b_q = _rays(act[q], F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr)
+            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W, cache)
+        if packets:
+            s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
+                                    sb, sbi, sptr, bb, bbi, bptr, valid, vptr, slots)
             shadow += s_q
             bounce += b_q
+        else:
+            for q in range(live):
+                s_q, b_q = _rays(act[q], F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr)
+                shadow += s_q
+                bounce += b_q
         kept = 0
         for q in range(live):
             if _hit(act[q], vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV,
@@ -878,7 +1050,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
 
 
 @njit(cache=True, inline="always")
-def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
+def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
     """Path p at this vertex: its ray origin, its emitter sample (direction, distance and the
     light it brings if nothing is in the way, multiple importance sampling's weight in it), its
     bounce's direction."""
@@ -895,7 +1067,11 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
         q2, F[p, _RR] = _halves(base, 2)
     cand = 0
     if em.k > 0:
-        row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
+        if vertex == 0:  # a point's paths share x and n: what depends on them alone is kept
+            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, q0, q1, q2,
+                                                                         cache, I[p, _I] + 1)
+        else:
+            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
         if row >= 0 and p_n > 0:
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
             cos_y = -_dot(em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2], w0, w1, w2)
@@ -918,44 +1094,51 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W):
 
 
 @njit(cache=True, inline="always")
+def _punctual(p, F, geo, lights, scene, occluded1, b, bi, ptr):
+    """Path p's shadow rays to every punctual light, their light added where it arrives.
+    Returns the rays cast."""
+    o0, o1, o2 = F[p, _O], F[p, _O + 1], F[p, _O + 2]
+    x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
+    n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
+    ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
+    cast = 0
+    for l in range(len(lights.kind)):
+        kind = lights.kind[l]
+        if kind == 2:  # directional
+            t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
+            dist = lights.far
+            fall = 1.0
+        else:
+            v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
+            s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
+            dist = math.sqrt(s2)
+            t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
+            fall = 1.0 / s2
+            if kind == 1:  # spot: glTF's smooth falloff between the cone angles
+                cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
+                co, ci = lights.cos_out[l], lights.cos_in[l]
+                k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
+                fall *= k * k
+        cos = _dot(n0, n1, n2, t0, t1, t2)
+        if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
+            continue
+        tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
+        cast += tried
+        if free:
+            w = cos * fall
+            for k in range(3):
+                F[p, _E + k] += F[p, _B + k] * lights.col[l, k] * w
+    return cast
+
+
+@njit(cache=True, inline="always")
 def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
     """Path p's rays at this vertex: a shadow ray to every punctual light (their light added
     where it arrives), one to its emitter sample (the same), its bounce (the face it hits, -1
     for the sky, and where on it). Returns the shadow rays and the bounce rays cast."""
     o0, o1, o2 = F[p, _O], F[p, _O + 1], F[p, _O + 2]
-    cast = 0
+    cast = _punctual(p, F, geo, lights, scene, occluded1, b, bi, ptr) if len(lights.kind) else 0
     bounce = 0
-    nl = len(lights.kind)
-    if nl:
-        x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
-        n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
-        ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
-        for l in range(nl):
-            kind = lights.kind[l]
-            if kind == 2:  # directional
-                t0, t1, t2 = -lights.dir[l, 0], -lights.dir[l, 1], -lights.dir[l, 2]
-                dist = lights.far
-                fall = 1.0
-            else:
-                v0, v1, v2 = lights.pos[l, 0] - x0, lights.pos[l, 1] - x1, lights.pos[l, 2] - x2
-                s2 = max(v0 * v0 + v1 * v1 + v2 * v2, 1e-300)
-                dist = math.sqrt(s2)
-                t0, t1, t2 = v0 / dist, v1 / dist, v2 / dist
-                fall = 1.0 / s2
-                if kind == 1:  # spot: glTF's smooth falloff between the cone angles
-                    cd = -_dot(t0, t1, t2, lights.dir[l, 0], lights.dir[l, 1], lights.dir[l, 2])
-                    co, ci = lights.cos_out[l], lights.cos_in[l]
-                    k = min(max((cd - co) / max(ci - co, 1e-4), 0.0), 1.0)
-                    fall *= k * k
-            cos = _dot(n0, n1, n2, t0, t1, t2)
-            if cos <= 0 or fall <= 0 or _dot(ng0, ng1, ng2, t0, t1, t2) <= 0:
-                continue
-            tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, t0, t1, t2, dist)
-            cast += tried
-            if free:
-                w = cos * fall
-                for k in range(3):
-                    F[p, _E + k] += F[p, _B + k] * lights.col[l, k] * w
     if I[p, _CAND]:
         tried, free = _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, F[p, _W], F[p, _W + 1], F[p, _W + 2],
                               F[p, _DE])
@@ -969,6 +1152,80 @@ def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
         if f >= 0:
             I[p, _HIT] = f
             F[p, _HU], F[p, _HV] = float(b[15]), float(b[16])
+    return cast, bounce
+
+
+@njit(cache=True, inline="always")
+def _cast_shadows(n, slots, F, scene, occluded8, pb, pptr, valid, vptr):
+    """The first n lanes of the shadow packet (paths slots[:n]): their emitter samples' light
+    added where nothing is in the way."""
+    for k in range(_LANES):
+        valid[k] = _VALID if k < n else 0
+    occluded8(vptr, scene, pptr, 0)
+    for k in range(n):
+        if not pb[_P_TFAR + k] < 0:  # nothing in the way (Embree sets tfar to -inf)
+            p = slots[k]
+            for c in range(3):
+                F[p, _E + c] += F[p, _C + c]
+
+
+@njit(cache=True, inline="always")
+def _cast_bounces(n, slots, F, I, scene, intersect8, pb, pbi, pptr, valid, vptr):
+    """The first n lanes of the bounce packet (paths slots[:n]): the face each hits and where."""
+    for k in range(_LANES):
+        valid[k] = _VALID if k < n else 0
+    intersect8(vptr, scene, pptr, 0)
+    for k in range(n):
+        f = _lane_hit(pb, pbi, k)
+        if f >= 0:
+            p = slots[k]
+            I[p, _HIT] = f
+            F[p, _HU], F[p, _HV] = float(pb[_P_U + k]), float(pb[_P_V + k])
+
+
+@njit(cache=True, inline="always")
+def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr, sb, sbi, sptr,
+                 bb, bbi, bptr, valid, vptr, slots):
+    """_rays for the paths act[:live], their emitter samples' shadow rays and their bounces
+    each gathered eight at a time into a packet (full packets, the paths in order: at the first
+    vertex a point's paths, which share its origin), the punctual lights' rays one at a time.
+    sb, bb: the shadow and the bounce packets (sbi, bbi the same words as uint32, sptr, bptr
+    their addresses); slots (16,) the paths in their lanes. Returns the shadow and the bounce
+    rays cast."""
+    cast = 0
+    bounce = 0
+    ns = 0
+    nb = 0
+    for q in range(live):
+        p = act[q]
+        if len(lights.kind):
+            cast += _punctual(p, F, geo, lights, scene, occluded1, b, bi, ptr)
+        if I[p, _CAND]:
+            reach = _reach(geo, F[p, _DE])
+            if reach > 0:
+                _set_lane(sb, sbi, ns, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _W], F[p, _W + 1], F[p, _W + 2],
+                          reach)
+                slots[ns] = p
+                ns += 1
+                if ns == _LANES:
+                    _cast_shadows(ns, slots, F, scene, occluded8, sb, sptr, valid, vptr)
+                    cast += ns
+                    ns = 0
+        if I[p, _HIT] == -1:
+            _set_lane(bb, bbi, nb, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
+            _set_lane_hit(bbi, nb)
+            slots[_LANES + nb] = p
+            nb += 1
+            if nb == _LANES:
+                _cast_bounces(nb, slots[_LANES:], F, I, scene, intersect8, bb, bbi, bptr, valid, vptr)
+                bounce += nb
+                nb = 0
+    if ns:
+        _cast_shadows(ns, slots, F, scene, occluded8, sb, sptr, valid, vptr)
+        cast += ns
+    if nb:
+        _cast_bounces(nb, slots[_LANES:], F, I, scene, intersect8, bb, bbi, bptr, valid, vptr)
+        bounce += nb
     return cast, bounce
 
 
