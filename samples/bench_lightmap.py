@@ -10,14 +10,16 @@ prints the manual's tables (docs/).
    no more (--no-roulette: what Cycles' bake with 4 diffuse bounces computes), and with 4
    bounces then Russian roulette (every bounce: more light than Cycles' bake holds).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
-3. The ray rate of the bakes against Embree's own, measured just before and just after the bake
-   (embreex, random rays in the same scene, bounce rays and shadow rays, both threads).
+3. The ray rate of the bakes against Embree's own on random rays in the same scene (both
+   threads; through embreex and through Embree's C entry points, one ray at a time and in 8-ray
+   packets), measured just before and just after each bake, and between every kernel call of
+   the bakes (interleaved_rate).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
 5. A real scene: Keenan Crane's spot (its texture its albedo) on the Cornell box's floor: RMS
    against a converged bake, plain and denoised.
 
-Run by hand: python samples/bench_lightmap.py [--res 256] [--quick]
+Run by hand: python samples/bench_lightmap.py [--res 256] [--quick] [--rate-only] [--gather-only]
 """
 
 from __future__ import annotations
@@ -215,6 +217,77 @@ def ray_rate_table(scene, res, samples, n_runs):
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
 
 
+def interleaved_rate(scene, res, samples, n_bakes):
+    """The tracer's rays against Embree's rate at the same moments: Embree's rates (300,000
+    random rays, one at a time and in 8-ray packets) measured before and after every kernel call
+    of the bakes (a million paths, about half a second each), each call's time weighted by the
+    mean of the two (this machine's speed changes within seconds, by more than the bakes' own
+    spread, and a measurement seconds away from the rays it is compared with is not theirs)."""
+    import numba
+
+    from bakery.lightmap.kernels import cast_rays
+    from bakery.lightmap.tracer import TraceOptions, Tracer
+
+    tr = Tracer(scene, TraceOptions())
+    nat = tr.caster.native()
+    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
+    rng = np.random.default_rng(1)
+    n = 300_000
+    o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
+    d = rng.normal(size=(n, 3))
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    t = np.full(n, 10.0, np.float32)
+    out = np.empty(n, np.int32)
+    w = numba.get_num_threads()
+
+    def probe():
+        rates = []
+        for packets in (False, True):
+            t0 = time.perf_counter()
+            cast_rays(o, d, t, *entry, False, packets, out, w)
+            rates.append(n / (time.perf_counter() - t0))
+        return np.array(rates)
+
+    probe()
+    log = []
+    paths = Tracer.paths
+
+    def measured(self, *args):
+        before = probe()
+        r0 = int(self.path_rays.sum())
+        t0 = time.perf_counter()
+        result = paths(self, *args)
+        dt = time.perf_counter() - t0
+        log.append((int(self.path_rays.sum()) - r0, dt, *((before + probe()) / 2)))
+        return result
+
+    Tracer.paths = measured
+    bakes = []
+    try:
+        for _ in range(n_bakes):
+            start = len(log)
+            _bake(scene, res=res, samples=samples, bounces=4)
+            L = np.array(log[start:])
+            bakes.append((L[:, 0].sum() / (L[:, 1] * L[:, 2]).sum(), L[:, 0].sum() / (L[:, 1] * L[:, 3]).sum(),
+                          L[:, 0].sum() / L[:, 1].sum(), len(L)))
+    finally:
+        Tracer.paths = paths
+        tr.close()
+    L = np.array(log)
+    single, packet = L[:, 0].sum() / (L[:, 1] * L[:, 2]).sum(), L[:, 0].sum() / (L[:, 1] * L[:, 3]).sum()
+    print(f"## Ray rate, interleaved (Cornell box {res}^2, {samples} samples, 4 bounces then roulette; {n_bakes} "
+          f"bakes, Embree measured around each of their {len(L)} kernel calls)\n")
+    print("| | M rays/s | bakery's share |\n|---|---|---|")
+    print(f"| bakery lightmap, its rays over its kernels' time | {L[:, 0].sum() / L[:, 1].sum() / 1e6:.2f} | |")
+    print(f"| Embree intersect at the same moments, one ray at a time (rtcIntersect1) | "
+          f"{(L[:, 1] * L[:, 2]).sum() / L[:, 1].sum() / 1e6:.2f} | {single * 100:.1f} % |")
+    print(f"| the same, 8-ray packets of random rays (rtcIntersect8) | "
+          f"{(L[:, 1] * L[:, 3]).sum() / L[:, 1].sum() / 1e6:.2f} | {packet * 100:.1f} % |\n")
+    print("Per bake, of the single-ray rate: " + ", ".join(f"{b[0] * 100:.1f} %" for b in bakes)
+          + "; of the packets': " + ", ".join(f"{b[1] * 100:.1f} %" for b in bakes)
+          + "; bakery's own rate: " + ", ".join(f"{b[2] / 1e6:.2f}" for b in bakes) + " M rays/s\n")
+
+
 def bounces_table(scene, ref, cov, res):
     print(f"## Bounces and roulette (Cornell box {res}^2, 256 samples): bias against the converged bake\n")
     print("| bounces | roulette | mean / converged | relative RMS | time s |")
@@ -261,6 +334,7 @@ def main() -> None:
 
         _bake(cornell_box(), res=16, samples=4)  # compiled before the first measurement
         ray_rate_table(cornell_box(), res, counts[-1], 1 if args.quick else RATE_RUNS)
+        interleaved_rate(cornell_box(), res, counts[-1], 1 if args.quick else RATE_RUNS)
         return
     if args.gather_only:
         gathered(res, counts)
@@ -268,6 +342,7 @@ def main() -> None:
     gathered(res, counts)
     scene, ref, cov = convergence(res, counts, roulette=True)
     ray_rate_table(scene, res, counts[-1], 1 if args.quick else RATE_RUNS)
+    interleaved_rate(scene, res, counts[-1], 1 if args.quick else RATE_RUNS)
     bounces_table(scene, ref, cov, res)
     real_scene(min(res, 128), 64 if args.quick else 256)
 
