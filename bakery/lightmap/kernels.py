@@ -808,20 +808,27 @@ _VALID = -1  # a lane to trace
 def _packet_buffer(words):
     """The RTCRayHit8 and its valid mask in words ((_PACKET_WORDS + _LANES + 8,) float32,
     zeroed, owned by the caller and outliving the use): (its float32 words, the same as
-    uint32, its address, the mask (8,) int32, its address), both 32-byte aligned."""
+    uint32, its address, the mask (8,) int32, its address), both 32-byte aligned. The words
+    Embree only reads, or writes only with the same value, are set here once: tnear and time 0,
+    mask every geometry, id and flags 0, instID none (a triangle of the scene itself)."""
     align = ((32 - words.ctypes.data % 32) % 32) // 4
     b = _borrowed(words[align:align + _PACKET_WORDS])
+    bi = _borrowed(b.view(np.uint32))
+    for k in range(_LANES):
+        b[24 + k], b[56 + k] = 0.0, 0.0
+        bi[_P_MASK + k], bi[_P_MASK + 8 + k], bi[_P_MASK + 16 + k] = _INVALID, 0, 0
+        bi[_P_INST + k] = _INVALID
     v = _borrowed(words[align + _PACKET_WORDS:align + _PACKET_WORDS + _LANES].view(np.int32))
-    return b, _borrowed(b.view(np.uint32)), b.ctypes.data, v, v.ctypes.data
+    return b, bi, b.ctypes.data, v, v.ctypes.data
 
 
 @njit(cache=True, inline="always")
-def _set_lane(b, bi, k, o0, o1, o2, d0, d1, d2, tfar):
-    """Lane k of the RTCRay8 at the start of b (bi the same words as uint32)."""
-    b[k], b[8 + k], b[16 + k], b[24 + k] = o0, o1, o2, 0.0
-    b[32 + k], b[40 + k], b[48 + k], b[56 + k] = d0, d1, d2, 0.0
+def _set_lane(b, k, o0, o1, o2, d0, d1, d2, tfar):
+    """Lane k of the RTCRay8 at the start of b: its origin, direction and length (the rest
+    _packet_buffer set)."""
+    b[k], b[8 + k], b[16 + k] = o0, o1, o2
+    b[32 + k], b[40 + k], b[48 + k] = d0, d1, d2
     b[_P_TFAR + k] = tfar
-    bi[_P_MASK + k], bi[_P_MASK + 8 + k], bi[_P_MASK + 16 + k] = _INVALID, 0, 0  # mask: every geometry; id; flags
 
 
 @njit(cache=True, inline="always")
@@ -832,7 +839,8 @@ def _lane_hit(b, bi, k):
 
 @njit(cache=True, inline="always")
 def _set_lane_hit(bi, k):
-    bi[_P_PRIM + k], bi[_P_GEOM + k], bi[_P_INST + k] = _INVALID, _INVALID, _INVALID
+    """Lane k's hit to none before rtcIntersect8 (its primID is read only where geomID is set)."""
+    bi[_P_GEOM + k] = _INVALID
 
 
 @njit(cache=True, inline="always")
@@ -882,7 +890,7 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occl
                 valid[k] = _VALID if k < m else 0
                 if k < m:
                     i = i0 + k
-                    _set_lane(pb, pbi, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+                    _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
                     _set_lane_hit(pbi, k)
             if occluded:
                 occluded8(vptr, scene, pptr, 0)
@@ -1203,7 +1211,7 @@ def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occ
         if I[p, _CAND]:
             reach = _reach(geo, F[p, _DE])
             if reach > 0:
-                _set_lane(sb, sbi, ns, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _W], F[p, _W + 1], F[p, _W + 2],
+                _set_lane(sb, ns, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _W], F[p, _W + 1], F[p, _W + 2],
                           reach)
                 slots[ns] = p
                 ns += 1
@@ -1212,7 +1220,7 @@ def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occ
                     cast += ns
                     ns = 0
         if I[p, _HIT] == -1:
-            _set_lane(bb, bbi, nb, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
+            _set_lane(bb, nb, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
             _set_lane_hit(bbi, nb)
             slots[_LANES + nb] = p
             nb += 1
