@@ -133,6 +133,22 @@ def gathered(res, counts):
     convergence(res, counts, roulette=False, gather=True, ref=ref)
 
 
+def _random_rays(scene, n):
+    """n random rays in the scene (origins in the box, directions uniform, 10 long) in the frame
+    of a tracer's own Embree scene: (the tracer, to close; its entry points for cast_rays; the
+    origins, directions, lengths; an output array)."""
+    from bakery.lightmap.tracer import TraceOptions, Tracer
+
+    tr = Tracer(scene, TraceOptions())
+    nat = tr.caster.native()
+    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
+    rng = np.random.default_rng(1)
+    o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
+    d = rng.normal(size=(n, 3))
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    return tr, entry, o, d, np.full(n, 10.0, np.float32), np.empty(n, np.int32)
+
+
 def ray_rate(scene):
     """Embree's rates on 2M random rays in the scene (origins in the box, directions uniform),
     both threads: through embreex's batch calls, and through its C entry points in a compiled
@@ -141,18 +157,9 @@ def ray_rate(scene):
     import numba
 
     from bakery.lightmap.kernels import cast_rays
-    from bakery.lightmap.tracer import TraceOptions, Tracer
 
-    tr = Tracer(scene, TraceOptions())
-    nat = tr.caster.native()
-    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
-    rng = np.random.default_rng(1)
     n = 2_000_000
-    o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
-    d = rng.normal(size=(n, 3))
-    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
-    t = np.full(n, 10.0, np.float32)
-    out = np.empty(n, np.int32)
+    tr, entry, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
     rates = {}
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
@@ -226,18 +233,10 @@ def interleaved_rate(scene, res, samples, n_bakes):
     import numba
 
     from bakery.lightmap.kernels import cast_rays
-    from bakery.lightmap.tracer import TraceOptions, Tracer
+    from bakery.lightmap.tracer import Tracer
 
-    tr = Tracer(scene, TraceOptions())
-    nat = tr.caster.native()
-    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
-    rng = np.random.default_rng(1)
     n = 300_000
-    o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
-    d = rng.normal(size=(n, 3))
-    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
-    t = np.full(n, 10.0, np.float32)
-    out = np.empty(n, np.int32)
+    tr, entry, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
 
     def probe():

@@ -457,19 +457,9 @@ def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det,
 
 
 @njit(cache=True, inline="always")
-def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
-    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
-    (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
-    triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
-    distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
-    scratch row i for the cluster weights, then the triangle weights."""
-    p_c = 1.0
-    cl = 0
-    if len(em.start) > 2:
-        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
-        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
-        if cl < 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
+    """emitter_sample's point within cluster cl (chosen with probability p_c; u0 rescaled
+    within it): its row by power (coarse) or by the rows' weights into scratch row W[i]."""
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:
         row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
@@ -483,38 +473,42 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
 
 
 @njit(cache=True, inline="always")
+def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
+    """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
+    (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
+    triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
+    distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
+    scratch row i for the cluster weights, then the triangle weights."""
+    cl, p_c = 0, 1.0
+    if len(em.start) > 2:
+        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
+        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
+        if cl < 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
+
+
+@njit(cache=True, inline="always")
 def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
     """emitter_sample from a point numbered `point` (> 0: the same x and n at every call with
     it; a texel point's paths at their first vertex), keeping in cache what depends on x and n
     alone (the weights, a near triangle's solid angle) for the next call from it: the same
-    samples to the bit."""
+    samples to the bit. Coarse emitters keep their clusters' weights only."""
     W = cache.w
-    i = 0
-    p_c = 1.0
-    cl = 0
+    cl, p_c = 0, 1.0
     if len(em.start) > 2:
-        if cache.key[0] == point:
-            total = cache.total[0]
-        else:
-            total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
-            cache.key[0], cache.total[0] = point, total
-        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
+        if cache.key[0] != point:
+            cache.key[0], cache.total[0] = point, _cluster_weights(em, W, 0, x0, x1, x2, n0, n1, n2)
+        cl, p_c, u0 = _pick_cluster(em, W, 0, cache.total[0], u0)
         if cl < 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if em.coarse:  # (by power: W's row 1 is not used)
+        return _in_cluster(em, W, 1, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
     lo, hi = em.start[cl], em.start[cl + 1]
-    if em.coarse:
-        row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
-        if row < 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
-        return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
-    j = i + 1
-    if cache.key[1] == point and cache.key[2] == cl:
-        tt = cache.total[1]
-    else:
-        tt = _triangle_weights(em, W, j, lo, hi, x0, x1, x2, n0, n1, n2)
-        cache.key[1], cache.key[2], cache.total[1] = point, cl, tt
-    row, p_t = _pick_row(W, j, lo, hi, tt, u0)
+    if cache.key[1] != point or cache.key[2] != cl:
+        cache.key[1], cache.key[2] = point, cl
+        cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2)
+    row, p_t = _pick_row(W, 1, lo, hi, cache.total[1], u0)
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     ns = cache.solid
@@ -832,6 +826,20 @@ def _set_lane(b, k, o0, o1, o2, d0, d1, d2, tfar):
 
 
 @njit(cache=True, inline="always")
+def _cast8(n, scene, entry8, pptr, valid, vptr):
+    """The packet at pptr's first n lanes through entry8 (rtcIntersect8 or rtcOccluded8)."""
+    for k in range(_LANES):
+        valid[k] = _VALID if k < n else 0
+    entry8(vptr, scene, pptr, 0)
+
+
+@njit(cache=True, inline="always")
+def _lane_blocked(b, k):
+    """Whether something was in the way of lane k after rtcOccluded8 (it sets tfar to -inf)."""
+    return b[_P_TFAR + k] < 0
+
+
+@njit(cache=True, inline="always")
 def _lane_hit(b, bi, k):
     """The triangle lane k of the RTCRayHit8 hit after rtcIntersect8, -1 for none."""
     return np.int64(bi[_P_PRIM + k]) if bi[_P_GEOM + k] != _INVALID else -1
@@ -886,18 +894,16 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occl
             continue
         for i0 in range(w * _LANES, n, workers * _LANES):
             m = min(_LANES, n - i0)
-            for k in range(_LANES):
-                valid[k] = _VALID if k < m else 0
-                if k < m:
-                    i = i0 + k
-                    _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
-                    _set_lane_hit(pbi, k)
+            for k in range(m):
+                i = i0 + k
+                _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+                _set_lane_hit(pbi, k)
             if occluded:
-                occluded8(vptr, scene, pptr, 0)
+                _cast8(m, scene, occluded8, pptr, valid, vptr)
                 for k in range(m):
-                    out[i0 + k] = pb[_P_TFAR + k] < 0
+                    out[i0 + k] = _lane_blocked(pb, k)
             else:
-                intersect8(vptr, scene, pptr, 0)
+                _cast8(m, scene, intersect8, pptr, valid, vptr)
                 for k in range(m):
                     out[i0 + k] = _lane_hit(pb, pbi, k)
 
@@ -987,7 +993,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
     frees a local array after its last use, not at the function's end."""
     b, bi, ptr = _ray_buffer(words)
-    sb, sbi, sptr, valid, vptr = _packet_buffer(pwords[0])
+    sb, _, sptr, valid, vptr = _packet_buffer(pwords[0])
     bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
     slots = _borrowed(slots)
     W = _borrowed(scratch)
@@ -1029,7 +1035,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
             _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W, cache)
         if packets:
             s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
-                                    sb, sbi, sptr, bb, bbi, bptr, valid, vptr, slots)
+                                    sb, sptr, bb, bbi, bptr, valid, vptr, slots)
             shadow += s_q
             bounce += b_q
         else:
@@ -1167,11 +1173,9 @@ def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
 def _cast_shadows(n, slots, F, scene, occluded8, pb, pptr, valid, vptr):
     """The first n lanes of the shadow packet (paths slots[:n]): their emitter samples' light
     added where nothing is in the way."""
-    for k in range(_LANES):
-        valid[k] = _VALID if k < n else 0
-    occluded8(vptr, scene, pptr, 0)
+    _cast8(n, scene, occluded8, pptr, valid, vptr)
     for k in range(n):
-        if not pb[_P_TFAR + k] < 0:  # nothing in the way (Embree sets tfar to -inf)
+        if not _lane_blocked(pb, k):
             p = slots[k]
             for c in range(3):
                 F[p, _E + c] += F[p, _C + c]
@@ -1180,9 +1184,7 @@ def _cast_shadows(n, slots, F, scene, occluded8, pb, pptr, valid, vptr):
 @njit(cache=True, inline="always")
 def _cast_bounces(n, slots, F, I, scene, intersect8, pb, pbi, pptr, valid, vptr):
     """The first n lanes of the bounce packet (paths slots[:n]): the face each hits and where."""
-    for k in range(_LANES):
-        valid[k] = _VALID if k < n else 0
-    intersect8(vptr, scene, pptr, 0)
+    _cast8(n, scene, intersect8, pptr, valid, vptr)
     for k in range(n):
         f = _lane_hit(pb, pbi, k)
         if f >= 0:
@@ -1192,12 +1194,12 @@ def _cast_bounces(n, slots, F, I, scene, intersect8, pb, pbi, pptr, valid, vptr)
 
 
 @njit(cache=True, inline="always")
-def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr, sb, sbi, sptr,
+def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr, sb, sptr,
                  bb, bbi, bptr, valid, vptr, slots):
     """_rays for the paths act[:live], their emitter samples' shadow rays and their bounces
     each gathered eight at a time into a packet (full packets, the paths in order: at the first
     vertex a point's paths, which share its origin), the punctual lights' rays one at a time.
-    sb, bb: the shadow and the bounce packets (sbi, bbi the same words as uint32, sptr, bptr
+    sb, bb: the shadow and the bounce packets (bbi the same words as uint32, sptr, bptr
     their addresses); slots (16,) the paths in their lanes. Returns the shadow and the bounce
     rays cast."""
     cast = 0
