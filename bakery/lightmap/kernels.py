@@ -699,6 +699,21 @@ def _borrowed(typingctx, arr):
     return arr(arr), codegen
 
 
+@intrinsic
+def _take(typingctx, counter):
+    """counter[0]'s value, and counter[0] + 1 in its place, in one atomic step: the threads
+    share out tasks by it, each taking the next as it finishes one (a thread the machine slows
+    takes fewer; tasks dealt out in advance leave the other idle at the end)."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context, builder, sig, args):
+        ary = make_array(counter)(context, builder, value=args[0])
+        return builder.atomic_rmw("add", ary.data, context.get_constant(types.int64, 1), "monotonic")
+
+    return types.int64(counter), codegen
+
+
 @njit(cache=True)
 def _borrow_all(geo, sh, lights, em, sky):
     """The kernel's tables with borrowed arrays (_borrowed)."""
@@ -873,39 +888,47 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
 def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occluded, packets, out, workers):
     """Rays cast through Embree's own entry points, one worker per thread, as the tracer
     casts its own: one at a time, or with packets eight at a time (the rays i .. i + 7 of a
-    worker's run of eights). O, D (n, 3) float32 origins and directions in the scene's local
-    frame, T (n,) float32 lengths; out (n,) int32 the triangle each hits (-1 none), or with
-    occluded whether something is in the way (1) or not (0). Embree's rate with nothing around
-    each call but the rays' bytes: what samples/bench_lightmap.py measures the tracer's rays
-    against."""
+    run). O, D (n, 3) float32 origins and directions in the scene's local frame, T (n,) float32
+    lengths; out (n,) int32 the triangle each hits (-1 none), or with occluded whether something
+    is in the way (1) or not (0). Embree's rate with nothing around each call but the rays'
+    bytes: what samples/bench_lightmap.py measures the tracer's rays against."""
     n = len(O)
+    counter = np.zeros(1, np.int64)
     for w in prange(workers):
         words = np.zeros(_RAY_WORDS + 4, np.float32)
         b, bi, ptr = _ray_buffer(words)
         pwords = np.zeros(_PACKET_WORDS + _LANES + 8, np.float32)
         pb, pbi, pptr, valid, vptr = _packet_buffer(pwords)
-        if not packets:
-            for i in range(w, n, workers):
-                o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
+        while True:  # runs of _RUN rays, each thread taking the next as it finishes one (_take)
+            start = _take(counter) * _RUN
+            if start >= n:
+                break
+            end = min(start + _RUN, n)
+            if not packets:
+                for i in range(start, end):
+                    o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
+                    if occluded:
+                        out[i] = _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, T[i])
+                    else:
+                        out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
+                continue
+            for i0 in range(start, end, _LANES):
+                m = min(_LANES, end - i0)
+                for k in range(m):
+                    i = i0 + k
+                    _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+                    _set_lane_hit(pbi, k)
                 if occluded:
-                    out[i] = _occluded(b, bi, ptr, scene, occluded1, o0, o1, o2, d0, d1, d2, T[i])
+                    _cast8(m, scene, occluded8, pptr, valid, vptr)
+                    for k in range(m):
+                        out[i0 + k] = _lane_blocked(pb, k)
                 else:
-                    out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
-            continue
-        for i0 in range(w * _LANES, n, workers * _LANES):
-            m = min(_LANES, n - i0)
-            for k in range(m):
-                i = i0 + k
-                _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
-                _set_lane_hit(pbi, k)
-            if occluded:
-                _cast8(m, scene, occluded8, pptr, valid, vptr)
-                for k in range(m):
-                    out[i0 + k] = _lane_blocked(pb, k)
-            else:
-                _cast8(m, scene, intersect8, pptr, valid, vptr)
-                for k in range(m):
-                    out[i0 + k] = _lane_hit(pb, pbi, k)
+                    _cast8(m, scene, intersect8, pptr, valid, vptr)
+                    for k in range(m):
+                        out[i0 + k] = _lane_hit(pb, pbi, k)
+
+
+_RUN = 512  # rays a thread takes at a time in cast_rays (a multiple of _LANES)
 
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
@@ -943,11 +966,12 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
     most = 1
     for task in range(tasks):
         most = max(most, _paths_of(count, bounds[task], bounds[task + 1]))
-    # one worker per thread, dealt the tasks in turn (neighbouring tasks, alike in cost, go to
-    # different threads), each with its own state, ray buffer and scratch for the call: made once,
-    # not per task (a task's state, ~64 KB, allocated and freed each time costs the page faults
-    # of a heap that grows and shrinks, ~10 % of the trace). The worker's arrays are owned by it
-    # (the task borrows them).
+    # one worker per thread, each taking the next task as it finishes one (_take), with its own
+    # state, ray buffer and scratch for the call: made once, not per task (a task's state, ~64 KB,
+    # allocated and freed each time costs the page faults of a heap that grows and shrinks, ~10 %
+    # of the trace). The worker's arrays are owned by it (the task borrows them). Which thread
+    # traces a task changes nothing in its numbers.
+    counter = np.zeros(1, np.int64)
     for w in prange(workers):
         F = np.empty((most, _FLOATS))
         I = np.empty((most, _INTS), np.int64)
@@ -957,7 +981,10 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
         slots = np.zeros(2 * _LANES, np.int64)
         scratch = np.empty((1, width))
         cache = new_cache(em)
-        for task in range(w, tasks, workers):
+        while True:
+            task = _take(counter)
+            if task >= tasks:
+                break
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
             rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette,
