@@ -17,9 +17,10 @@ Sky) built by tracer.py.
 
 Random numbers: at a texel's own point (the first vertex) its paths take low-discrepancy
 numbers (the bounce the Sobol' (0, 2)-sequence, the emitter sample Halton's in bases 3, 5 and
-7, over the texel's path index, shifted per texel), deeper vertices three draws of a SplitMix64
-stream seeded by a hash of (texel, path, vertex), each cut into two 32-bit numbers: the same
-bytes on every run and machine, however the work is split.
+7, over the texel's path index, shifted per texel), deeper vertices three draws each of the
+path's SplitMix64 stream (seeded by a hash of texel, path and seed; vertex v takes draws 3v ..
+3v + 2), each cut into two 32-bit numbers: the same bytes on every run and machine, however the
+work is split.
 """
 
 from __future__ import annotations
@@ -939,8 +940,8 @@ _U, _RR = 31, 36
 _FLOATS = 37
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
 # to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside
-_I, _J, _CAND, _HIT, _IN = 0, 1, 2, 3, 4
-_INTS = 5
+_I, _J, _CAND, _HIT, _IN, _ST = 0, 1, 2, 3, 4, 5
+_INTS = 6
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -1050,6 +1051,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
                 F[p, _B + k] = 1.0
                 F[p, _E + k] = 0.0
             I[p, _I], I[p, _J], I[p, _IN] = i, j, 0
+            I[p, _ST] = np.int64(_hash64(ki, j, seed * 64 + 63))  # the path's stream (its bits)
             act[p] = p
             p += 1
     live = p
@@ -1101,11 +1103,11 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
     if vertex == 0:
         u1, u2, q0, q1, q2 = F[p, _U], F[p, _U + 1], F[p, _U + 2], F[p, _U + 3], F[p, _U + 4]
-    else:  # three draws of a stream seeded by (texel, path, vertex): six 32-bit numbers
-        base = _hash64(key[I[p, _I]], I[p, _J], seed * 64 + vertex)
-        u1, u2 = _halves(base, 0)
-        q0, q1 = _halves(base, 1)
-        q2, F[p, _RR] = _halves(base, 2)
+    else:  # the vertex's three draws of the path's stream: six 32-bit numbers
+        base = np.uint64(I[p, _ST])
+        u1, u2 = _halves(base, 3 * vertex)
+        q0, q1 = _halves(base, 3 * vertex + 1)
+        q2, F[p, _RR] = _halves(base, 3 * vertex + 2)
     cand = 0
     if em.k > 0:
         if vertex == 0:  # a point's paths share x and n: what depends on them alone is kept
