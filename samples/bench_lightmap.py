@@ -17,7 +17,7 @@ prints the manual's tables (docs/).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
 5. A real scene: Keenan Crane's spot (its texture its albedo) on the Cornell box's floor: RMS
-   against a converged bake, plain and denoised.
+   against a converged bake, plain and denoised, and its bakes' ray rate (interleaved_rate).
 
 Run by hand: python samples/bench_lightmap.py [--res 256] [--quick] [--rate-only] [--gather-only]
 """
@@ -224,7 +224,7 @@ def ray_rate_table(scene, res, samples, n_runs):
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
 
 
-def interleaved_rate(scene, res, samples, n_bakes):
+def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     """The tracer's rays against Embree's rate at the same moments: Embree's rates (300,000
     random rays, one at a time and in 8-ray packets) measured before and after every kernel call
     of the bakes (a million paths, about half a second each), each call's time weighted by the
@@ -274,7 +274,7 @@ def interleaved_rate(scene, res, samples, n_bakes):
         tr.close()
     L = np.array(log)
     single, packet = L[:, 0].sum() / (L[:, 1] * L[:, 2]).sum(), L[:, 0].sum() / (L[:, 1] * L[:, 3]).sum()
-    print(f"## Ray rate, interleaved (Cornell box {res}^2, {samples} samples, 4 bounces then roulette; {n_bakes} "
+    print(f"## Ray rate, interleaved ({name} {res}^2, {samples} samples, 4 bounces then roulette; {n_bakes} "
           f"bakes, Embree measured around each of their {len(L)} kernel calls)\n")
     print("| | M rays/s | bakery's share |\n|---|---|---|")
     print(f"| bakery lightmap, its rays over its kernels' time | {L[:, 0].sum() / L[:, 1].sum() / 1e6:.2f} | |")
@@ -334,6 +334,8 @@ def main() -> None:
         _bake(cornell_box(), res=16, samples=4)  # compiled before the first measurement
         ray_rate_table(cornell_box(), res, counts[-1], 1 if args.quick else RATE_RUNS)
         interleaved_rate(cornell_box(), res, counts[-1], 1 if args.quick else RATE_RUNS)
+        interleaved_rate(spot_scene(), min(res, 128), counts[-1], 1 if args.quick else RATE_RUNS,
+                         "spot in the Cornell box")
         return
     if args.gather_only:
         gathered(res, counts)
@@ -344,6 +346,7 @@ def main() -> None:
     interleaved_rate(scene, res, counts[-1], 1 if args.quick else RATE_RUNS)
     bounces_table(scene, ref, cov, res)
     real_scene(min(res, 128), 64 if args.quick else 256)
+    interleaved_rate(spot_scene(), min(res, 128), counts[-1], 1 if args.quick else RATE_RUNS, "spot in the Cornell box")
 
 
 if __name__ == "__main__":
