@@ -243,6 +243,10 @@ def test_lightmap_command_writes_the_map_the_scene_and_the_report(tmp_path):
     assert sorted(os.listdir(out)) == ["lightmap.exr", "report.json", "scene.glb"]
     rep = json.loads((out / "report.json").read_text())
     assert rep["settings"]["samples"] == 16 and rep["rays_per_second"] > 0 and rep["counts"]["rays"] > 0
+    # the rate is the paths' rays over the tracing alone, the kernel's loading timed apart
+    c, t = rep["counts"], rep["timings"]
+    assert "kernels" in t and np.isclose(rep["rays_per_second"], (c["path_shadow_rays"] + c["path_bounce_rays"])
+                                         / t["trace"])
     assert 0 < rep["noise"]["relative_std_error_mean"] < 1 and rep["atlas"]["source"] == "xatlas"
     E, _ = read_image(str(out / "lightmap.exr"))
     assert E.shape == (32, 32, 3) and np.isfinite(E).all() and E.max() > 0

@@ -125,6 +125,8 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
     tracer = Tracer(scene, trace)
     gathered = options.gather and (options.bounces > 0 or options.roulette)
     try:
+        with timer.stage("kernels"):
+            tracer.load_kernels()
         if gathered:
             tracer.gather = _first_pass(tracer, trace, mesh, res, texel, cell, P, N, G, coverage, options, timer,
                                         progress)

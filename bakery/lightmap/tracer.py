@@ -195,6 +195,14 @@ class Tracer:
 
     # -- paths ----------------------------------------------------------------------------------------
 
+    def load_kernels(self) -> None:
+        """The path kernel made ready by a call with no paths (numba loads it from its disk cache,
+        ~0.35 s in a new process, or compiles it on a first run): a bake times its tracing apart
+        from that."""
+        one = np.zeros((1, 3))
+        none = np.zeros(1, np.int64)
+        self.paths(one, one, one, none, none, none)
+
     def paths(self, x: np.ndarray, n: np.ndarray, ng: np.ndarray, key: np.ndarray, j0: np.ndarray,
               count: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Irradiance estimates at points, count[i] paths from point i, summed per point.
