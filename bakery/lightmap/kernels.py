@@ -939,7 +939,8 @@ _X, _N, _NG, _B, _E, _O, _W, _DE, _C, _D, _CP, _HU, _HV = 0, 3, 6, 9, 12, 15, 18
 _U, _RR = 31, 36
 _FLOATS = 37
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
-# to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside
+# to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside, the seed of
+# the path's stream (its 64 bits)
 _I, _J, _CAND, _HIT, _IN, _ST = 0, 1, 2, 3, 4, 5
 _INTS = 6
 
