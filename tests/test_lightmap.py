@@ -200,6 +200,24 @@ def test_a_bake_is_deterministic_and_the_seed_changes_it():
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
+def test_a_bake_is_the_same_on_one_thread_as_on_all():
+    """The threads take the tasks as they finish them (which thread traces which changes from
+    run to run): the map is the same bytes however they fall, on one thread too."""
+    import numba
+
+    scene = cornell_box()
+    opts = LightmapOptions(res=32, samples=16)
+    a = bake_lightmap(scene, opts)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        b = bake_lightmap(scene, opts)
+    finally:
+        numba.set_num_threads(threads)
+    assert a.report["counts"]["paths"] > 4 * 256  # several tasks
+    assert np.array_equal(a.E, b.E)
+
+
 def test_rays_in_packets_of_eight_give_the_map_rays_one_at_a_time_give(monkeypatch):
     """The tracer's rays go to Embree eight at a time where the processor traces packets
     natively, else one at a time: the same map (Embree's packet and single-ray kernels find the
