@@ -252,6 +252,8 @@ def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     paths = Tracer.paths
 
     def measured(self, *args):
+        if not args[5].any():  # a call with no paths (the kernel loaded before the bake's timing)
+            return paths(self, *args)
         before = probe()
         r0 = int(self.path_rays.sum())
         t0 = time.perf_counter()
