@@ -275,3 +275,22 @@ def test_the_sample_manifest_bakes_the_makefile_assets(tmp_path):
     _, res = _batch(tmp_path / "batch.toml", "-j", "2")
     assert [a["status"] for a in res["assets"]] == ["baked"] * 3
     assert (tmp_path / "out" / "spot" / "low.glb").exists() and (tmp_path / "out" / "plane" / "bump.png").exists()
+
+
+def test_a_slow_cluster_shutdown_prints_nothing_after_the_batch():
+    """A cluster that outlives its close timeout leaves an unawaited TimeoutError on the event
+    loop; asyncio logs it when it is collected, which would land after a batch's last line."""
+    code = ("import asyncio, gc, logging\n"
+            "logging.basicConfig(format='%(name)s: %(message)s')\n"
+            "from bakery.batch.runner import run\n"
+            "run([])\n"
+            "loop = asyncio.new_event_loop()\n"
+            "f = loop.create_future()\n"
+            "f.set_exception(TimeoutError('Timeout'))\n"
+            "del f\n"
+            "gc.collect()\n"
+            "print('done')\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("DASK_LOGGING")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0 and r.stdout == "done\n", r.stderr
+    assert r.stderr == "", r.stderr

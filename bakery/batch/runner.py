@@ -166,6 +166,11 @@ def run(assets: list[Asset], *, jobs: int = 1, scheduler: str | None = None, kee
 
     if os.environ["DASK_LOGGING__DISTRIBUTED"] == "error":
         logging.getLogger("distributed").setLevel(logging.ERROR)
+        # nor do the event loop's own complaints when a stopping cluster is slow: a close that
+        # outlives its timeout leaves an unawaited TimeoutError, which asyncio logs when it is
+        # collected ("Future exception was never retrieved"), after the batch's last line
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     echo = echo or (lambda line: None)
     results: dict[str, dict] = {}
     todo = []
