@@ -131,6 +131,91 @@ def test_point_and_directional_lights_and_a_sky_over_a_black_plane():
     assert abs(r.E[r.coverage].mean() / (np.pi * 0.5) - 1) < 0.005
 
 
+def _cube(folder, suffix, faces):
+    """A cube map's six faces (FACE_NAMES' order), each 8 x 8 of one colour."""
+    from bakery.io.imageio import write_image
+    from bakery.preview.envmap import FACE_NAMES
+
+    os.makedirs(folder, exist_ok=True)
+    for name, c in zip(FACE_NAMES, faces):
+        img = np.tile(np.asarray(c, np.float32), (8, 8, 1))
+        write_image(os.path.join(folder, name + suffix), img, **({"bits": "float"} if suffix == ".exr" else
+                                                                 {"bits": 8, "linear": False}))
+    return str(folder)
+
+
+@pytest.mark.parametrize("tpu", [3.0, 16.0, 40.0])
+def test_texels_per_unit_sizes_the_atlas_to_its_charts(tpu):
+    """Without --res, the map is as large as the scene's charts at --texels-per-unit: every
+    triangle at that density (sqrt(UV area x res^2 / area)) or a little above where xatlas rounds
+    a small chart up to whole texels, and the map no larger than the charts plus padding need."""
+    scene = cornell_box()
+    r = bake_lightmap(scene, LightmapOptions(res=None, texels_per_unit=tpu, samples=4))
+    m, res = r.mesh, r.E.shape[0]
+    assert r.E.shape == (res, res, 3) and r.report["atlas"]["atlas_size"] == res
+    uv, V = m.uv1[m.faces], m.vertices[m.faces]
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    a_uv = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * res * res
+    a3 = 0.5 * np.linalg.norm(np.cross(V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]), axis=1)
+    big = a3 > 1e-3 * a3.max()
+    density = np.sqrt(a_uv[big] / a3[big])
+    assert density.min() > 0.999 * tpu and density.max() < 1.3 * tpu 
+    assert abs(np.sqrt(a_uv[big].sum() / a3[big].sum()) / tpu - 1) < 0.06  # the room's walls at tpu, the blocks above
+    charts = a_uv.sum()
+    assert charts <= res * res < 4 * charts + 50 * res * 4  # the charts, the gaps between them, padding
+    assert np.isfinite(r.E).all() and r.coverage.sum() >= 0.5 * charts
+
+
+def test_a_texel_density_beyond_the_largest_map_fails_in_one_line(tmp_path):
+    path = write_scene(cornell_box(), str(tmp_path / "cornell.glb"))
+    out = tmp_path / "out"
+    run = CliRunner().invoke(cli, ["lightmap", path, "-o", str(out), "--texels-per-unit", "1e5", "--samples", "4", "-q"])
+    assert run.exit_code == 1, run.output
+    lines = run.output.strip().splitlines()
+    assert len(lines) == 1 and "texels a side, more than 16,384" in lines[0], lines
+    assert not out.exists()
+
+
+def test_a_cube_map_sky_lights_by_the_solid_angle_of_each_face(tmp_path):
+    """A black plane facing +y under a cube map whose +y face alone is bright: the directions of
+    that face are those within the square of half-width 1 at distance 1, so E = pi L F with F the
+    point-to-square form factor, 0.5541, wherever the texel is. An EXR face is linear radiance (here
+    3, above what sRGB can hold); a PNG face is sRGB (0.5 is linear 0.2140)."""
+    F = float(plate_form_factor(np.array([1.0]), np.array([1.0]), 1.0, 2.0)[0])  # the +y face from the centre
+    assert abs(F - 0.554128) < 1e-5
+    plane = LightScene(mesh=_plane(), lights=[], path="p")
+    for suffix, value, linear in ((".exr", 3.0, 3.0), (".png", 0.5, 0.21404)):
+        faces = [(0, 0, 0)] * 6
+        faces[2] = (value, value, value)
+        env = _cube(tmp_path / suffix[1:], suffix, faces)
+        r = bake_lightmap(plane, LightmapOptions(res=16, samples=256, env=env))
+        got = r.E[r.coverage]
+        assert abs(got.mean() / (np.pi * linear * F) - 1) < 0.01, (suffix, got.mean(), np.pi * linear * F)
+        assert np.isfinite(r.E).all()
+    # the four side faces' upper halves and the top face are the whole hemisphere: E = pi L
+    env = _cube(tmp_path / "upper", ".exr", [(2.0, 2.0, 2.0)] * 6)
+    r = bake_lightmap(plane, LightmapOptions(res=16, samples=64, env=env))
+    assert np.allclose(r.E[r.coverage], 2.0 * np.pi, rtol=1e-6)
+
+
+def test_a_cube_map_with_a_missing_face_or_no_radiance_fails_in_one_line(tmp_path):
+    scene = write_scene(LightScene(mesh=_plane(), lights=[], path="p"), str(tmp_path / "plane.glb"))
+    env = _cube(tmp_path / "env", ".exr", [(1.0, 1.0, 1.0)] * 6)
+    os.remove(os.path.join(env, "nz.exr"))
+    _one_line_failure([scene, "--env", env], tmp_path, "has no nz image")
+    env = _cube(tmp_path / "nan", ".exr", [(1.0, 1.0, 1.0)] * 6)
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(os.path.join(env, "px.exr"))
+    px = buf.get_pixels(oiio.FLOAT)
+    px[2, 3, 1] = np.nan
+    px[5, 5, 0] = -1.0
+    out = oiio.ImageBuf(oiio.ImageSpec(8, 8, 3, oiio.FLOAT))
+    out.set_pixels(oiio.ROI(0, 8, 0, 8), px)
+    assert out.write(os.path.join(env, "px.exr"))
+    _one_line_failure([scene, "--env", env], tmp_path, "2 pixels are not a radiance")
+
+
 @pytest.mark.parametrize("gather", [False, True])
 def test_no_light_leaks_through_a_wall_one_percent_of_the_room_thick(gather):
     """Two rooms on one floor, split by a wall 0.02 thick (1 % of the room), a point light in one:

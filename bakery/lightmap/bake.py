@@ -17,9 +17,11 @@ import time
 import numpy as np
 
 from bakery.config import LightmapOptions
-from bakery.errors import BakeryError, InputError
+from bakery.errors import BakeryError, InputError, OptionError
 from bakery.mesh import Mesh, face_normals
 from bakery.stages import Progress, Timer, no_progress
+
+_MOST_TEXELS = 16384  # a map's side, as --res allows
 
 GRID = 4  # sample points per texel side
 GATHER_NEAR = 3.0  # texels: a final-gather landing point nearer than this traces on (contact, corners)
@@ -50,15 +52,24 @@ def lightmap_uvs(mesh: Mesh, options: LightmapOptions, timer: Timer) -> tuple[Me
         return mesh, res, {"source": "TEXCOORD_1"}
     from bakery.low.uv import UVOptions, parameterize
 
+    if options.res is None:  # the atlas is as large as its charts at --texels-per-unit
+        side = options.texels_per_unit * np.sqrt(0.5 * face_normals(mesh.vertices, mesh.faces)[1].sum())
+        if not side <= _MOST_TEXELS:
+            raise OptionError(f"--texels-per-unit {options.texels_per_unit:g}: the scene's charts would need a map of "
+                              f"about {side:,.0f} texels a side, more than {_MOST_TEXELS:,}; give a lower density "
+                              "or --res N")
     with timer.stage("atlas"):
-        uv_opts = UVOptions(resolution=options.res or 1024, padding=options.chart_padding,
+        uv_opts = UVOptions(resolution=options.res or 0, padding=options.chart_padding,
                             texels_per_unit=options.texels_per_unit)
         made, info = parameterize(dataclasses.replace(mesh, uv=None, uv1=None, tangents=None), uv_opts)
     # the charts are the light-map UVs; the material UVs travel with the vertices xatlas split
     vmap = _vertex_map(mesh, made)
     out = dataclasses.replace(made, uv1=made.uv, uv=None if mesh.uv is None else mesh.uv[vmap],
                               colors=None if mesh.colors is None else mesh.colors[vmap])
-    res = options.res or int(max(info.get("atlas_width", 0), info.get("atlas_height", 0)) or 1024)
+    res = options.res or int(info["atlas_size"])
+    if res > _MOST_TEXELS:
+        raise OptionError(f"--texels-per-unit {options.texels_per_unit:g}: the scene's atlas is {res:,} texels a side, "
+                          f"more than {_MOST_TEXELS:,}; give a lower density or --res N")
     return out, res, {"source": "xatlas", **{k: v for k, v in info.items() if k != "repack"}}
 
 
@@ -295,13 +306,6 @@ def _visible_part(tracer, texel, cell, P, G, valid):
 
 
 def _env_faces(folder: str) -> list:
-    from bakery.bake.mips import srgb_to_linear
-    from bakery.io.imageio import read_image
+    from bakery.preview.envmap import read_cube
 
-    faces = []
-    for n in ("px", "nx", "py", "ny", "pz", "nz"):
-        found = [f for f in os.listdir(folder) if os.path.splitext(f)[0] == n] if os.path.isdir(folder) else []
-        if not found:
-            raise InputError(f"--env {folder}: needs images named px nx py ny pz nz (bakery envmap writes them)")
-        faces.append(srgb_to_linear(read_image(os.path.join(folder, found[0]))[0][:, :, :3]).astype(np.float32))
-    return faces
+    return read_cube(folder)

@@ -42,7 +42,9 @@ class UVOptions:
     """Parameterization options.
 
     method : which parameterization.
-    resolution : texels of the map the charts are packed for (sets padding in UV units).
+    resolution : texels of the map the charts are packed for (sets padding in UV units); 0 with
+        texels_per_unit: the atlas's own size, the least square that holds the charts at that
+        density (parameterize's info: atlas_size).
     padding : texels between charts in the atlas.
     texels_per_unit : xatlas texel density (texels per mesh unit); 0 lets xatlas choose from
         the resolution.
@@ -138,10 +140,14 @@ def xatlas_charts(vertices, faces, normals=None, *, resolution=1024, padding=4, 
         parent.close()
     vmapping, idx, uv, charts, util, w, h = result
     uv = np.asarray(uv, dtype=np.float64).copy()
+    info = {"chart_count": charts, "utilization": util, "atlas_width": w, "atlas_height": h}
+    if not resolution:  # an atlas of xatlas' size, W x H: UVs of the square map that holds it
+        size = max(w, h, 1)
+        uv *= np.array([w, h], np.float64) / size
+        info.update(atlas_size=size, utilization=util * w * h / float(size * size))
     # xatlas' v runs down the atlas image; bakery's UV origin is bottom-left
     uv[:, 1] = 1.0 - uv[:, 1]
-    return (np.asarray(vmapping, dtype=np.int64), np.asarray(idx, dtype=np.int64).reshape(-1, 3), uv,
-            {"chart_count": charts, "utilization": util, "atlas_width": w, "atlas_height": h})
+    return np.asarray(vmapping, dtype=np.int64), np.asarray(idx, dtype=np.int64).reshape(-1, 3), uv, info
 
 
 def repack(mesh: Mesh, options: "UVOptions") -> tuple[Mesh, dict]:
@@ -491,11 +497,24 @@ def uv_stats(mesh: Mesh, *, resolution: int = 1024) -> dict:
 
 # -- entry point ---------------------------------------------------------------------------
 
+def _sized(mesh: Mesh, options: UVOptions) -> UVOptions:
+    """options with a resolution for an atlas of texels_per_unit when xatlas is not the one to
+    size it: the square of the surface's area at that density, 15 % spare for the packing's gaps,
+    plus the padding (8 to 16384 texels)."""
+    area = 0.5 * float(face_normals(mesh.vertices, mesh.faces)[1].sum())
+    side = np.sqrt(max(area, 0.0)) * options.texels_per_unit
+    return dataclasses.replace(options, resolution=int(np.clip(np.ceil(1.15 * side) + 2 * options.padding, 8, 16384)))
+
+
 def parameterize(mesh: Mesh, options: UVOptions) -> tuple[Mesh, dict]:
     """UVs for a mesh by the chosen method. Returns the mesh (vertices split at seams) and a
     dict of what was done: method used, xatlas info, fallback reason if any."""
     info: dict = {"method": options.method.value}
-    pad_uv = options.padding / float(options.resolution)
+    if not options.resolution and not options.texels_per_unit > 0:
+        raise ValueError("UVOptions: resolution 0 (the atlas's own size) needs texels_per_unit")
+    if not options.resolution and options.method is not UVMethod.XATLAS:
+        options = _sized(mesh, options)
+        info["atlas_size"] = options.resolution
     if options.method is UVMethod.XATLAS:
         try:
             vmap, faces, uv, xinfo = xatlas_charts(
@@ -504,12 +523,18 @@ def parameterize(mesh: Mesh, options: UVOptions) -> tuple[Mesh, dict]:
         except XatlasFailed as exc:
             log.info("%s; falling back to box projection", exc)
             info.update(method="box", fallback_from="xatlas", fallback_reason=str(exc))
-            return make_overlap_free(box(mesh, padding_uv=pad_uv), options, info)
+            if not options.resolution:
+                options = _sized(mesh, options)
+                info["atlas_size"] = options.resolution
+            return make_overlap_free(box(mesh, padding_uv=options.padding / float(options.resolution)), options, info)
         info.update(xinfo)
+        if not options.resolution:
+            options = dataclasses.replace(options, resolution=int(xinfo["atlas_size"]))
         out = dataclasses.replace(mesh, vertices=mesh.vertices[vmap], faces=faces,
                                   normals=None if mesh.normals is None else mesh.normals[vmap], uv=uv, tangents=None,
                                   uv1=None if mesh.uv1 is None else mesh.uv1[vmap])
         return make_overlap_free(out, options, info)
+    pad_uv = options.padding / float(options.resolution)
     if options.method is UVMethod.PLANAR:
         return planar(mesh, margin=pad_uv), info
     if options.method is UVMethod.CYLINDRICAL:

@@ -18,6 +18,30 @@ from bakery.preview.render import RenderOptions, prepare, render
 FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
 
 
+def read_cube(folder: str, option: str = "--env") -> list[np.ndarray]:
+    """The six faces of a cube map in `folder` (px nx py ny pz nz, any image format: float
+    formats are linear radiance, integer ones sRGB), as linear RGB float32 in FACE_NAMES' order;
+    `option` names the folder in the errors."""
+    import os
+
+    from bakery.io.imageio import read_radiance
+
+    faces = []
+    for n in FACE_NAMES:
+        found = sorted(f for f in os.listdir(folder) if os.path.splitext(f)[0] == n) if os.path.isdir(folder) else []
+        if not found:
+            why = "is not a folder" if not os.path.isdir(folder) else f"has no {n} image"
+            raise InputError(f"{option} {folder}: {why} (a cube map is six images named px nx py ny pz nz, "
+                             "as bakery envmap writes them)")
+        path = os.path.join(folder, found[0])
+        face = read_radiance(path)
+        bad = int((~np.isfinite(face) | (face < 0)).any(axis=2).sum())
+        if bad:
+            raise InputError(f"{option} {path}: {bad:,} pixels are not a radiance (NaN, infinite or negative)")
+        faces.append(face)
+    return faces
+
+
 def _part_faces(mesh: Mesh, name: str) -> np.ndarray:
     """(F,) bool: the triangles of the part called `name` (case-insensitive)."""
     names = [n.lower() for n in mesh.part_names]

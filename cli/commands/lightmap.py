@@ -44,7 +44,7 @@ def _rgb(ctx, param, value):
               "bounced light blurred at the texel scale).")
 @click.option("--sky", callback=_rgb, help="A uniform sky of linear radiance R,G,B (or one number).")
 @click.option("--env", type=click.Path(file_okay=False), help="A sky from a cube map: a folder with px nx py ny pz nz "
-              "images (bakery envmap writes them), linear radiance after sRGB decoding.")
+              "images (bakery envmap writes them): float images (EXR, HDR) are linear radiance, 8- and 16-bit ones sRGB.")
 @click.option("--denoise", is_flag=True, help="Intel Open Image Denoise, chart by chart (pip install 'bakery[denoise]').")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random-number seed (a bake is deterministic).")
 @click.option("--padding", type=click.IntRange(0, 64), default=4, show_default=True,

@@ -129,16 +129,9 @@ def preview(mesh, out, normal_map, bump_map, bump_scale, color_map, ao_map, ligh
         if env == "sky":
             env_faces = "sky"
         elif env:
-            from bakery.bake.mips import srgb_to_linear
-            from bakery.io.imageio import read_image
+            from bakery.preview.envmap import read_cube
 
-            names = ["px", "nx", "py", "ny", "pz", "nz"]
-            env_faces = []
-            for n in names:
-                found = [f for f in os.listdir(env) if os.path.splitext(f)[0] == n] if os.path.isdir(env) else []
-                if not found:
-                    raise OptionError(f"--env {env}: needs images named px nx py ny pz nz")
-                env_faces.append(srgb_to_linear(read_image(os.path.join(env, found[0]))[0][:, :, :3]).astype(np.float32))
+            env_faces = read_cube(env)
         opts = RenderOptions(width=w, height=h, supersample=supersample, filter=filt, cull_backfaces=cull, lit=not unlit,
                              env=env_faces, lights=tuple(light_list) or None,
                              material=Material(reflect=reflect if env else 0.0))
