@@ -60,10 +60,12 @@ def _receiver_texels(r, res, gap, side=1.0):
     return r.E.reshape(-1, 3)[sel, 0], exact[sel] / n[sel]
 
 
-@pytest.mark.parametrize("gap", [0.5, 0.15])
+@pytest.mark.parametrize("gap", [0.5, 0.15, 0.03])
 def test_parallel_plates_every_texel_within_one_percent_of_the_form_factor(gap):
     """A unit-square emitter of radiance 1 over a black receiver: E = pi F(point, rectangle),
-    averaged over each texel's points, within 1 % at every receiver texel."""
+    averaged over each texel's points, within 1 % at every receiver texel. At a gap of 3 % of the
+    side most of the emitter is seen at grazing angles: a shadow ray from the offset origin must
+    stop short of the emitter's plane by the offset over the cosine there, not by the offset."""
     res = 32
     got, exact = _receiver_texels(bake_lightmap(parallel_plates(gap=gap), LightmapOptions(res=res)), res, gap)
     err = got / exact - 1

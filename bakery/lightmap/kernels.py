@@ -1125,7 +1125,13 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
                 l0, l1, l2 = emitted(em, geo, sh, row, g0, g1, g2)
                 p_b = cos_x / math.pi
                 wgt = cos_x * p_n / (p_n * p_n + p_b * p_b)  # cos / p_n x the power heuristic
-                F[p, _W], F[p, _W + 1], F[p, _W + 2], F[p, _DE] = w0, w1, w2, dist
+                # the shadow ray leaves from the origin offset along ng: along w it meets the
+                # emitter's plane sooner (or later) by the offset's height over that plane over
+                # w's cosine there, which a ray grazing the emitter (x on a surface beside or
+                # facing it) makes far more than the offset
+                gn = _dot(ng0, ng1, ng2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2])
+                F[p, _W], F[p, _W + 1], F[p, _W + 2] = w0, w1, w2
+                F[p, _DE] = dist + geo.offset / geo.inv_scale * gn / cos_y
                 F[p, _C] = F[p, _B] * l0 * wgt
                 F[p, _C + 1] = F[p, _B + 1] * l1 * wgt
                 F[p, _C + 2] = F[p, _B + 2] * l2 * wgt
