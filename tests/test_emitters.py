@@ -228,7 +228,7 @@ def test_exact_weights_are_lambert_and_sample_the_light_with_less_noise(height, 
         irradiance = _lambert_sum(em, x, n, True)
         spread, means = [], []
         for kind in (True, False):
-            rows, p, q, cos = _draw(em, x, n, 100_000, 3, kind)
+            rows, p, q, cos = _draw(em, x, n, 200_000, 3, kind)
             ok = rows >= 0
             f = np.where(ok & (cos > 0), em.rad[np.maximum(rows, 0)] * cos / np.where(ok, p, 1.0), 0.0)
             assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0)
