@@ -129,7 +129,7 @@ def _draw_both(em, X, Nrm, seq, seed):
     """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample (exact weights)
     and one by emitter_sample_kept from the same numbers: (m, 9) each; and for each sample the
     densities emitter_pdf (exact) and emitter_pdf_kept give it, (m, 2)."""
-    W = np.empty((1, max(em.size, len(em.start) - 1, em.k)))
+    W = np.empty((1, max(em.size, len(em.start) - 1)))
     cache = K.new_cache(em)
     a = np.empty((len(seq), 9))
     b = np.empty((len(seq), 9))
@@ -174,17 +174,14 @@ def _many(n, walls):
     return EmitterSet(v, f, fn, area, np.arange(len(f)), lum, np.zeros(len(f), bool))
 
 
-@pytest.mark.parametrize("kind", ["one cluster", "clusters", "few clusters", "coarse"])
+@pytest.mark.parametrize("kind", ["one cluster", "clusters", "coarse"])
 def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
     """emitter_sample_kept (the first vertex: a point's paths one after another, what depends
     on the point alone kept between them) gives emitter_sample's samples to the bit, the
     points coming back in any order: one cluster (the quad and the far triangle), several
-    clusters of other facings (3 x 32 triangles), two clusters of one (2 x 16: few enough for the
-    exact weights to go over every triangle at once), chosen by power among many (2 x 32^2)."""
-    es = {"one cluster": _emitters, "clusters": lambda: _many(4, True), "few clusters": lambda: _many(4, False),
-          "coarse": lambda: _many(32, False)}[kind]()
+    clusters of other facings (3 x 32 triangles), chosen by power among many (2 x 32^2)."""
+    es = {"one cluster": _emitters, "clusters": lambda: _many(4, True), "coarse": lambda: _many(32, False)}[kind]()
     assert (es.n_clusters > 1) == (kind != "one cluster") and es.coarse == (kind == "coarse")
-    assert (es.k <= K.EXACT_ROWS) == (kind in ("one cluster", "few clusters"))  # every row weighed at once
     em = es.kernel_tuple()
     rng = np.random.default_rng(5)
     X = rng.uniform(0.05, 0.95, (6, 3))
@@ -208,19 +205,16 @@ def _lambert_sum(em, x, n, radiance):
 
 
 @pytest.mark.parametrize("height", [0.02, 0.1, 0.5])
-@pytest.mark.parametrize("grid", [2, 4])
-def test_exact_weights_are_lambert_and_sample_the_light_with_less_noise(height, grid):
-    """Under a 2 x 2 or 4 x 4 grid of quads (8 or 32 emitter triangles of radiances 1 to 2; one
-    cluster or two) facing down: the rows' Lambert integrals add up to pi x the point-to-square
-    form factor (to 1e-9); drawn by radiance x Lambert (a texel's first vertex), L cos / density
-    averages to the irradiance within 0.5 % and spreads less than drawn by the estimated weights
-    (deeper vertices), on average at least 10 % less."""
+def test_exact_weights_are_lambert_and_sample_the_light_with_less_noise(height):
+    """Under a 2 x 2 grid of quads (8 emitter triangles of radiances 1 to 2) facing down: the
+    rows' Lambert integrals add up to pi x the point-to-square form factor (to 1e-9); drawn by
+    radiance x Lambert (a texel's first vertex), L cos / density averages to the irradiance
+    within 0.5 % and spreads at least 5 % less than drawn by the estimated weights (deeper vertices)."""
     from bakery.scenes.rooms import plate_form_factor
 
-    es = _many(grid, False)
+    es = _many(2, False)
     em = es.kernel_tuple()
-    assert not em.coarse and len(em.start) - 1 == grid // 2  # one cluster (of at most 16 triangles), or two
-    ratios = []
+    assert not em.coarse and len(em.start) == 2  # one cluster: every row weighed
     for px, pz in ((0.5, 0.5), (0.23, 0.61), (0.02, 0.97), (1.3, 0.4)):
         x, n = np.array([px, 1.0 - height, pz]), np.array([0.0, 1.0, 0.0])
         exact = np.pi * plate_form_factor(np.array([px]), np.array([pz]), height, 1.0)[0]
@@ -235,5 +229,4 @@ def test_exact_weights_are_lambert_and_sample_the_light_with_less_noise(height, 
             spread.append(f.std())
             means.append(f.mean())
         assert abs(means[0] / irradiance - 1) < 0.005 and abs(means[1] / irradiance - 1) < 0.005, means
-        ratios.append(spread[0] / spread[1])
-    assert max(ratios) < 1.0 and np.mean(ratios) < 0.9, ratios  # 0.21-0.99x here, 0.58 on average
+        assert spread[0] < 0.95 * spread[1], spread  # 0.54-0.93x here

@@ -15,8 +15,7 @@ percent of noise per texel even at hundreds of samples. So, from a shading point
   corners rise above x's horizon (0 when none does); at a texel's own points, whose weights are
   made once for all their paths, in proportion to its luminance times the exact integral of the
   cosine at x over its solid angle (Lambert's formula: the sample's L cos / density then varies
-  only with the cosine within one triangle), and with up to 64 emissive triangles over all of
-  them at once, not cluster by cluster; in bigger clusters (over 1024 emissive triangles) by
+  only with the cosine within one triangle); in bigger clusters (over 1024 emissive triangles) by
   power;
 - on a triangle near x (its longest edge longer than x's distance to its plane, Cycles' rule):
   a direction uniform over its solid angle, computed exactly (Van Oosterom and Strackee; Arvo

@@ -42,9 +42,8 @@ Emitters = namedtuple("Emitters", "k faces tri nrm area rad two power start cent
 Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6, h, w, 3)
 
 # what emitter_sample_kept keeps of one point for the next sample from it: key (3,) the point
-# whose cluster weights w[0] holds, the point and the cluster whose triangle weights w[1] holds
-# (-1: every triangle's, _flat); total (2,) their sums; w (2, max(size, clusters, k where _flat));
-# solid (k, 11) emitter row r's _near_solid
+# whose cluster weights w[0] holds, the point and the cluster whose triangle weights w[1] holds;
+# total (2,) their sums; w (2, max(size, clusters)); solid (k, 11) emitter row r's _near_solid
 # from the point solid_key[r] (emitters chosen among by solid angle, not coarse; else (1, 11),
 # unused). A key 0 is no point.
 Cache = namedtuple("Cache", "key total w solid solid_key")
@@ -54,17 +53,8 @@ Cache = namedtuple("Cache", "key total w solid solid_key")
 def new_cache(em):
     """An empty Cache for the emitters em."""
     rows = 1 if em.coarse else max(em.k, 1)
-    width = max(em.size, len(em.start) - 1, em.k if _flat(em) else 1, 1)
-    return Cache(np.zeros(3, np.int64), np.zeros(2), np.zeros((2, width)), np.zeros((rows, 11)),
-                 np.zeros(rows, np.int64))
-
-
-@njit(cache=True, inline="always")
-def _flat(em):
-    """Whether exact weights (a texel's points) go over every emitter triangle at once, not a
-    cluster at a time: a few clusters of few triangles (EXACT_ROWS), whose bounds would choose
-    among them coarsely."""
-    return not em.coarse and len(em.start) > 2 and em.k <= EXACT_ROWS
+    return Cache(np.zeros(3, np.int64), np.zeros(2), np.zeros((2, max(em.size, len(em.start) - 1, 1))),
+                 np.zeros((rows, 11)), np.zeros(rows, np.int64))
 
 
 # the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
@@ -73,7 +63,6 @@ def _flat(em):
 # at every division (the kernel guards its own denominators).
 _FAST = {'contract', 'arcp', 'nsz'}
 SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
-EXACT_ROWS = 64  # emitter triangles up to which a texel's point weighs them all exactly, not by cluster
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
                        [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
 _K1 = np.uint64(0x9E3779B97F4A7C15)
@@ -521,15 +510,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact):
     (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
     triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
     distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
-    scratch row i for the cluster weights, then the triangle weights (exact: emitter_sample_kept's
-    weights, W at least k wide where _flat)."""
-    if exact and _flat(em):  # every triangle at once
-        tt = _triangle_weights(em, W, i, 0, em.k, x0, x1, x2, n0, n1, n2, True)
-        row, p_t = _pick_row(W, i, 0, em.k, tt, u0)
-        if row < 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
-        return _on_row(em, row, p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
+    scratch row i for the cluster weights, then the triangle weights."""
     cl, p_c = 0, 1.0
     if len(em.start) > 2:
         total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
@@ -544,16 +525,8 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
     """emitter_sample from a point numbered `point` (> 0: the same x and n at every call with
     it; a texel point's paths at their first vertex), keeping in cache what depends on x and n
     alone (the weights, a near triangle's solid angle) for the next call from it: the same
-    samples to the bit as emitter_sample's with exact weights (each triangle by its radiance x
-    its cosine-weighted solid angle: worth making where they are made once for many paths).
-    Coarse emitters keep their clusters' weights only."""
+    samples to the bit. Coarse emitters keep their clusters' weights only."""
     W = cache.w
-    if _flat(em):  # every triangle at once
-        if cache.key[1] != point or cache.key[2] != -1:
-            cache.key[1], cache.key[2] = point, -1
-            cache.total[1] = _triangle_weights(em, W, 1, 0, em.k, x0, x1, x2, n0, n1, n2, True)
-        row, p_t = _pick_row(W, 1, 0, em.k, cache.total[1], u0)
-        return _kept_point(em, row, p_t, x0, x1, x2, u1, u2, cache, point)
     cl, p_c = 0, 1.0
     if len(em.start) > 2:
         if cache.key[0] != point:
@@ -568,32 +541,21 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
         cache.key[1], cache.key[2] = point, cl
         cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2, True)
     row, p_t = _pick_row(W, 1, lo, hi, cache.total[1], u0)
-    return _kept_point(em, row, p_c * p_t, x0, x1, x2, u1, u2, cache, point)
-
-
-@njit(cache=True, inline="always")
-def _kept_point(em, row, p, x0, x1, x2, u1, u2, cache, point):
-    """emitter_sample_kept's point on row (chosen with probability p; -1: none), its near solid
-    angle kept for the point."""
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    _kept_solid(em, row, x0, x1, x2, cache, point)
     ns = cache.solid
-    return _on_row(em, row, p, x0, x1, x2, ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
+    if cache.solid_key[row] != point:
+        (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
+         ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
+        cache.solid_key[row] = point
+    return _on_row(em, row, p_c * p_t, x0, x1, x2, ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
                    ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9], ns[row, 10], u1, u2)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, exact):
     """The density per solid angle with which emitter_sample from x gives the point at
-    direction d, distance dist, on emitter row (W, i: the same scratch row; exact: as
-    emitter_sample's)."""
-    if exact and _flat(em):
-        tt = _triangle_weights(em, W, i, 0, em.k, x0, x1, x2, n0, n1, n2, True)
-        wt = W[i, row]
-        if tt <= 0 or wt <= 0:
-            return 0.0
-        return _point_pdf(em, row, wt / tt, _near_solid(em, row, x0, x1, x2)[0], d0, d1, d2, dist)
+    direction d, distance dist, on emitter row (W, i: the same scratch row)."""
     cl = em.cluster[row]
     p_c = 1.0
     if len(em.start) > 2:
@@ -612,18 +574,11 @@ def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, exact):
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
-    return _point_pdf(em, row, p_c * p_t, _near_solid(em, row, x0, x1, x2)[0], d0, d1, d2, dist)
-
-
-@njit(cache=True, inline="always")
-def _point_pdf(em, row, p, om, d0, d1, d2, dist):
-    """The density per solid angle of the point at direction d, distance dist on emitter row,
-    chosen with probability p, its solid angle from x om: uniform over it where near, else
-    over its area."""
+    om = _near_solid(em, row, x0, x1, x2)[0]
     if om >= SOLID_MIN:
-        return p / om
+        return p_c * p_t / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
-    return p * dist * dist / max(em.area[row] * cos_y, 1e-300)
+    return p_c * p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
 
 
 @njit(cache=True, inline="always")
@@ -632,14 +587,6 @@ def emitter_pdf_kept(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, cache, p
     `point`, keeping what depends on the point alone in cache as emitter_sample_kept does: a
     point's paths, taken one after another, make it once."""
     W = cache.w
-    if _flat(em):
-        if cache.key[1] != point or cache.key[2] != -1:
-            cache.key[1], cache.key[2] = point, -1
-            cache.total[1] = _triangle_weights(em, W, 1, 0, em.k, x0, x1, x2, n0, n1, n2, True)
-        tt, wt = cache.total[1], W[1, row]
-        if tt <= 0 or wt <= 0:
-            return 0.0
-        return _point_pdf(em, row, wt / tt, _kept_solid(em, row, x0, x1, x2, cache, point), d0, d1, d2, dist)
     cl = em.cluster[row]
     p_c = 1.0
     if len(em.start) > 2:
@@ -664,19 +611,16 @@ def emitter_pdf_kept(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, cache, p
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
-        om = _kept_solid(em, row, x0, x1, x2, cache, point)
-    return _point_pdf(em, row, p_c * p_t, om, d0, d1, d2, dist)
-
-
-@njit(cache=True, inline="always")
-def _kept_solid(em, row, x0, x1, x2, cache, point):
-    """Emitter row's solid angle from the point numbered `point` (_near_solid's, kept)."""
-    ns = cache.solid
-    if cache.solid_key[row] != point:
-        (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
-         ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
-        cache.solid_key[row] = point
-    return ns[row, 0]
+        ns = cache.solid
+        if cache.solid_key[row] != point:
+            (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7],
+             ns[row, 8], ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
+            cache.solid_key[row] = point
+        om = ns[row, 0]
+    if om >= SOLID_MIN:
+        return p_c * p_t / om
+    cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
+    return p_c * p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
 
 
 @njit(cache=True, inline="always")
