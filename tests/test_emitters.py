@@ -25,7 +25,7 @@ def _emitters(two_sided=False):
 
 
 @njit
-def _draw(em, x, n, m, seed, exact=False):
+def _draw(em, x, n, m, seed):
     """m samples from x (normal n): (rows, their reported densities, emitter_pdf's, the
     cosines at x)."""
     W = np.empty((1, 64))
@@ -36,11 +36,11 @@ def _draw(em, x, n, m, seed, exact=False):
     for s in range(m):
         u0, u1, u2 = K.hash3(seed, s, 0), K.hash3(seed, s, 1), K.hash3(seed, s, 2)
         row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], u0,
-                                                                   u1, u2, exact)
+                                                                   u1, u2)
         rows[s] = row
         if row >= 0:
             p[s] = pdf
-            q[s] = K.emitter_pdf(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist, exact)
+            q[s] = K.emitter_pdf(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist)
             c[s] = w0 * n[0] + w1 * n[1] + w2 * n[2]
     return rows, p, q, c
 
@@ -126,28 +126,23 @@ def test_the_kernels_branch_free_sine_cosine_and_arc_tangent_match_libm():
 
 @njit
 def _draw_both(em, X, Nrm, seq, seed):
-    """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample (exact weights)
-    and one by emitter_sample_kept from the same numbers: (m, 9) each; and for each sample the
-    densities emitter_pdf (exact) and emitter_pdf_kept give it, (m, 2)."""
+    """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample and one by
+    emitter_sample_kept from the same numbers: (m, 9) each."""
     W = np.empty((1, max(em.size, len(em.start) - 1)))
     cache = K.new_cache(em)
     a = np.empty((len(seq), 9))
     b = np.empty((len(seq), 9))
-    c = np.zeros((len(seq), 2))
     for s in range(len(seq)):
         i = seq[s]
         x, n = X[i], Nrm[i]
         u0, u1, u2 = K.hash3(seed, s, 0), K.hash3(seed, s, 1), K.hash3(seed, s, 2)
         row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2],
-                                                                   u0, u1, u2, True)
+                                                                   u0, u1, u2)
         a[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
         row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample_kept(em, x[0], x[1], x[2], n[0], n[1], n[2], u0,
                                                                         u1, u2, cache, i + 1)
         b[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
-        if row >= 0:
-            c[s, 0] = K.emitter_pdf(em, W, 0, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist, True)
-            c[s, 1] = K.emitter_pdf_kept(em, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist, cache, i + 1)
-    return a, b, c
+    return a, b
 
 
 def _many(n, walls):
@@ -189,44 +184,6 @@ def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
     Nrm = rng.normal(size=(6, 3))
     Nrm /= np.linalg.norm(Nrm, axis=1, keepdims=True)
     seq = np.r_[np.repeat(np.arange(6), 40), rng.integers(0, 6, 400)].astype(np.int64)
-    a, b, c = _draw_both(em, X, Nrm, seq, 11)
+    a, b = _draw_both(em, X, Nrm, seq, 11)
     assert (a[:, 0] >= 0).mean() > 0.2
     assert np.array_equal(a, b)
-    ok = a[:, 0] >= 0  # the densities a bounce that finds the sample's point weighs it by
-    assert np.allclose(c[ok, 0], a[ok, 8], rtol=1e-9, atol=0) and np.allclose(c[ok, 1], a[ok, 8], rtol=1e-9, atol=0)
-
-
-@njit
-def _lambert_sum(em, x, n, radiance):
-    total = 0.0
-    for t in range(em.k):
-        total += K._lambert(em, t, x[0], x[1], x[2], n[0], n[1], n[2]) * (em.rad[t] if radiance else 1.0)
-    return total
-
-
-@pytest.mark.parametrize("height", [0.02, 0.1, 0.5])
-def test_exact_weights_are_lambert_and_sample_the_light_with_less_noise(height):
-    """Under a 2 x 2 grid of quads (8 emitter triangles of radiances 1 to 2) facing down: the
-    rows' Lambert integrals add up to pi x the point-to-square form factor (to 1e-9); drawn by
-    radiance x Lambert (a texel's first vertex), L cos / density averages to the irradiance
-    within 0.5 % and spreads at least 5 % less than drawn by the estimated weights (deeper vertices)."""
-    from bakery.scenes.rooms import plate_form_factor
-
-    es = _many(2, False)
-    em = es.kernel_tuple()
-    assert not em.coarse and len(em.start) == 2  # one cluster: every row weighed
-    for px, pz in ((0.5, 0.5), (0.23, 0.61), (0.02, 0.97), (1.3, 0.4)):
-        x, n = np.array([px, 1.0 - height, pz]), np.array([0.0, 1.0, 0.0])
-        exact = np.pi * plate_form_factor(np.array([px]), np.array([pz]), height, 1.0)[0]
-        assert abs(_lambert_sum(em, x, n, False) / exact - 1) < 1e-9
-        irradiance = _lambert_sum(em, x, n, True)
-        spread, means = [], []
-        for kind in (True, False):
-            rows, p, q, cos = _draw(em, x, n, 200_000, 3, kind)
-            ok = rows >= 0
-            f = np.where(ok & (cos > 0), em.rad[np.maximum(rows, 0)] * cos / np.where(ok, p, 1.0), 0.0)
-            assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0)
-            spread.append(f.std())
-            means.append(f.mean())
-        assert abs(means[0] / irradiance - 1) < 0.005 and abs(means[1] / irradiance - 1) < 0.005, means
-        assert spread[0] < 0.95 * spread[1], spread  # 0.54-0.93x here

@@ -12,11 +12,8 @@ percent of noise per texel even at hundreds of samples. So, from a shading point
 - within a cluster of at most 16 triangles, a triangle is chosen in proportion to its emitted
   luminance times the solid angle it covers (taken as area x cosine / distance^2 at its
   centroid: a few operations, where the exact one takes an arc tangent) times how far its
-  corners rise above x's horizon (0 when none does); at a texel's own points, whose weights are
-  made once for all their paths, in proportion to its luminance times the exact integral of the
-  cosine at x over its solid angle (Lambert's formula: the sample's L cos / density then varies
-  only with the cosine within one triangle); in bigger clusters (over 1024 emissive triangles) by
-  power;
+  corners rise above x's horizon (0 when none does); in bigger clusters (over 1024 emissive
+  triangles) by power;
 - on a triangle near x (its longest edge longer than x's distance to its plane, Cycles' rule):
   a direction uniform over its solid angle, computed exactly (Van Oosterom and Strackee; Arvo
   1995), so that a uniform emitter fully in view leaves only the cosine at x to vary (below

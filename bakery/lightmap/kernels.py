@@ -268,33 +268,6 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def _lambert(em, t, x0, x1, x2, n0, n1, n2):
-    """The integral of the cosine to n over emitter row t's solid angle from x where the
-    triangle is wholly above x's horizon (Lambert's formula: half the sum over its edges of
-    their angle times the cosine to n of their plane's normal); less where it crosses the
-    horizon (the part below counts against it), 0 at most where it is below."""
-    a0, a1, a2 = _unit3(em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2)
-    b0, b1, b2 = _unit3(em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2)
-    c0, c1, c2 = _unit3(em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2)
-    total = _edge_term(a0, a1, a2, b0, b1, b2, n0, n1, n2) + _edge_term(b0, b1, b2, c0, c1, c2, n0, n1, n2) \
-        + _edge_term(c0, c1, c2, a0, a1, a2, n0, n1, n2)
-    # the sum's sign is the corners' winding seen from x: the triple product's
-    trip = a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
-    return max(0.5 * total if trip > 0 else -0.5 * total, 0.0)
-
-
-@njit(cache=True, inline="always")
-def _edge_term(a0, a1, a2, b0, b1, b2, n0, n1, n2):
-    """Lambert's term of the edge from unit vector a to unit vector b: their angle times the
-    cosine to n of the normal of their plane."""
-    k0, k1, k2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-    s = math.sqrt(k0 * k0 + k1 * k1 + k2 * k2)
-    if s <= 0:
-        return 0.0
-    return atan2_upper(s, _dot(a0, a1, a2, b0, b1, b2)) * _dot(k0, k1, k2, n0, n1, n2) / s
-
-
-@njit(cache=True, inline="always")
 def _near_solid(em, t, x0, x1, x2):
     """Emitter row t's solid angle from x where it is near x (its longest edge longer than x's
     distance to its plane: Cycles' rule), else 0 (it is sampled by area), the unit vectors to
@@ -377,16 +350,12 @@ def _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2, exact):
+def _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2):
     """The weights from x of emitter rows lo..hi-1 (a cluster) into scratch row W[i, :hi - lo];
-    returns their sum. exact: each row's radiance times its cosine-weighted solid angle
-    (_lambert; + 1e-3 of _triangle_weight's estimate, so that a row across the horizon keeps a
-    chance), what the first vertex draws by: made once for all the paths of a point."""
+    returns their sum."""
     tt = 0.0
     for t in range(lo, hi):
         w = _triangle_weight(em, t, x0, x1, x2, n0, n1, n2)
-        if exact and w > 0:
-            w = em.rad[t] * _lambert(em, t, x0, x1, x2, n0, n1, n2) + 1e-3 * w
         W[i, t - lo] = w
         tt += w
     return tt
@@ -489,14 +458,14 @@ def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det,
 
 
 @njit(cache=True, inline="always")
-def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact):
+def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     """emitter_sample's point within cluster cl (chosen with probability p_c; u0 rescaled
     within it): its row by power (coarse) or by the rows' weights into scratch row W[i]."""
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:
         row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
     else:
-        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2, exact)
+        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
         row, p_t = _pick_row(W, i, lo, hi, tt, u0)
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -505,7 +474,7 @@ def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact):
 
 
 @njit(cache=True, inline="always")
-def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact):
+def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     """A point on the emitters from x (normal n): (row, direction (3), distance, barycentrics
     (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
     triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
@@ -517,7 +486,7 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact):
         cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
         if cl < 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    return _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2, exact)
+    return _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
 
 
 @njit(cache=True, inline="always")
@@ -535,11 +504,11 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
         if cl < 0:
             return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if em.coarse:  # (by power: W's row 1 is not used)
-        return _in_cluster(em, W, 1, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2, True)
+        return _in_cluster(em, W, 1, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
     lo, hi = em.start[cl], em.start[cl + 1]
     if cache.key[1] != point or cache.key[2] != cl:
         cache.key[1], cache.key[2] = point, cl
-        cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2, True)
+        cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2)
     row, p_t = _pick_row(W, 1, lo, hi, cache.total[1], u0)
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -553,7 +522,7 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, exact):
+def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
     """The density per solid angle with which emitter_sample from x gives the point at
     direction d, distance dist, on emitter row (W, i: the same scratch row)."""
     cl = em.cluster[row]
@@ -569,54 +538,12 @@ def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, exact):
             return 0.0
         p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
     else:
-        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2, exact)
+        tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
         wt = W[i, row - lo]
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
     om = _near_solid(em, row, x0, x1, x2)[0]
-    if om >= SOLID_MIN:
-        return p_c * p_t / om
-    cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
-    return p_c * p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
-
-
-@njit(cache=True, inline="always")
-def emitter_pdf_kept(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, cache, point):
-    """emitter_pdf for emitter_sample_kept's samples (exact weights) from the point numbered
-    `point`, keeping what depends on the point alone in cache as emitter_sample_kept does: a
-    point's paths, taken one after another, make it once."""
-    W = cache.w
-    cl = em.cluster[row]
-    p_c = 1.0
-    if len(em.start) > 2:
-        if cache.key[0] != point:
-            cache.key[0], cache.total[0] = point, _cluster_weights(em, W, 0, x0, x1, x2, n0, n1, n2)
-        total = cache.total[0]
-        if total <= 0:
-            return 0.0
-        p_c = W[0, cl] / total
-    lo, hi = em.start[cl], em.start[cl + 1]
-    if em.coarse:
-        if _triangle_weight(em, row, x0, x1, x2, n0, n1, n2) <= 0:
-            return 0.0
-        p_t = em.power[row] / max(em.cum[hi] - em.cum[lo], 1e-300)
-        om = _near_solid(em, row, x0, x1, x2)[0]
-    else:
-        if cache.key[1] != point or cache.key[2] != cl:
-            cache.key[1], cache.key[2] = point, cl
-            cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2, True)
-        tt = cache.total[1]
-        wt = W[1, row - lo]
-        if tt <= 0 or wt <= 0:
-            return 0.0
-        p_t = wt / tt
-        ns = cache.solid
-        if cache.solid_key[row] != point:
-            (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7],
-             ns[row, 8], ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
-            cache.solid_key[row] = point
-        om = ns[row, 0]
     if om >= SOLID_MIN:
         return p_c * p_t / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
@@ -1149,7 +1076,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         kept = 0
         for q in range(live):
             if _hit(act[q], vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV,
-                    GNEAR, b, W, cache):
+                    GNEAR, b, W):
                 act[kept] = act[q]
                 kept += 1
         live = kept
@@ -1188,8 +1115,7 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
             row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, q0, q1, q2,
                                                                          cache, I[p, _I] + 1)
         else:
-            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2,
-                                                                    False)
+            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
         if row >= 0 and p_n > 0:
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
             cos_y = -_dot(em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2], w0, w1, w2)
@@ -1350,8 +1276,7 @@ def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occ
 
 
 @njit(cache=True, inline="always")
-def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b, W,
-         cache):
+def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b, W):
     """Path p's bounce at this vertex: the sky where it missed, the emission it found, the
     albedo, the final gather, Russian roulette, and its next vertex. Returns whether the path
     goes on."""
@@ -1384,10 +1309,7 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
         n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
         dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
         l0, l1, l2 = emitted(em, geo, sh, geo.row[f], g0, g1, g2)
-        if first:  # against emitter_sample_kept's exact weights
-            p_n = emitter_pdf_kept(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist, cache, I[p, _I] + 1)
-        else:
-            p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist, False)
+        p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
         p_b = F[p, _CP] / math.pi
         w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
         F[p, _E] += b0 * l0 * w
