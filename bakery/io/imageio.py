@@ -140,6 +140,22 @@ def write_image(
 
 def read_image(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
     """Read an image as float32 (H, W, C) (integer formats scaled to [0, 1]) and its attributes."""
+    data, attrs, _ = _read(path)
+    return data, attrs
+
+
+def read_radiance(path: str | os.PathLike) -> np.ndarray:
+    """An image as linear RGB float32 (H, W, 3): a float format (OpenEXR, Radiance HDR, float
+    TIFF) as it is, an integer one (PNG, JPEG, 8- and 16-bit TIFF) decoded from sRGB."""
+    from bakery.bake.mips import srgb_to_linear
+
+    data, _, floating = _read(path)
+    rgb = data[:, :, :3] if data.shape[2] >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
+    return rgb if floating else srgb_to_linear(rgb).astype(np.float32)
+
+
+def _read(path: str | os.PathLike) -> tuple[np.ndarray, dict, bool]:
+    """(float32 (H, W, C) pixels, attributes, whether the file's pixels are floating point)."""
     import OpenImageIO as oiio
 
     inp = oiio.ImageInput.open(os.fspath(path))
@@ -151,32 +167,10 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
         spec = inp.spec()
         data = inp.read_image(oiio.FLOAT)
         attrs = {a.name: a.value for a in spec.extra_attribs}
-    finally:
-        inp.close()
-    return np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels), attrs
-
-
-def read_radiance(path: str | os.PathLike) -> np.ndarray:
-    """An image as linear RGB float32 (H, W, 3): a float format (OpenEXR, Radiance HDR, float
-    TIFF) as it is, an integer one (PNG, JPEG, 8- and 16-bit TIFF) decoded from sRGB."""
-    import OpenImageIO as oiio
-
-    from bakery.bake.mips import srgb_to_linear
-
-    inp = oiio.ImageInput.open(os.fspath(path))
-    if inp is None:
-        from bakery.errors import InputError
-
-        raise InputError(f"cannot read image {path}: {oiio.geterror()}")
-    try:
-        spec = inp.spec()
-        data = np.asarray(inp.read_image(oiio.FLOAT), dtype=np.float32).reshape(spec.height, spec.width,
-                                                                                 spec.nchannels)
         floating = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
     finally:
         inp.close()
-    rgb = data[:, :, :3] if spec.nchannels >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
-    return rgb if floating else srgb_to_linear(rgb).astype(np.float32)
+    return np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels), attrs, floating
 
 
 def write_mipmapped_exr(path: str | os.PathLike, levels: list[np.ndarray], *, bits: str = "half", linear: bool = True,

@@ -11,7 +11,6 @@ report.json, all or nothing.
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 
 import numpy as np
@@ -50,10 +49,10 @@ def lightmap_uvs(mesh: Mesh, options: LightmapOptions, timer: Timer) -> tuple[Me
         if res is None:
             raise InputError("the scene has its own light-map UVs (TEXCOORD_1): give --res N for the map's size")
         return mesh, res, {"source": "TEXCOORD_1"}
-    from bakery.low.uv import UVOptions, parameterize
+    from bakery.low.uv import UVOptions, charts_side, parameterize
 
     if options.res is None:  # the atlas is as large as its charts at --texels-per-unit
-        side = options.texels_per_unit * np.sqrt(0.5 * face_normals(mesh.vertices, mesh.faces)[1].sum())
+        side = charts_side(mesh, options.texels_per_unit)
         if not side <= _MOST_TEXELS:
             raise OptionError(f"--texels-per-unit {options.texels_per_unit:g}: the scene's charts would need a map of "
                               f"about {side:,.0f} texels a side, more than {_MOST_TEXELS:,}; give a lower density "
@@ -116,7 +115,11 @@ def bake_lightmap(scene, options: LightmapOptions, *, progress: Progress = no_pr
     warnings: list[str] = []
     mesh, res, atlas = lightmap_uvs(scene.mesh, options, timer)
     scene = dataclasses.replace(scene, mesh=mesh)
-    env = _env_faces(options.env) if options.env else None
+    env = None
+    if options.env:
+        from bakery.preview.envmap import read_cube
+
+        env = read_cube(options.env)
     if not (scene.lights or len(scene.emissive_faces) or options.sky is not None or env is not None):
         raise InputError(f"{scene.path}: the scene has no light, no emitter and no sky: nothing lights it (give "
                          "--sky R,G,B or --env DIR, or add KHR_lights_punctual lights or emissive materials)")
@@ -303,9 +306,3 @@ def _visible_part(tracer, texel, cell, P, G, valid):
     out = valid.copy()
     out[test[~seen]] = False
     return out
-
-
-def _env_faces(folder: str) -> list:
-    from bakery.preview.envmap import read_cube
-
-    return read_cube(folder)

@@ -497,12 +497,18 @@ def uv_stats(mesh: Mesh, *, resolution: int = 1024) -> dict:
 
 # -- entry point ---------------------------------------------------------------------------
 
+def charts_side(mesh: Mesh, texels_per_unit: float) -> float:
+    """The side in texels of a square as large as the mesh's surface at texels_per_unit: the
+    least an atlas of that density can be."""
+    area = 0.5 * float(face_normals(mesh.vertices, mesh.faces)[1].sum())
+    return float(np.sqrt(max(area, 0.0)) * texels_per_unit)
+
+
 def _sized(mesh: Mesh, options: UVOptions) -> UVOptions:
     """options with a resolution for an atlas of texels_per_unit when xatlas is not the one to
-    size it: the square of the surface's area at that density, 15 % spare for the packing's gaps,
-    plus the padding (8 to 16384 texels)."""
-    area = 0.5 * float(face_normals(mesh.vertices, mesh.faces)[1].sum())
-    side = np.sqrt(max(area, 0.0)) * options.texels_per_unit
+    size it: charts_side with 15 % spare for the packing's gaps, plus the padding (8 to 16384
+    texels)."""
+    side = charts_side(mesh, options.texels_per_unit)
     return dataclasses.replace(options, resolution=int(np.clip(np.ceil(1.15 * side) + 2 * options.padding, 8, 16384)))
 
 
