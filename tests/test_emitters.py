@@ -129,7 +129,8 @@ def _draw_both(em, X, Nrm, seq, seed):
     """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample and one by
     emitter_sample_kept from the same numbers: (m, 9) each."""
     W = np.empty((1, max(em.size, len(em.start) - 1)))
-    cache = K.new_cache(em)
+    cache = K.new_cache(em, False)
+    EX = np.empty((1, 1))
     a = np.empty((len(seq), 9))
     b = np.empty((len(seq), 9))
     for s in range(len(seq)):
@@ -140,7 +141,7 @@ def _draw_both(em, X, Nrm, seq, seed):
                                                                    u0, u1, u2)
         a[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
         row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample_kept(em, x[0], x[1], x[2], n[0], n[1], n[2], u0,
-                                                                        u1, u2, cache, i + 1)
+                                                                        u1, u2, cache, i + 1, False, EX, 0)
         b[s] = float(row), w0, w1, w2, dist, g0, g1, g2, pdf
     return a, b
 
@@ -187,3 +188,101 @@ def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
     a, b = _draw_both(em, X, Nrm, seq, 11)
     assert (a[:, 0] >= 0).mean() > 0.2
     assert np.array_equal(a, b)
+
+
+@njit
+def _lamberts(em, X, Nrm):
+    """(points, k) each emitter row's lambert from each point."""
+    out = np.empty((len(X), em.k))
+    for i in range(len(X)):
+        for t in range(em.k):
+            out[i, t] = K.lambert(em, t, X[i, 0], X[i, 1], X[i, 2], Nrm[i, 0], Nrm[i, 1], Nrm[i, 2])
+    return out
+
+
+def _cosine_integral(x, n, cells=1000):
+    """The integral of cos+ at x (normal n) over the square [0, 1]^2 in the plane y = 1 (facing
+    down), by the midpoint rule on cells^2 cells: cos_x+ cos_y / r^2 dA."""
+    s = (np.arange(cells) + 0.5) / cells
+    A, B = np.meshgrid(s, s, indexing="ij")
+    d = np.stack([A - x[0], np.ones_like(A) - x[1], B - x[2]], -1)
+    r2 = np.einsum("...k,...k", d, d)
+    cos_x = np.maximum(d @ n, 0.0) / np.sqrt(r2)
+    cos_y = d[..., 1] / np.sqrt(r2)
+    return float((cos_x * cos_y / r2).sum() / cells ** 2)
+
+
+@pytest.mark.parametrize("n", [1, 3, 8])
+def test_lambert_gives_each_triangle_its_share_of_pi_times_the_form_factor(n):
+    """Lambert's formula per emitter triangle (kernels.lambert, the exact weights of a texel's
+    first vertex): over an n x n grid of quads (2 n^2 triangles) the rows add up to pi x the
+    point-to-square form factor to 1e-9 from points facing it at heights 0.01-3, off its edge
+    too; from points whose horizon cuts the square (normals tilted 30-80 degrees) to the
+    integral of the cosine by a midpoint rule on 10^6 cells (5e-5); from behind the grid (its
+    back), nothing."""
+    from bakery.scenes.rooms import plate_form_factor
+
+    em = _many(n, False).kernel_tuple()
+    rng = np.random.default_rng(n)
+    h = np.r_[0.01, 0.1, 0.5, 3.0, rng.uniform(0.02, 2.0, 6)]
+    px, pz = rng.uniform(-0.5, 1.5, len(h)), rng.uniform(-0.5, 1.5, len(h))
+    X = np.stack([px, 1.0 - h, pz], 1)
+    up = np.tile([0.0, 1.0, 0.0], (len(h), 1))
+    got = _lamberts(em, X, up).sum(axis=1)
+    want = np.pi * plate_form_factor(px, pz, h)
+    assert np.allclose(got, want, rtol=1e-9, atol=0), np.abs(got / want - 1).max()
+    tilt = np.radians([30, 55, 80])
+    Xt = np.tile([0.4, 0.6, 0.45], (3, 1))
+    Nt = np.stack([np.sin(tilt), np.cos(tilt), np.zeros(3)], 1)
+    got = _lamberts(em, Xt, Nt).sum(axis=1)
+    want = np.array([_cosine_integral(Xt[i], Nt[i]) for i in range(3)])
+    assert np.allclose(got, want, rtol=5e-5, atol=0), np.abs(got / want - 1).max()
+    assert not _lamberts(em, np.array([[0.5, 1.2, 0.5]]), np.array([[0.0, -1.0, 0.0]])).any()
+
+
+@njit
+def _draw_exact(em, x, n, m, seed):
+    """m samples from x (normal n) by emitter_sample_kept with exact weights (exact_weights from x):
+    (rows, densities, exact_pdf's, cosines at x)."""
+    EX = np.empty((1, em.k + 1))
+    K.exact_weights(em, x[0], x[1], x[2], n[0], n[1], n[2], EX, 0)
+    cache = K.new_cache(em, True)
+    rows = np.empty(m, np.int64)
+    p = np.zeros(m)
+    q = np.zeros(m)
+    c = np.zeros(m)
+    for s in range(m):
+        u0, u1, u2 = K.hash3(seed, s, 0), K.hash3(seed, s, 1), K.hash3(seed, s, 2)
+        row, w0, w1, w2, dist, g0, g1, g2, pdf = K.emitter_sample_kept(em, x[0], x[1], x[2], n[0], n[1], n[2], u0,
+                                                                        u1, u2, cache, 1, True, EX, 0)
+        rows[s] = row
+        if row >= 0:
+            p[s] = pdf
+            q[s] = K.exact_pdf(em, x[0], x[1], x[2], row, w0, w1, w2, dist, EX, 0, cache, 1)
+            c[s] = w0 * n[0] + w1 * n[1] + w2 * n[2]
+    return rows, p, q, c
+
+
+@pytest.mark.parametrize("height", [0.02, 0.1, 0.5])
+def test_exact_weights_sample_the_irradiance_without_bias_and_with_less_noise(height):
+    """Under a 4 x 4 grid of quads (32 triangles, radiances 1-2) at heights 0.02-0.5: the
+    samples' densities are exact_pdf's to 1e-9; cos / density averages to the irradiance (the
+    rows' radiance x lambert) within 0.5 %; and its spread is at most 0.6 of emitter_sample's
+    (the clusters' bounds and the triangles' estimated weights)."""
+    es = _many(4, False)
+    em = es.kernel_tuple()
+    x = np.array([0.37, 1.0 - height, 0.52])
+    n = np.array([0.0, 1.0, 0.0])
+    E = float((es.radiance * _lamberts(em, x[None], n[None])[0]).sum())
+    m = 100_000
+    est = {}
+    for name, draw in (("exact", _draw_exact), ("estimated", _draw)):
+        rows, p, q, cos = draw(em, x, n, m, 9)
+        ok = rows >= 0
+        assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0), np.abs(p[ok] / q[ok] - 1).max()
+        lum = np.where(ok, es.radiance[np.maximum(rows, 0)], 0.0)
+        est[name] = np.where(ok & (cos > 0), lum * cos / np.where(ok, p, 1.0), 0.0)
+    assert abs(est["exact"].mean() / E - 1) < 0.005, (est["exact"].mean(), E)
+    assert abs(est["estimated"].mean() / E - 1) < 0.01, (est["estimated"].mean(), E)
+    ratio = est["exact"].std() / est["estimated"].std()
+    assert ratio < 0.6, ratio

@@ -60,6 +60,19 @@ def _receiver_texels(r, res, gap, side=1.0):
     return r.E.reshape(-1, 3)[sel, 0], exact[sel] / n[sel]
 
 
+@pytest.mark.parametrize("n, gap", [(8, 0.1), (16, 0.1), (16, 0.3)])
+def test_an_emitter_of_many_small_triangles_lights_every_texel_within_one_percent(n, gap):
+    """The plates' emitter as an n x n grid of quads (128 or 512 triangles, each as near the
+    receiver as it is big, or nearer): a texel's choice among them by their exact shares of its
+    irradiance, and a point over each one's solid angle, keep every receiver texel within 1 % as
+    with two triangles."""
+    res = 32
+    got, exact = _receiver_texels(bake_lightmap(parallel_plates(gap=gap, n=n), LightmapOptions(res=res)), res, gap)
+    err = got / exact - 1
+    assert len(got) > 150
+    assert np.abs(err).max() < 0.01, np.abs(err).max()
+
+
 @pytest.mark.parametrize("gap", [0.5, 0.15, 0.03])
 def test_parallel_plates_every_texel_within_one_percent_of_the_form_factor(gap):
     """A unit-square emitter of radiance 1 over a black receiver: E = pi F(point, rectangle),

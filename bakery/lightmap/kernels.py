@@ -8,10 +8,14 @@ rtcOccluded8 and rtcIntersect8, where the processor traces packets natively, els
 rtcOccluded1 and rtcIntersect1: the same hits), a pass over the hits; each point's paths summed
 where they end. At the first vertex a point's paths share its position and normal: what the
 emitter sample takes from them alone (the emitters' weights, a near triangle's solid angle) is
-made once for them all (emitter_sample_kept). At each vertex: next-event estimation (a shadow ray to every
-punctual light, one to a point of the emitters, weighted against the bounce's chance of the same
-point by the power heuristic), the bounce (cosine-weighted) and its hit: the sky where it misses,
-the emission it finds (weighted the other way), the albedo, Russian roulette, the next vertex.
+made once for them all (emitter_sample_kept); where the emitters are few enough for the
+texel's paths to pay for it, the texel chooses among them exactly, once for all its points,
+from their mean (exact_weights: each triangle by its radiance x its cosine-weighted solid
+angle, Lambert's formula; exact_pdf). At each vertex: next-event estimation (a shadow ray to
+every punctual light, one to a point of the emitters, weighted against the bounce's chance of
+the same point by the power heuristic), the bounce (cosine-weighted) and its hit: the sky
+where it misses, the emission it finds (weighted the other way), the albedo, Russian roulette,
+the next vertex.
 The arrays the kernel reads are bundled in named tuples (Geometry, Shading, Lights, Emitters,
 Sky) built by tracer.py.
 
@@ -44,15 +48,16 @@ Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6,
 # what emitter_sample_kept keeps of one point for the next sample from it: key (3,) the point
 # whose cluster weights w[0] holds, the point and the cluster whose triangle weights w[1] holds;
 # total (2,) their sums; w (2, max(size, clusters)); solid (k, 11) emitter row r's _near_solid
-# from the point solid_key[r] (emitters chosen among by solid angle, not coarse; else (1, 11),
-# unused). A key 0 is no point.
+# from the point solid_key[r] (emitters chosen among by solid angle, not coarse, or by
+# exact_weights; else (1, 11), unused). A key 0 is no point.
 Cache = namedtuple("Cache", "key total w solid solid_key")
 
 
 @njit(cache=True)
-def new_cache(em):
-    """An empty Cache for the emitters em."""
-    rows = 1 if em.coarse else max(em.k, 1)
+def new_cache(em, exact):
+    """An empty Cache for the emitters em (exact: a texel's first vertex chooses among them by
+    exact_weights)."""
+    rows = 1 if em.coarse and not exact else max(em.k, 1)
     return Cache(np.zeros(3, np.int64), np.zeros(2), np.zeros((2, max(em.size, len(em.start) - 1, 1))),
                  np.zeros((rows, 11)), np.zeros(rows, np.int64))
 
@@ -63,6 +68,7 @@ def new_cache(em):
 # at every division (the kernel guards its own denominators).
 _FAST = {'contract', 'arcp', 'nsz'}
 SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
+EXACT_FLOOR = 1.0 / 64  # the share of a texel's exact emitter choice spread evenly over all rows
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
                        [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
 _K1 = np.uint64(0x9E3779B97F4A7C15)
@@ -268,13 +274,14 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def _near_solid(em, t, x0, x1, x2):
+def _near_solid(em, t, x0, x1, x2, anywhere):
     """Emitter row t's solid angle from x where it is near x (its longest edge longer than x's
-    distance to its plane: Cycles' rule), else 0 (it is sampled by area), the unit vectors to
-    its corners (Van Oosterom and Strackee's formula) and their triple product's size."""
+    distance to its plane: Cycles' rule; anywhere: at any distance), else 0 (it is sampled by
+    area), the unit vectors to its corners (Van Oosterom and Strackee's formula) and their
+    triple product's size."""
     a0, a1, a2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
     h = _dot(a0, a1, a2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2])
-    if em.edge2[t] <= h * h:
+    if not anywhere and em.edge2[t] <= h * h:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     b0, b1, b2 = em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2
     c0, c1, c2 = em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2
@@ -469,7 +476,7 @@ def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         row, p_t = _pick_row(W, i, lo, hi, tt, u0)
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2)
+    om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
     return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
 
 
@@ -490,11 +497,9 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
 
 
 @njit(cache=True, inline="always")
-def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
-    """emitter_sample from a point numbered `point` (> 0: the same x and n at every call with
-    it; a texel point's paths at their first vertex), keeping in cache what depends on x and n
-    alone (the weights, a near triangle's solid angle) for the next call from it: the same
-    samples to the bit. Coarse emitters keep their clusters' weights only."""
+def _kept_row(em, x0, x1, x2, n0, n1, n2, u0, cache, point):
+    """emitter_sample's row (and its probability) from the point numbered `point`, the weights
+    kept in cache; row -1 when nothing can light x."""
     W = cache.w
     cl, p_c = 0, 1.0
     if len(em.start) > 2:
@@ -502,23 +507,43 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point):
             cache.key[0], cache.total[0] = point, _cluster_weights(em, W, 0, x0, x1, x2, n0, n1, n2)
         cl, p_c, u0 = _pick_cluster(em, W, 0, cache.total[0], u0)
         if cl < 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    if em.coarse:  # (by power: W's row 1 is not used)
-        return _in_cluster(em, W, 1, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
+            return -1, 0.0
     lo, hi = em.start[cl], em.start[cl + 1]
+    if em.coarse:  # by power (W's row 1 is not used)
+        row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
+        return row, p_c * p_t
     if cache.key[1] != point or cache.key[2] != cl:
         cache.key[1], cache.key[2] = point, cl
         cache.total[1] = _triangle_weights(em, W, 1, lo, hi, x0, x1, x2, n0, n1, n2)
     row, p_t = _pick_row(W, 1, lo, hi, cache.total[1], u0)
+    return row, p_c * p_t
+
+
+@njit(cache=True, inline="always")
+def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point, exact, EX, s):
+    """emitter_sample from a point numbered `point` (> 0: the same x and n at every call with
+    it; a texel point's paths at their first vertex), keeping in cache what depends on x and n
+    alone (the weights, a near triangle's solid angle) for the next call from it: the same
+    samples to the bit (coarse emitters keep their clusters' weights only). With exact, the
+    row by the texel's exact weights EX[s] (exact_weights) instead, and on it a direction
+    uniform over its solid angle at any distance down to SOLID_MIN: with the rows weighed
+    exactly, the noise left is the point's place on its row, which by area varies with its
+    distance squared across a small triangle as near as its size."""
+    if exact:
+        row, p = _exact_pick(EX, s, em.k, u0)
+    else:
+        row, p = _kept_row(em, x0, x1, x2, n0, n1, n2, u0, cache, point)
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    ns = cache.solid
-    if cache.solid_key[row] != point:
-        (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
-         ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2)
-        cache.solid_key[row] = point
-    return _on_row(em, row, p_c * p_t, x0, x1, x2, ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
-                   ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9], ns[row, 10], u1, u2)
+    if em.coarse and not exact:  # (no room kept per row)
+        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
+    else:
+        _kept_solid(em, row, x0, x1, x2, cache, point, exact)
+        ns = cache.solid
+        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
+                                                      ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9],
+                                                      ns[row, 10])
+    return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -543,11 +568,134 @@ def emitter_pdf(em, W, i, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist):
         if tt <= 0 or wt <= 0:
             return 0.0
         p_t = wt / tt
-    om = _near_solid(em, row, x0, x1, x2)[0]
+    om = _near_solid(em, row, x0, x1, x2, False)[0]
     if om >= SOLID_MIN:
         return p_c * p_t / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
     return p_c * p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
+
+
+@njit(cache=True, inline="always")
+def _edge_term(a0, a1, a2, b0, b1, b2, n0, n1, n2):
+    """Lambert's term of the edge from a to b (vectors from x): the angle the edge subtends at
+    x times the cosine between n and the normal of the plane through x, a and b."""
+    c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    if lc <= 0:
+        return 0.0
+    return atan2_upper(lc, _dot(a0, a1, a2, b0, b1, b2)) * _dot(n0, n1, n2, c0, c1, c2) / lc
+
+
+@njit(cache=True, inline="always")
+def _clipped_edge(p0, p1, p2, hp, q0, q1, q2, hq, n0, n1, n2):
+    """The edge p -> q (heights hp, hq over x's tangent plane) clipped to x's upper side:
+    (its Lambert term, 0 whole or gone / 1 it leaves / 2 it enters, where it crosses)."""
+    if hp >= 0 and hq >= 0:
+        return _edge_term(p0, p1, p2, q0, q1, q2, n0, n1, n2), 0, 0.0, 0.0, 0.0
+    if hp < 0 and hq < 0:
+        return 0.0, 0, 0.0, 0.0, 0.0
+    s = hp / (hp - hq)
+    z0, z1, z2 = p0 + s * (q0 - p0), p1 + s * (q1 - p1), p2 + s * (q2 - p2)
+    if hp >= 0:
+        return _edge_term(p0, p1, p2, z0, z1, z2, n0, n1, n2), 1, z0, z1, z2
+    return _edge_term(z0, z1, z2, q0, q1, q2, n0, n1, n2), 2, z0, z1, z2
+
+
+@njit(cache=True, inline="always")
+def lambert(em, t, x0, x1, x2, n0, n1, n2):
+    """The integral of the cosine at x (normal n) over the solid angle of emitter row t above
+    x's horizon: Lambert's formula (half the sum over the edges of _edge_term) on the triangle
+    clipped to x's upper side; pi x the form factor from x to it. 0 where x is behind a
+    single-sided one."""
+    A0, A1, A2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
+    if not em.two[t] and _dot(A0, A1, A2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2]) >= 0:
+        return 0.0  # x is behind it (or in its plane)
+    B0, B1, B2 = em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2
+    C0, C1, C2 = em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2
+    ha, hb, hc = _dot(A0, A1, A2, n0, n1, n2), _dot(B0, B1, B2, n0, n1, n2), _dot(C0, C1, C2, n0, n1, n2)
+    if ha <= 0 and hb <= 0 and hc <= 0:
+        return 0.0
+    t1, k1, y0, y1, y2 = _clipped_edge(A0, A1, A2, ha, B0, B1, B2, hb, n0, n1, n2)
+    t2, k2, z0, z1, z2 = _clipped_edge(B0, B1, B2, hb, C0, C1, C2, hc, n0, n1, n2)
+    t3, k3, w0, w1, w2 = _clipped_edge(C0, C1, C2, hc, A0, A1, A2, ha, n0, n1, n2)
+    total = t1 + t2 + t3
+    # the horizon's edge from where the triangle leaves x's upper side to where it enters
+    e0, e1, e2, f0, f1, f2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    cut = 0
+    if k1 == 1:
+        e0, e1, e2, cut = y0, y1, y2, cut + 1
+    if k2 == 1:
+        e0, e1, e2, cut = z0, z1, z2, cut + 1
+    if k3 == 1:
+        e0, e1, e2, cut = w0, w1, w2, cut + 1
+    if k1 == 2:
+        f0, f1, f2, cut = y0, y1, y2, cut + 1
+    if k2 == 2:
+        f0, f1, f2, cut = z0, z1, z2, cut + 1
+    if k3 == 2:
+        f0, f1, f2, cut = w0, w1, w2, cut + 1
+    if cut == 2:
+        total += _edge_term(e0, e1, e2, f0, f1, f2, n0, n1, n2)
+    return 0.5 * abs(total)
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def exact_weights(em, x0, x1, x2, n0, n1, n2, EX, s):
+    """A texel's choice among all emitter rows from its point x (normal n) into EX[s, :k + 1]:
+    the running sum of each row's radiance x lambert, plus EXACT_FLOOR of their total spread
+    evenly (every row keeps a chance: the texel's other points see what x does not; evenly
+    where x sees none). Once a texel, outside the path kernel's inlined code."""
+    k = em.k
+    acc = 0.0
+    for t in range(k):
+        w = em.rad[t] * lambert(em, t, x0, x1, x2, n0, n1, n2)
+        EX[s, t + 1] = w
+        acc += w
+    even = acc * EXACT_FLOOR / k if acc > 0 else 1.0
+    run = 0.0
+    EX[s, 0] = 0.0
+    for t in range(k):
+        run += EX[s, t + 1] + even
+        EX[s, t + 1] = run
+
+
+@njit(cache=True, inline="always")
+def _exact_pick(EX, s, k, u0):
+    """(row, its probability) by the texel's exact weights EX[s] (a binary search in the
+    running sum)."""
+    target = u0 * EX[s, k]
+    a, b = 0, k - 1
+    while a < b:
+        mid = (a + b) // 2
+        if EX[s, mid + 1] > target:
+            b = mid
+        else:
+            a = mid + 1
+    return a, (EX[s, a + 1] - EX[s, a]) / EX[s, k]
+
+
+@njit(cache=True, inline="always")
+def _kept_solid(em, row, x0, x1, x2, cache, point, anywhere):
+    """Emitter row's _near_solid from the point numbered `point`, kept in cache.solid (a
+    point's samples are all exact ones or none)."""
+    ns = cache.solid
+    if cache.solid_key[row] != point:
+        (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
+         ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2, anywhere)
+        cache.solid_key[row] = point
+
+
+@njit(cache=True, inline="always")
+def exact_pdf(em, x0, x1, x2, row, d0, d1, d2, dist, EX, s, cache, point):
+    """The density per solid angle with which emitter_sample_kept with exact gives the point at
+    direction d, distance dist, on emitter row."""
+    p_t = (EX[s, row + 1] - EX[s, row]) / EX[s, em.k]
+    _kept_solid(em, row, x0, x1, x2, cache, point, True)
+    om = cache.solid[row, 0]
+    if om >= SOLID_MIN:
+        return p_t / om
+    cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
+    return p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
 
 
 @njit(cache=True, inline="always")
@@ -940,22 +1088,25 @@ _U, _RR = 31, 36
 _FLOATS = 37
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
 # to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside, the seed of
-# the path's stream (its 64 bits)
-_I, _J, _CAND, _HIT, _IN, _ST = 0, 1, 2, 3, 4, 5
-_INTS = 6
+# the path's stream (its 64 bits), its texel's row of exact emitter weights in the task
+_I, _J, _CAND, _HIT, _IN, _ST, _SL = 0, 1, 2, 3, 4, 5, 6
+_INTS = 7
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV, GNEAR, S, SQ,
-                inside, rays, workers):
+def trace_paths(X0, N0, NG0, key, XR, NR, exact, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
+                sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK,
+                GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
     (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`; with
     packets, intersect8 and occluded8: rtcIntersect8 and rtcOccluded8), summed per point.
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
-    - 1; bounds (tasks + 1,) the first point of each parallel task. With gather, a first bounce
+    - 1; with exact, the first vertex chooses among the emitter rows by exact_weights from the
+    texel's reference point XR (m, 3), normal NR (m, 3) (the same for all the points of a key),
+    made once for a task's run of points of one key. bounds (tasks + 1,) the first point of
+    each parallel task. With gather, a first bounce
     that lands on a surface's front farther than GNEAR[face] ends there with the albedo times
     the first pass's light map GE (res, res, 3) at the landing point's light-map UV (GUV (F, 3,
     2) each face's corners) where the texels read are whole (GOK (res, res) uint8): a final
@@ -966,8 +1117,10 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
     tasks = len(bounds) - 1
     most = 1
+    runs = 1
     for task in range(tasks):
         most = max(most, _paths_of(count, bounds[task], bounds[task + 1]))
+        runs = max(runs, _runs_of(key, bounds[task], bounds[task + 1]))
     # one worker per thread, each taking the next task as it finishes one (_take), with its own
     # state, ray buffer and scratch for the call: made once, not per task (a task's state, ~64 KB,
     # allocated and freed each time costs the page faults of a heap that grows and shrinks, ~10 %
@@ -982,18 +1135,19 @@ def trace_paths(X0, N0, NG0, key, j0, count, bounds, seed, ld, bounces, roulette
         pwords = np.zeros((2, _PACKET_WORDS + _LANES + 8), np.float32)
         slots = np.zeros(2 * _LANES, np.int64)
         scratch = np.empty((1, width))
-        cache = new_cache(em)
+        cache = new_cache(em, exact)
+        EX = np.empty((runs, em.k + 1) if exact else (1, 1))
         while True:
             task = _take(counter)
             if task >= tasks:
                 break
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
-            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette,
-                                                       max_depth, geo, sh, lights, em, sky, scene, intersect1,
-                                                       occluded1, intersect8, occluded8, packets, gather, GE, GOK,
-                                                       GUV, GNEAR, S, SQ, inside, F[:n], I[:n], act[:n], words,
-                                                       pwords, slots, scratch, cache)
+            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld,
+                                                       bounces, roulette, max_depth, geo, sh, lights, em, sky, scene,
+                                                       intersect1, occluded1, intersect8, occluded8, packets, gather,
+                                                       GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n], act[:n],
+                                                       words, pwords, slots, scratch, cache, EX)
 
 
 @njit(cache=True, inline="always")
@@ -1004,10 +1158,19 @@ def _paths_of(count, lo, hi):
     return n
 
 
+@njit(cache=True, inline="always")
+def _runs_of(key, lo, hi):
+    """The runs of one key among points lo..hi-1."""
+    n = 0
+    for i in range(lo, hi):
+        n += i == lo or key[i] != key[i - 1]
+    return n
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh, lights, em,
-                sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV, GNEAR, S, SQ,
-                inside, F, I, act, words, pwords, slots, scratch, cache):
+def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh,
+                lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV,
+                GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
     passes: the arithmetic of the samples (the emitter point and the bounce), the rays, the
@@ -1016,7 +1179,8 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
     most of the time). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
     (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
     the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
-    emitters' weights; cache (Cache) what the first vertex keeps of a point.
+    emitters' weights; cache (Cache) what the first vertex keeps of a point; EX (runs, k + 1)
+    with exact, each run of one key's exact_weights.
     Returns the shadow rays and the bounce rays cast.
 
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
@@ -1026,6 +1190,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
     bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
     slots = _borrowed(slots)
     W = _borrowed(scratch)
+    EX = _borrowed(EX)
     F, I, act, key, ld = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
@@ -1033,15 +1198,19 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
                   _borrowed(cache.solid_key))
     p = 0
     last = -1
+    run = -1
     h0 = h1 = h2 = h3 = h4 = 0.0
     for i in range(lo, hi):
-        # the texel's shift of the low-discrepancy numbers (the same for all its points, which
-        # come one after another)
+        # the texel's shift of the low-discrepancy numbers and its exact emitter weights (the
+        # same for all its points, which come one after another)
         ki = key[i]
-        if ki != last:
+        if i == lo or ki != last:
             h0, h1, h2 = hash3(ki, seed, 0), hash3(ki, seed, 1), hash3(ki, seed, 2)
             h3, h4 = hash3(ki, seed, 3), hash3(ki, seed, 4)
             last = ki
+            run += 1
+            if exact:
+                exact_weights(em, XR[i, 0], XR[i, 1], XR[i, 2], NR[i, 0], NR[i, 1], NR[i, 2], EX, run)
         for j in range(j0[i], j0[i] + count[i]):
             F[p, _U], F[p, _U + 1], F[p, _U + 2] = _frac(ld[j, 0] + h0), _frac(ld[j, 1] + h1), _frac(ld[j, 2] + h2)
             F[p, _U + 3], F[p, _U + 4] = _frac(ld[j, 3] + h3), _frac(ld[j, 4] + h4)
@@ -1051,7 +1220,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
                 F[p, _NG + k] = NG0[i, k]
                 F[p, _B + k] = 1.0
                 F[p, _E + k] = 0.0
-            I[p, _I], I[p, _J], I[p, _IN] = i, j, 0
+            I[p, _I], I[p, _J], I[p, _IN], I[p, _SL] = i, j, 0, run
             I[p, _ST] = np.int64(_hash64(ki, j, seed * 64 + 63))  # the path's stream (its bits)
             act[p] = p
             p += 1
@@ -1062,7 +1231,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         if live == 0:
             break
         for q in range(live):
-            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W, cache)
+            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W, cache, exact, EX)
         if packets:
             s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
                                     sb, sptr, bb, bbi, bptr, valid, vptr, slots)
@@ -1076,7 +1245,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
         kept = 0
         for q in range(live):
             if _hit(act[q], vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV,
-                    GNEAR, b, W):
+                    GNEAR, b, W, cache, exact, EX):
                 act[kept] = act[q]
                 kept += 1
         live = kept
@@ -1094,7 +1263,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, j0, count, seed, ld, bounces, roulette
 
 
 @njit(cache=True, inline="always")
-def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
+def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache, exact, EX):
     """Path p at this vertex: its ray origin, its emitter sample (direction, distance and the
     light it brings if nothing is in the way, multiple importance sampling's weight in it), its
     bounce's direction."""
@@ -1113,7 +1282,7 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache):
     if em.k > 0:
         if vertex == 0:  # a point's paths share x and n: what depends on them alone is kept
             row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, q0, q1, q2,
-                                                                         cache, I[p, _I] + 1)
+                                                                         cache, I[p, _I] + 1, exact, EX, I[p, _SL])
         else:
             row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
         if row >= 0 and p_n > 0:
@@ -1276,7 +1445,8 @@ def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occ
 
 
 @njit(cache=True, inline="always")
-def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b, W):
+def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather, GE, GOK, GUV, GNEAR, b, W, cache,
+         exact, EX):
     """Path p's bounce at this vertex: the sky where it missed, the emission it found, the
     albedo, the final gather, Russian roulette, and its next vertex. Returns whether the path
     goes on."""
@@ -1309,7 +1479,10 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
         n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
         dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
         l0, l1, l2 = emitted(em, geo, sh, geo.row[f], g0, g1, g2)
-        p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
+        if first and exact:
+            p_n = exact_pdf(em, x0, x1, x2, geo.row[f], d0, d1, d2, dist, EX, I[p, _SL], cache, I[p, _I] + 1)
+        else:
+            p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
         p_b = F[p, _CP] / math.pi
         w = math.pi * p_b * p_b / (p_b * p_b + p_n * p_n) if p_b + p_n > 0 else math.pi
         F[p, _E] += b0 * l0 * w
