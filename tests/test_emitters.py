@@ -258,7 +258,7 @@ def _draw_exact(em, x, n, m, seed):
         rows[s] = row
         if row >= 0:
             p[s] = pdf
-            q[s] = K.exact_pdf(em, x[0], x[1], x[2], row, w0, w1, w2, dist, EX, 0, cache, 1)
+            q[s] = K.exact_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], row, w0, w1, w2, dist, EX, 0, cache, 1)
             c[s] = w0 * n[0] + w1 * n[1] + w2 * n[2]
     return rows, p, q, c
 
@@ -266,9 +266,11 @@ def _draw_exact(em, x, n, m, seed):
 @pytest.mark.parametrize("height", [0.02, 0.1, 0.5])
 def test_exact_weights_sample_the_irradiance_without_bias_and_with_less_noise(height):
     """Under a 4 x 4 grid of quads (32 triangles, radiances 1-2) at heights 0.02-0.5: the
-    samples' densities are exact_pdf's to 1e-9; cos / density averages to the irradiance (the
-    rows' radiance x lambert) within 0.5 %; and its spread is at most 0.6 of emitter_sample's
-    (the clusters' bounds and the triangles' estimated weights)."""
+    samples' densities are exact_pdf's (the direction mapped back to its numbers) to 3e-5 (the
+    direction's float32 square roots) where emitter_sample's are emitter_pdf's to 1e-9; cos /
+    density averages to the irradiance (the rows' radiance x lambert) within 0.5 %; and its
+    spread is at most 0.6 of emitter_sample's (the clusters' bounds and the triangles'
+    estimated weights, uniform over the solid angle)."""
     es = _many(4, False)
     em = es.kernel_tuple()
     x = np.array([0.37, 1.0 - height, 0.52])
@@ -279,10 +281,62 @@ def test_exact_weights_sample_the_irradiance_without_bias_and_with_less_noise(he
     for name, draw in (("exact", _draw_exact), ("estimated", _draw)):
         rows, p, q, cos = draw(em, x, n, m, 9)
         ok = rows >= 0
-        assert np.allclose(p[ok], q[ok], rtol=1e-9, atol=0), np.abs(p[ok] / q[ok] - 1).max()
+        rtol = 3e-5 if name == "exact" else 1e-9
+        assert np.allclose(p[ok], q[ok], rtol=rtol, atol=0), np.abs(p[ok] / q[ok] - 1).max()
         lum = np.where(ok, es.radiance[np.maximum(rows, 0)], 0.0)
         est[name] = np.where(ok & (cos > 0), lum * cos / np.where(ok, p, 1.0), 0.0)
     assert abs(est["exact"].mean() / E - 1) < 0.005, (est["exact"].mean(), E)
     assert abs(est["estimated"].mean() / E - 1) < 0.01, (est["estimated"].mean(), E)
     ratio = est["exact"].std() / est["estimated"].std()
     assert ratio < 0.6, ratio
+
+
+@njit
+def _round_trip(T, x, U):
+    """For triangles T (m, 3, 3) seen from x: sample_spherical at numbers U (m, 2), then
+    _unwarp of the direction: (m, 2)."""
+    out = np.empty_like(U)
+    for i in range(len(T)):
+        a = T[i, 0] - x
+        b = T[i, 1] - x
+        c = T[i, 2] - x
+        a, b, c = a / np.sqrt((a * a).sum()), b / np.sqrt((b * b).sum()), c / np.sqrt((c * c).sum())
+        det = abs(a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                  + a[2] * (b[0] * c[1] - b[1] * c[0]))
+        den = 1.0 + (a * b).sum() + (b * c).sum() + (c * a).sum()
+        om = 2.0 * np.arctan2(det, den)
+        d0, d1, d2 = K.sample_spherical(a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2], om, det, U[i, 0],
+                                        U[i, 1])
+        out[i, 0], out[i, 1] = K._unwarp(a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2], om, d0, d1, d2)
+    return out
+
+
+def test_unwarp_finds_the_numbers_sample_spherical_took_and_the_warp_its_density():
+    """_unwarp inverts Arvo's mapping (the first bounce's density for a direction the texel's
+    emitter sample could have taken, warped): over random triangles from 0.002 to 2 sr, the
+    numbers back to 1e-7 (median), 2e-5 (99.9 %), 2e-4 at worst (a sub-triangle as thin as the
+    direction's float32 square roots are precise, u1 near 0). _warp's density integrates
+    to 1 over [0, 1]^2 and is the density of the numbers it makes (a histogram, within 5 sigma)."""
+    rng = np.random.default_rng(4)
+    m = 20_000
+    x = np.zeros(3)
+    centre = rng.normal(size=(m, 1, 3))
+    centre /= np.linalg.norm(centre, axis=2, keepdims=True)
+    T = centre * rng.uniform(1.0, 3.0, (m, 1, 1)) + rng.normal(size=(m, 3, 3)) * rng.uniform(0.05, 1.0, (m, 1, 1))
+    om = np.array([_solid(t, x) for t in T])
+    T = T[(om > 2e-3) & (om < 2.0)]  # the kernel samples by area below SOLID_MIN (1e-3 sr)
+    U = rng.random((len(T), 2))
+    back = _round_trip(T, x, U)
+    err = np.abs(back - U).max(axis=1)
+    assert len(T) > 5000 and np.median(err) < 1e-7 and np.quantile(err, 0.999) < 2e-5 and err.max() < 2e-4
+    ca, cb, cc = 0.9, 0.05, 0.4
+    g = (np.arange(200) + 0.5) / 200
+    V1, V2 = np.meshgrid(g, g, indexing="ij")
+    dens = np.array([[K._bilinear(a, b, ca, cb, cc) for b in g] for a in g])
+    assert abs(dens.mean() - 1) < 1e-9
+    W = np.array([K._warp(u1, u2, ca, cb, cc) for u1, u2 in rng.random((200_000, 2))])
+    hist, _, _ = np.histogram2d(W[:, 0], W[:, 1], bins=8, range=[[0, 1], [0, 1]])
+    c = (np.arange(8) + 0.5) / 8
+    want = np.array([[K._bilinear(a, b, ca, cb, cc) for b in c] for a in c]) * 200_000 / 64
+    assert (np.abs(hist - want) < 5 * np.sqrt(want)).all(), np.abs(hist - want) / np.sqrt(want)
+    assert np.allclose(W[:, 2], [K._bilinear(a, b, ca, cb, cc) for a, b in W[:, :2]])

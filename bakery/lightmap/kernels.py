@@ -68,6 +68,7 @@ def new_cache(em, exact):
 # at every division (the kernel guards its own denominators).
 _FAST = {'contract', 'arcp', 'nsz'}
 SOLID_MIN = 1e-3  # sr: a near triangle covering less is sampled by area (emitters.py)
+SOLID_MIN_EXACT = 1e-4  # sr: the same at a texel's points with exact weights (emitter_sample_kept)
 EXACT_FLOOR = 1.0 / 64  # the share of a texel's exact emitter choice spread evenly over all rows
 _FACE_AXES = np.array([[0, 1, 2, -1, 1, -1], [0, -1, 2, 1, 1, -1], [1, 1, 0, 1, 2, 1], [1, -1, 0, 1, 2, -1],
                        [2, 1, 0, 1, 1, -1], [2, -1, 0, -1, 1, -1]], np.int64)  # preview.cube.FACES
@@ -346,6 +347,60 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
 
 
 @njit(cache=True, inline="always")
+def _linear(u, a, b):
+    """u in [0, 1) mapped to [0, 1) with density proportional to (1 - t) a + t b (a, b > 0)."""
+    return min(u * (a + b) / (a + math.sqrt(a * a + u * (b * b - a * a))), 1.0 - 1e-16)
+
+
+@njit(cache=True, inline="always")
+def _bilinear(v1, v2, ca, cb, cc):
+    """The density at (v1, v2) in [0, 1]^2 of the bilinear function whose corners are cb at
+    v2 = 0, ca at (0, 1) and cc at (1, 1): sample_spherical's b, a and c."""
+    return 4.0 * ((1.0 - v2) * cb + v2 * ((1.0 - v1) * ca + v1 * cc)) / (2.0 * cb + ca + cc)
+
+
+@njit(cache=True, inline="always")
+def _warp(u1, u2, ca, cb, cc):
+    """sample_spherical's numbers warped to the bilinear density of the cosines ca, cb, cc at
+    the corners they map to (_bilinear; Hart et al. 2020, as pbrt-v4 does): directions uniform
+    over the solid angle become about cosine-weighted. Returns (v1, v2, the density)."""
+    v2 = _linear(u2, 2.0 * cb, ca + cc)
+    v1 = _linear(u1, cb + v2 * (ca - cb), cb + v2 * (cc - cb))
+    return v1, v2, _bilinear(v1, v2, ca, cb, cc)
+
+
+@njit(cache=True, inline="always")
+def _unwarp(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, d0, d1, d2):
+    """The numbers (v1, v2) sample_spherical maps to the direction d in the spherical triangle
+    of unit vectors a, b, c of solid angle om: v1 the share of om of the triangle a, b, c' (c'
+    where the great circle through b and d crosses the arc from a to c), v2 how far from b
+    towards c' d is, by its cosine."""
+    e0, e1, e2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0  # b x d
+    f0, f1, f2 = c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0  # c x a
+    h0, h1, h2 = _unit3(e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0)
+    if h0 == 0 and h1 == 0 and h2 == 0:
+        return 0.5, 0.0  # d is b
+    if _dot(h0, h1, h2, a0 + c0, a1 + c1, a2 + c2) < 0:
+        h0, h1, h2 = -h0, -h1, -h2
+    g0, g1, g2 = b1 * h2 - b2 * h1, b2 * h0 - b0 * h2, b0 * h1 - b1 * h0  # b x c'
+    sub = 2.0 * atan2_upper(abs(_dot(a0, a1, a2, g0, g1, g2)), 1.0 + _dot(a0, a1, a2, b0, b1, b2)
+                            + _dot(b0, b1, b2, h0, h1, h2) + _dot(h0, h1, h2, a0, a1, a2))
+    hb = _dot(h0, h1, h2, b0, b1, b2)
+    v2 = (1.0 - _dot(d0, d1, d2, b0, b1, b2)) / max(1.0 - hb, 1e-300)
+    return min(max(sub / om, 0.0), 1.0), min(max(v2, 0.0), 1.0)
+
+
+@njit(cache=True, inline="always")
+def _corner_cosines(ns, row, n0, n1, n2):
+    """The cosines at x (normal n) of the corners of kept row's solid angle (_near_solid's unit
+    vectors in ns), at least 0.01: the bilinear warp's corners."""
+    ca = max(_dot(ns[row, 1], ns[row, 2], ns[row, 3], n0, n1, n2), 0.01)
+    cb = max(_dot(ns[row, 4], ns[row, 5], ns[row, 6], n0, n1, n2), 0.01)
+    cc = max(_dot(ns[row, 7], ns[row, 8], ns[row, 9], n0, n1, n2), 0.01)
+    return ca, cb, cc
+
+
+@njit(cache=True, inline="always")
 def _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2):
     """Every cluster's weight from x into scratch row W[i, :C]; returns their sum."""
     total = 0.0
@@ -428,14 +483,14 @@ def _pick_row(W, j, lo, hi, tt, u0):
 
 
 @njit(cache=True, inline="always")
-def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2):
+def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, smin):
     """emitter_sample's point on emitter row, chosen with probability p, from x (_near_solid's
-    om .. det from x: over its solid angle where near, else over its area)."""
+    om .. det from x: over its solid angle where near and at least smin, else over its area)."""
     A0, A1, A2 = em.tri[row, 0, 0], em.tri[row, 0, 1], em.tri[row, 0, 2]
     B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
     C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
     nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
-    if om >= SOLID_MIN:  # uniform over its solid angle
+    if om >= smin:  # uniform over its solid angle
         w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, det, u1, u2)
         wn = _dot(w0, w1, w2, nf0, nf1, nf2)
         if abs(wn) < 1e-300:
@@ -477,7 +532,7 @@ def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
-    return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
+    return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, SOLID_MIN)
 
 
 @njit(cache=True, inline="always")
@@ -526,9 +581,9 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point, ex
     alone (the weights, a near triangle's solid angle) for the next call from it: the same
     samples to the bit (coarse emitters keep their clusters' weights only). With exact, the
     row by the texel's exact weights EX[s] (exact_weights) instead, and on it a direction
-    uniform over its solid angle at any distance down to SOLID_MIN: with the rows weighed
-    exactly, the noise left is the point's place on its row, which by area varies with its
-    distance squared across a small triangle as near as its size."""
+    over its solid angle at any distance down to SOLID_MIN_EXACT (where by area its distance squared
+    would vary across a small triangle as near as its size), about cosine-weighted: with the
+    rows weighed exactly, what noise is left is the cosine at x across a row (_warp)."""
     if exact:
         row, p = _exact_pick(EX, s, em.k, u0)
     else:
@@ -543,7 +598,12 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point, ex
         om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
                                                       ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9],
                                                       ns[row, 10])
-    return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2)
+        if exact and om >= SOLID_MIN_EXACT:  # about cosine-weighted over the solid angle
+            ca, cb, cc = _corner_cosines(ns, row, n0, n1, n2)
+            u1, u2, bil = _warp(u1, u2, ca, cb, cc)
+            p *= bil
+    return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2,
+                   SOLID_MIN_EXACT if exact else SOLID_MIN)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -686,14 +746,18 @@ def _kept_solid(em, row, x0, x1, x2, cache, point, anywhere):
 
 
 @njit(cache=True, inline="always")
-def exact_pdf(em, x0, x1, x2, row, d0, d1, d2, dist, EX, s, cache, point):
+def exact_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, EX, s, cache, point):
     """The density per solid angle with which emitter_sample_kept with exact gives the point at
     direction d, distance dist, on emitter row."""
     p_t = (EX[s, row + 1] - EX[s, row]) / EX[s, em.k]
     _kept_solid(em, row, x0, x1, x2, cache, point, True)
-    om = cache.solid[row, 0]
-    if om >= SOLID_MIN:
-        return p_t / om
+    ns = cache.solid
+    om = ns[row, 0]
+    if om >= SOLID_MIN_EXACT:
+        v1, v2 = _unwarp(ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7],
+                         ns[row, 8], ns[row, 9], om, d0, d1, d2)
+        ca, cb, cc = _corner_cosines(ns, row, n0, n1, n2)
+        return p_t * _bilinear(v1, v2, ca, cb, cc) / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
     return p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
 
@@ -1094,7 +1158,7 @@ _INTS = 7
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def trace_paths(X0, N0, NG0, key, XR, NR, exact, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
+def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
                 sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK,
                 GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
@@ -1104,8 +1168,9 @@ def trace_paths(X0, N0, NG0, key, XR, NR, exact, j0, count, bounds, seed, ld, bo
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
     - 1; with exact, the first vertex chooses among the emitter rows by exact_weights from the
-    texel's reference point XR (m, 3), normal NR (m, 3) (the same for all the points of a key),
-    made once for a task's run of points of one key. bounds (tasks + 1,) the first point of
+    reference point XR (m, 3), normal NR (m, 3) the point shares with all those of its
+    reference key RK (m,) (the point itself, or its texel), made once for a task's run of points
+    of one RK. bounds (tasks + 1,) the first point of
     each parallel task. With gather, a first bounce
     that lands on a surface's front farther than GNEAR[face] ends there with the albedo times
     the first pass's light map GE (res, res, 3) at the landing point's light-map UV (GUV (F, 3,
@@ -1120,7 +1185,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, exact, j0, count, bounds, seed, ld, bo
     runs = 1
     for task in range(tasks):
         most = max(most, _paths_of(count, bounds[task], bounds[task + 1]))
-        runs = max(runs, _runs_of(key, bounds[task], bounds[task + 1]))
+        runs = max(runs, _runs_of(RK, bounds[task], bounds[task + 1]))
     # one worker per thread, each taking the next task as it finishes one (_take), with its own
     # state, ray buffer and scratch for the call: made once, not per task (a task's state, ~64 KB,
     # allocated and freed each time costs the page faults of a heap that grows and shrinks, ~10 %
@@ -1143,11 +1208,11 @@ def trace_paths(X0, N0, NG0, key, XR, NR, exact, j0, count, bounds, seed, ld, bo
                 break
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
-            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld,
-                                                       bounces, roulette, max_depth, geo, sh, lights, em, sky, scene,
-                                                       intersect1, occluded1, intersect8, occluded8, packets, gather,
-                                                       GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n], act[:n],
-                                                       words, pwords, slots, scratch, cache, EX)
+            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, j0, count, seed,
+                                                       ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
+                                                       scene, intersect1, occluded1, intersect8, occluded8, packets,
+                                                       gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
+                                                       act[:n], words, pwords, slots, scratch, cache, EX)
 
 
 @njit(cache=True, inline="always")
@@ -1168,7 +1233,7 @@ def _runs_of(key, lo, hi):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh,
+def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh,
                 lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV,
                 GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
@@ -1191,7 +1256,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld, bo
     slots = _borrowed(slots)
     W = _borrowed(scratch)
     EX = _borrowed(EX)
-    F, I, act, key, ld = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld)
+    F, I, act, key, ld, RK = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld), _borrowed(RK)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
     GE, GOK, GUV, GNEAR = _borrowed(GE), _borrowed(GOK), _borrowed(GUV), _borrowed(GNEAR)
     cache = Cache(_borrowed(cache.key), _borrowed(cache.total), _borrowed(cache.w), _borrowed(cache.solid),
@@ -1201,13 +1266,14 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, exact, j0, count, seed, ld, bo
     run = -1
     h0 = h1 = h2 = h3 = h4 = 0.0
     for i in range(lo, hi):
-        # the texel's shift of the low-discrepancy numbers and its exact emitter weights (the
-        # same for all its points, which come one after another)
+        # the texel's shift of the low-discrepancy numbers (the same for all its points, which
+        # come one after another), the exact emitter weights of the point's reference
         ki = key[i]
         if i == lo or ki != last:
             h0, h1, h2 = hash3(ki, seed, 0), hash3(ki, seed, 1), hash3(ki, seed, 2)
             h3, h4 = hash3(ki, seed, 3), hash3(ki, seed, 4)
             last = ki
+        if i == lo or RK[i] != RK[i - 1]:
             run += 1
             if exact:
                 exact_weights(em, XR[i, 0], XR[i, 1], XR[i, 2], NR[i, 0], NR[i, 1], NR[i, 2], EX, run)
@@ -1480,7 +1546,8 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
         dist = math.sqrt((y0 - x0) ** 2 + (y1 - x1) ** 2 + (y2 - x2) ** 2)
         l0, l1, l2 = emitted(em, geo, sh, geo.row[f], g0, g1, g2)
         if first and exact:
-            p_n = exact_pdf(em, x0, x1, x2, geo.row[f], d0, d1, d2, dist, EX, I[p, _SL], cache, I[p, _I] + 1)
+            p_n = exact_pdf(em, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist, EX, I[p, _SL], cache,
+                            I[p, _I] + 1)
         else:
             p_n = emitter_pdf(em, W, 0, x0, x1, x2, n0, n1, n2, geo.row[f], d0, d1, d2, dist)
         p_b = F[p, _CP] / math.pi

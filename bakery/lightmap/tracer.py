@@ -33,7 +33,7 @@ import numpy as np
 
 _OFFSET = 1e-5  # ray origins off the surface, in units of the scene's half-diagonal
 _PATHS_PER_TASK = 256  # paths of one parallel task (paths differ in length: many small tasks balance)
-EXACT_ROWS_PER_PATH = 8  # emitter triangles a texel weighs exactly (kernels.exact_weights) per path it traces
+EXACT_ROWS_PER_PATH = 8  # emitter triangles weighed exactly (kernels.exact_weights) per path of the point or texel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -231,7 +231,7 @@ class Tracer:
         if len(self._ld) < need:  # the first-vertex numbers, made once for the largest path count
             self._ld = K.ld_table(need)
         ld = self._ld
-        xr, nr, exact = self._references(x, n, key, count)
+        xr, nr, rk, exact = self._references(x, n, key, count)
         # parallel tasks of about _PATHS_PER_TASK paths each, whole points
         csum = np.cumsum(count)
         cuts = np.searchsorted(csum, np.arange(_PATHS_PER_TASK, int(csum[-1]), _PATHS_PER_TASK), side="right")
@@ -244,7 +244,7 @@ class Tracer:
         else:
             ge, ok, guv, near = self.gather
         with self._lock:
-            K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), xr, nr, exact,
+            K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), xr, nr, rk, exact,
                           j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading,
                           self.lights, self.em, self.sky, native.scene, native.intersect1, native.occluded1,
                           native.intersect8, native.occluded8, native.packets, self.gather is not None,
@@ -255,24 +255,26 @@ class Tracer:
         return S, SQ, inside
 
     def _references(self, x, n, key, count):
-        """Where a texel's first vertex weighs the emitters from, and whether exactly: its
-        points' mean position and normal (per key, the same for all its points however they
-        are split), exactly (kernels.exact_weights, once a texel) where the emitters are few
-        enough for the texel's paths to pay for it: at most EXACT_ROWS_PER_PATH a path."""
+        """Where a point's first vertex weighs the emitters from, exactly
+        (kernels.exact_weights), where the emitters are few enough for the paths to pay for it,
+        at most EXACT_ROWS_PER_PATH a path: from the point itself where its own paths pay,
+        else from its texel's points' mean position and normal (per key, the same for all its
+        points however they are split). Returns (XR (m, 3), NR (m, 3), RK (m,) the reference's
+        key, exact)."""
+        k, m = self.em.k, len(key)
+        if k and k <= EXACT_ROWS_PER_PATH * float(count.sum()) / m:
+            return np.ascontiguousarray(x, np.float64), np.ascontiguousarray(n, np.float64), np.arange(m), True
         keys, inv = np.unique(key, return_inverse=True)
-        paths = float(count.sum()) / max(len(keys), 1)
-        exact = 0 < self.em.k <= EXACT_ROWS_PER_PATH * paths
-        if not exact:
-            return np.zeros((1, 3)), np.zeros((1, 3)), False
+        if not k or k > EXACT_ROWS_PER_PATH * float(count.sum()) / len(keys):
+            return np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(m, np.int64), False
         w = np.bincount(inv, minlength=len(keys)).astype(np.float64)
         xr = np.stack([np.bincount(inv, weights=x[:, j], minlength=len(keys)) for j in range(3)], 1) / w[:, None]
         nr = np.stack([np.bincount(inv, weights=n[:, j], minlength=len(keys)) for j in range(3)], 1)
         ln = np.linalg.norm(nr, axis=1)
         first = np.zeros(len(keys), np.int64)
-        first[inv[::-1]] = np.arange(len(key))[::-1]  # each key's first point
+        first[inv[::-1]] = np.arange(m)[::-1]  # each key's first point
         nr = np.where(ln[:, None] > 1e-6, nr / np.maximum(ln, 1e-300)[:, None], n[first])
-        return np.ascontiguousarray(xr[inv]), np.ascontiguousarray(nr[inv]), True
-
+        return np.ascontiguousarray(xr[inv]), np.ascontiguousarray(nr[inv]), inv.astype(np.int64), True
 
 def _flat(normals: np.ndarray, faces: np.ndarray, fn: np.ndarray) -> np.ndarray:
     """(F,) bool: the faces whose corners' normals are all their face normal (within 0.003
