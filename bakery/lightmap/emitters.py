@@ -23,6 +23,12 @@ percent of noise per texel even at hundreds of samples. So, from a shading point
 
 kernels.emitter_pdf gives the density, per solid angle, of the same choice for a direction that
 found an emitter by itself (the bounce), for multiple importance sampling. Here: the clusters.
+
+At a texel's own points, whose many paths share the point, the choice is better made exactly
+where the emitters are few enough (kernels.exact_weights: every triangle by its radiance x the
+integral of the cosine over its solid angle above the horizon, Lambert's formula; on it a
+direction over its solid angle down to 1e-4 sr, warped towards the cosine; kernels.exact_pdf
+its density): the clusters and estimates above serve the deeper vertices, each one sample.
 """
 
 from __future__ import annotations
