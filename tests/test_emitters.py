@@ -241,11 +241,11 @@ def test_lambert_gives_each_triangle_its_share_of_pi_times_the_form_factor(n):
 
 
 @njit
-def _draw_exact(em, x, n, m, seed):
-    """m samples from x (normal n) by emitter_sample_kept with exact weights (exact_weights from x):
-    (rows, densities, exact_pdf's, cosines at x)."""
+def _draw_exact(em, x, n, m, seed, floor=K.EXACT_FLOOR):
+    """m samples from x (normal n) by emitter_sample_kept with exact weights (exact_weights from x,
+    `floor` of the choice spread evenly): (rows, densities, exact_pdf's, cosines at x)."""
     EX = np.empty((1, em.k + 1))
-    K.exact_weights(em, x[0], x[1], x[2], n[0], n[1], n[2], EX, 0)
+    K.exact_weights(em, x[0], x[1], x[2], n[0], n[1], n[2], EX, 0, floor)
     cache = K.new_cache(em, True)
     rows = np.empty(m, np.int64)
     p = np.zeros(m)
@@ -289,6 +289,43 @@ def test_exact_weights_sample_the_irradiance_without_bias_and_with_less_noise(he
     assert abs(est["estimated"].mean() / E - 1) < 0.01, (est["estimated"].mean(), E)
     ratio = est["exact"].std() / est["estimated"].std()
     assert ratio < 0.6, ratio
+
+
+def test_exact_weights_from_the_point_itself_skip_what_it_cannot_see():
+    """With the point its own reference (floor 0): under the 4 x 4 grid with the normal tilted
+    70 degrees, the rows wholly below its horizon are never drawn, the others are by their
+    exact shares (the densities exact_pdf's) and cos / density averages to the irradiance within
+    0.5 %; from behind the grid no row is drawn and a bounce that found one has density 0."""
+    es = _many(4, False)
+    em = es.kernel_tuple()
+    x = np.array([0.3, 0.9, 0.5])
+    t = np.radians(70.0)
+    n = np.array([-np.sin(t), np.cos(t), 0.0])
+    lam = _lamberts(em, x[None], n[None])[0]
+    assert (lam == 0).sum() >= 4 and (lam > 0).sum() >= 4
+    E = float((es.radiance * lam).sum())
+    rows, p, q, cos = _draw_exact(em, x, n, 100_000, 3, 0.0)
+    assert (rows >= 0).all() and not np.isin(rows, np.flatnonzero(lam == 0)).any()
+    assert np.allclose(p, q, rtol=3e-5, atol=0), np.abs(p / q - 1).max()
+    share = np.bincount(rows, minlength=em.k) / len(rows)
+    want = es.radiance * lam / E
+    assert np.abs(share - want).max() < 0.01, np.abs(share - want).max()
+    est = np.where(cos > 0, es.radiance[rows] * cos / p, 0.0)
+    assert abs(est.mean() / E - 1) < 0.005, (est.mean(), E)
+    behind = np.array([0.5, 1.3, 0.5])
+    up = np.array([0.0, 1.0, 0.0])
+    rows, p, q, cos = _draw_exact(em, behind, up, 1000, 3, 0.0)
+    assert (rows == -1).all()
+    assert _exact_pdf_at(em, behind, up, 0.0) == 0.0
+
+
+@njit
+def _exact_pdf_at(em, x, n, floor):
+    """exact_pdf of a direction straight up onto emitter row 0 from x, the weights from x."""
+    EX = np.empty((1, em.k + 1))
+    K.exact_weights(em, x[0], x[1], x[2], n[0], n[1], n[2], EX, 0, floor)
+    cache = K.new_cache(em, True)
+    return K.exact_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], 0, 0.0, 1.0, 0.0, 1.0, EX, 0, cache, 1)
 
 
 @njit

@@ -700,18 +700,21 @@ def lambert(em, t, x0, x1, x2, n0, n1, n2):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def exact_weights(em, x0, x1, x2, n0, n1, n2, EX, s):
-    """A texel's choice among all emitter rows from its point x (normal n) into EX[s, :k + 1]:
-    the running sum of each row's radiance x lambert, plus EXACT_FLOOR of their total spread
-    evenly (every row keeps a chance: the texel's other points see what x does not; evenly
-    where x sees none). Once a texel, outside the path kernel's inlined code."""
+def exact_weights(em, x0, x1, x2, n0, n1, n2, EX, s, floor):
+    """The choice among all emitter rows from a reference point x (normal n) into EX[s, :k +
+    1]: the running sum of each row's radiance x lambert, plus `floor` of their total spread
+    evenly. From a texel's mean point, floor EXACT_FLOOR: every row keeps a chance, the
+    texel's points see what x does not (evenly where x sees none). From the point itself,
+    floor 0: a row whose lambert is 0 can give it nothing (no part of it in front of the point
+    and above its horizon), and where all are 0 the total is 0 and the point takes no emitter
+    sample (emitter_sample_kept). Once a reference, outside the path kernel's inlined code."""
     k = em.k
     acc = 0.0
     for t in range(k):
         w = em.rad[t] * lambert(em, t, x0, x1, x2, n0, n1, n2)
         EX[s, t + 1] = w
         acc += w
-    even = acc * EXACT_FLOOR / k if acc > 0 else 1.0
+    even = acc * floor / k if acc > 0 else (1.0 if floor > 0 else 0.0)
     run = 0.0
     EX[s, 0] = 0.0
     for t in range(k):
@@ -721,8 +724,10 @@ def exact_weights(em, x0, x1, x2, n0, n1, n2, EX, s):
 
 @njit(cache=True, inline="always")
 def _exact_pick(EX, s, k, u0):
-    """(row, its probability) by the texel's exact weights EX[s] (a binary search in the
-    running sum)."""
+    """(row, its probability) by the reference's exact weights EX[s] (a binary search in the
+    running sum); row -1 where they are all 0."""
+    if not EX[s, k] > 0:
+        return -1, 0.0
     target = u0 * EX[s, k]
     a, b = 0, k - 1
     while a < b:
@@ -749,6 +754,8 @@ def _kept_solid(em, row, x0, x1, x2, cache, point, anywhere):
 def exact_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, EX, s, cache, point):
     """The density per solid angle with which emitter_sample_kept with exact gives the point at
     direction d, distance dist, on emitter row."""
+    if not EX[s, em.k] > 0:
+        return 0.0
     p_t = (EX[s, row + 1] - EX[s, row]) / EX[s, em.k]
     _kept_solid(em, row, x0, x1, x2, cache, point, True)
     ns = cache.solid
@@ -1158,7 +1165,7 @@ _INTS = 7
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
+def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
                 sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK,
                 GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
@@ -1169,8 +1176,8 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, j0, count, bounds, seed, ld
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
     - 1; with exact, the first vertex chooses among the emitter rows by exact_weights from the
     reference point XR (m, 3), normal NR (m, 3) the point shares with all those of its
-    reference key RK (m,) (the point itself, or its texel), made once for a task's run of points
-    of one RK. bounds (tasks + 1,) the first point of
+    reference key RK (m,) (the point itself, floor 0, or its texel, floor EXACT_FLOOR), made
+    once for a task's run of points of one RK. bounds (tasks + 1,) the first point of
     each parallel task. With gather, a first bounce
     that lands on a surface's front farther than GNEAR[face] ends there with the albedo times
     the first pass's light map GE (res, res, 3) at the landing point's light-map UV (GUV (F, 3,
@@ -1208,7 +1215,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, j0, count, bounds, seed, ld
                 break
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
-            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, j0, count, seed,
+            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed,
                                                        ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
                                                        scene, intersect1, occluded1, intersect8, occluded8, packets,
                                                        gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
@@ -1233,8 +1240,8 @@ def _runs_of(key, lo, hi):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, j0, count, seed, ld, bounces, roulette, max_depth, geo, sh,
-                lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV,
+def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed, ld, bounces, roulette,
+                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV,
                 GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
@@ -1276,7 +1283,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, j0, count, seed, ld
         if i == lo or RK[i] != RK[i - 1]:
             run += 1
             if exact:
-                exact_weights(em, XR[i, 0], XR[i, 1], XR[i, 2], NR[i, 0], NR[i, 1], NR[i, 2], EX, run)
+                exact_weights(em, XR[i, 0], XR[i, 1], XR[i, 2], NR[i, 0], NR[i, 1], NR[i, 2], EX, run, floor)
         for j in range(j0[i], j0[i] + count[i]):
             F[p, _U], F[p, _U + 1], F[p, _U + 2] = _frac(ld[j, 0] + h0), _frac(ld[j, 1] + h1), _frac(ld[j, 2] + h2)
             F[p, _U + 3], F[p, _U + 4] = _frac(ld[j, 3] + h3), _frac(ld[j, 4] + h4)

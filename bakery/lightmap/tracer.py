@@ -231,7 +231,7 @@ class Tracer:
         if len(self._ld) < need:  # the first-vertex numbers, made once for the largest path count
             self._ld = K.ld_table(need)
         ld = self._ld
-        xr, nr, rk, exact = self._references(x, n, key, count)
+        xr, nr, rk, exact, floor = self._references(x, n, key, count)
         # parallel tasks of about _PATHS_PER_TASK paths each, whole points
         csum = np.cumsum(count)
         cuts = np.searchsorted(csum, np.arange(_PATHS_PER_TASK, int(csum[-1]), _PATHS_PER_TASK), side="right")
@@ -245,7 +245,7 @@ class Tracer:
             ge, ok, guv, near = self.gather
         with self._lock:
             K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), xr, nr, rk, exact,
-                          j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading,
+                          floor, j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading,
                           self.lights, self.em, self.sky, native.scene, native.intersect1, native.occluded1,
                           native.intersect8, native.occluded8, native.packets, self.gather is not None,
                           c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
@@ -260,13 +260,16 @@ class Tracer:
         at most EXACT_ROWS_PER_PATH a path: from the point itself where its own paths pay,
         else from its texel's points' mean position and normal (per key, the same for all its
         points however they are split). Returns (XR (m, 3), NR (m, 3), RK (m,) the reference's
-        key, exact)."""
+        key, exact, the share of the choice spread evenly over the rows: 0 from the point
+        itself, kernels.EXACT_FLOOR from its texel's mean)."""
+        from bakery.lightmap.kernels import EXACT_FLOOR
+
         k, m = self.em.k, len(key)
         if k and k <= EXACT_ROWS_PER_PATH * float(count.sum()) / m:
-            return np.ascontiguousarray(x, np.float64), np.ascontiguousarray(n, np.float64), np.arange(m), True
+            return np.ascontiguousarray(x, np.float64), np.ascontiguousarray(n, np.float64), np.arange(m), True, 0.0
         keys, inv = np.unique(key, return_inverse=True)
         if not k or k > EXACT_ROWS_PER_PATH * float(count.sum()) / len(keys):
-            return np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(m, np.int64), False
+            return np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(m, np.int64), False, 0.0
         w = np.bincount(inv, minlength=len(keys)).astype(np.float64)
         xr = np.stack([np.bincount(inv, weights=x[:, j], minlength=len(keys)) for j in range(3)], 1) / w[:, None]
         nr = np.stack([np.bincount(inv, weights=n[:, j], minlength=len(keys)) for j in range(3)], 1)
@@ -274,7 +277,8 @@ class Tracer:
         first = np.zeros(len(keys), np.int64)
         first[inv[::-1]] = np.arange(m)[::-1]  # each key's first point
         nr = np.where(ln[:, None] > 1e-6, nr / np.maximum(ln, 1e-300)[:, None], n[first])
-        return np.ascontiguousarray(xr[inv]), np.ascontiguousarray(nr[inv]), inv.astype(np.int64), True
+        return np.ascontiguousarray(xr[inv]), np.ascontiguousarray(nr[inv]), inv.astype(np.int64), True, EXACT_FLOOR
+
 
 def _flat(normals: np.ndarray, faces: np.ndarray, fn: np.ndarray) -> np.ndarray:
     """(F,) bool: the faces whose corners' normals are all their face normal (within 0.003
