@@ -28,7 +28,9 @@ At a texel's own points, whose many paths share the point, the choice is better 
 where the emitters are few enough (kernels.exact_weights: every triangle by its radiance x the
 integral of the cosine over its solid angle above the horizon, Lambert's formula; on it a
 direction over its solid angle down to 1e-4 sr, warped towards the cosine; kernels.exact_pdf
-its density): the clusters and estimates above serve the deeper vertices, each one sample.
+its density; from the point itself a row it cannot see gets no share, from a texel's mean
+every row keeps 1/64 between them): the clusters and estimates above serve the deeper
+vertices, each one sample.
 """
 
 from __future__ import annotations
