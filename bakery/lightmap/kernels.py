@@ -1165,9 +1165,9 @@ _INTS = 7
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, seed, ld, bounces, roulette, max_depth, geo,
-                sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK,
-                GUV, GNEAR, S, SQ, inside, rays, workers):
+def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, seed, ld, bounces, roulette,
+                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
+                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
     (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`; with
     packets, intersect8 and occluded8: rtcIntersect8 and rtcOccluded8), summed per point.
@@ -1215,8 +1215,8 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
                 break
             lo, hi = bounds[task], bounds[task + 1]
             n = _paths_of(count, lo, hi)
-            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed,
-                                                       ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
+            rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count,
+                                                       seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
                                                        scene, intersect1, occluded1, intersect8, occluded8, packets,
                                                        gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
                                                        act[:n], words, pwords, slots, scratch, cache, EX)
@@ -1241,8 +1241,8 @@ def _runs_of(key, lo, hi):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed, ld, bounces, roulette,
-                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets, gather, GE, GOK, GUV,
-                GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
+                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
+                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
     passes: the arithmetic of the samples (the emitter point and the bounce), the rays, the

@@ -245,9 +245,9 @@ class Tracer:
             ge, ok, guv, near = self.gather
         with self._lock:
             K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), xr, nr, rk, exact,
-                          floor, j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo, self.shading,
-                          self.lights, self.em, self.sky, native.scene, native.intersect1, native.occluded1,
-                          native.intersect8, native.occluded8, native.packets, self.gather is not None,
+                          floor, j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo,
+                          self.shading, self.lights, self.em, self.sky, native.scene, native.intersect1,
+                          native.occluded1, native.intersect8, native.occluded8, native.packets, self.gather is not None,
                           c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
                           rays, numba.get_num_threads())
         self.rays += int(rays.sum())
