@@ -11,6 +11,9 @@ from numba import njit
 from bakery.lightmap import kernels as K
 from bakery.lightmap.emitters import EmitterSet
 
+# one worker runs them all: its compiled helpers (cached on disk) are compiled once, not by both
+pytestmark = pytest.mark.xdist_group("emitters")
+
 
 def _emitters(two_sided=False):
     """A unit quad (two triangles) in the plane y = 1 facing down, and a small triangle far off
@@ -24,7 +27,7 @@ def _emitters(two_sided=False):
     return EmitterSet(v, f, fn, area, np.arange(3), np.array([1.0, 1.0, 2.0]), np.full(3, two_sided))
 
 
-@njit
+@njit(cache=True)
 def _draw(em, x, n, m, seed):
     """m samples from x (normal n): (rows, their reported densities, emitter_pdf's, the
     cosines at x)."""
@@ -96,7 +99,7 @@ def test_an_emitter_x_is_behind_or_below_the_horizon_of_adds_nothing(two_sided):
     assert abs(est / _solid(es.tri[es.row[2]], x) - 1) < 0.01, (est, _solid(es.tri[es.row[2]], x))
 
 
-@njit
+@njit(cache=True)
 def _trig(t, y, x):
     sc = np.empty((len(t), 2))
     for i in range(len(t)):
@@ -124,7 +127,7 @@ def test_the_kernels_branch_free_sine_cosine_and_arc_tangent_match_libm():
     assert np.array_equal(at[len(y):], np.arctan2(edge_y, edge_x))
 
 
-@njit
+@njit(cache=True)
 def _draw_both(em, X, Nrm, seq, seed):
     """For each point number seq[s] (rows of X, Nrm), a sample by emitter_sample and one by
     emitter_sample_kept from the same numbers: (m, 9) each."""
@@ -190,7 +193,7 @@ def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
     assert np.array_equal(a, b)
 
 
-@njit
+@njit(cache=True)
 def _lamberts(em, X, Nrm):
     """(points, k) each emitter row's lambert from each point."""
     out = np.empty((len(X), em.k))
@@ -240,7 +243,7 @@ def test_lambert_gives_each_triangle_its_share_of_pi_times_the_form_factor(n):
     assert not _lamberts(em, np.array([[0.5, 1.2, 0.5]]), np.array([[0.0, -1.0, 0.0]])).any()
 
 
-@njit
+@njit(cache=True)
 def _draw_exact(em, x, n, m, seed, floor=K.EXACT_FLOOR):
     """m samples from x (normal n) by emitter_sample_kept with exact weights (exact_weights from x,
     `floor` of the choice spread evenly): (rows, densities, exact_pdf's, cosines at x)."""
@@ -319,7 +322,7 @@ def test_exact_weights_from_the_point_itself_skip_what_it_cannot_see():
     assert _exact_pdf_at(em, behind, up, 0.0) == 0.0
 
 
-@njit
+@njit(cache=True)
 def _exact_pdf_at(em, x, n, floor):
     """exact_pdf of a direction straight up onto emitter row 0 from x, the weights from x."""
     EX = np.empty((1, em.k + 1))
@@ -328,7 +331,7 @@ def _exact_pdf_at(em, x, n, floor):
     return K.exact_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], 0, 0.0, 1.0, 0.0, 1.0, EX, 0, cache, 1)
 
 
-@njit
+@njit(cache=True)
 def _round_trip(T, x, U):
     """For triangles T (m, 3, 3) seen from x: sample_spherical at numbers U (m, 2), then
     _unwarp of the direction: (m, 2)."""
