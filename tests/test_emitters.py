@@ -11,9 +11,6 @@ from numba import njit
 from bakery.lightmap import kernels as K
 from bakery.lightmap.emitters import EmitterSet
 
-# one worker runs them all: its compiled helpers (cached on disk) are compiled once, not by both
-pytestmark = pytest.mark.xdist_group("emitters")
-
 
 def _emitters(two_sided=False):
     """A unit quad (two triangles) in the plane y = 1 facing down, and a small triangle far off
@@ -319,16 +316,11 @@ def test_exact_weights_from_the_point_itself_skip_what_it_cannot_see():
     up = np.array([0.0, 1.0, 0.0])
     rows, p, q, cos = _draw_exact(em, behind, up, 1000, 3, 0.0)
     assert (rows == -1).all()
-    assert _exact_pdf_at(em, behind, up, 0.0) == 0.0
-
-
-@njit(cache=True)
-def _exact_pdf_at(em, x, n, floor):
-    """exact_pdf of a direction straight up onto emitter row 0 from x, the weights from x."""
     EX = np.empty((1, em.k + 1))
-    K.exact_weights(em, x[0], x[1], x[2], n[0], n[1], n[2], EX, 0, floor)
-    cache = K.new_cache(em, True)
-    return K.exact_pdf(em, x[0], x[1], x[2], n[0], n[1], n[2], 0, 0.0, 1.0, 0.0, 1.0, EX, 0, cache, 1)
+    K.exact_weights(em, *behind, *up, EX, 0, 0.0)
+    assert not EX.any()
+    pdf = K.exact_pdf.py_func(em, *behind, *up, 0, 0.0, 1.0, 0.0, 1.0, EX, 0, K.new_cache(em, True), 1)
+    assert pdf == 0.0
 
 
 @njit(cache=True)
