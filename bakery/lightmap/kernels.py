@@ -679,22 +679,10 @@ def lambert(em, t, x0, x1, x2, n0, n1, n2):
     t2, k2, z0, z1, z2 = _clipped_edge(B0, B1, B2, hb, C0, C1, C2, hc, n0, n1, n2)
     t3, k3, w0, w1, w2 = _clipped_edge(C0, C1, C2, hc, A0, A1, A2, ha, n0, n1, n2)
     total = t1 + t2 + t3
-    # the horizon's edge from where the triangle leaves x's upper side to where it enters
-    e0, e1, e2, f0, f1, f2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    cut = 0
-    if k1 == 1:
-        e0, e1, e2, cut = y0, y1, y2, cut + 1
-    if k2 == 1:
-        e0, e1, e2, cut = z0, z1, z2, cut + 1
-    if k3 == 1:
-        e0, e1, e2, cut = w0, w1, w2, cut + 1
-    if k1 == 2:
-        f0, f1, f2, cut = y0, y1, y2, cut + 1
-    if k2 == 2:
-        f0, f1, f2, cut = z0, z1, z2, cut + 1
-    if k3 == 2:
-        f0, f1, f2, cut = w0, w1, w2, cut + 1
-    if cut == 2:
+    if k1 or k2 or k3:  # cut: one edge leaves x's upper side (k 1), another enters it (k 2)
+        # the horizon's edge from where the triangle leaves to where it enters
+        e0, e1, e2 = (y0, y1, y2) if k1 == 1 else ((z0, z1, z2) if k2 == 1 else (w0, w1, w2))
+        f0, f1, f2 = (y0, y1, y2) if k1 == 2 else ((z0, z1, z2) if k2 == 2 else (w0, w1, w2))
         total += _edge_term(e0, e1, e2, f0, f1, f2, n0, n1, n2)
     return 0.5 * abs(total)
 
