@@ -47,10 +47,12 @@ Sky = namedtuple("Sky", "mode color cube")  # mode 0 none, 1 uniform, 2 cube (6,
 
 # what emitter_sample_kept keeps of one point for the next sample from it: key (3,) the point
 # whose cluster weights w[0] holds, the point and the cluster whose triangle weights w[1] holds;
-# total (2,) their sums; w (2, max(size, clusters)); solid (k, 11) emitter row r's _near_solid
+# total (2,) their sums; w (2, max(size, clusters)); solid (k, _KS) emitter row r's _near_solid
 # from the point solid_key[r] (emitters chosen among by solid angle, not coarse, or by
-# exact_weights; else (1, 11), unused). A key 0 is no point.
+# exact_weights; else (1, _KS), unused): its columns 0-10 _near_solid's values, _KS_ARVO.. the
+# six of _arvo_setup, _KS_COS.. (exact only) the three corner cosines. A key 0 is no point.
 Cache = namedtuple("Cache", "key total w solid solid_key")
+_KS_ARVO, _KS_COS, _KS = 11, 17, 20
 
 
 @njit(cache=True)
@@ -59,7 +61,7 @@ def new_cache(em, exact):
     exact_weights)."""
     rows = 1 if em.coarse and not exact else max(em.k, 1)
     return Cache(np.zeros(3, np.int64), np.zeros(2), np.zeros((2, max(em.size, len(em.start) - 1, 1))),
-                 np.zeros((rows, 11)), np.zeros(rows, np.int64))
+                 np.zeros((rows, _KS)), np.zeros(rows, np.int64))
 
 
 # the kernel's floating point: a * b + c fused, division by a reciprocal, the sign of a zero free;
@@ -310,11 +312,10 @@ def _unit3(a0, a1, a2):
 
 
 @njit(cache=True, inline="always")
-def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
-    """A direction uniform over the spherical triangle of unit vectors a, b, c of solid angle
-    `area` and triple product |a . (b x c)| = det (Arvo 1995; the angle at a by its sine and
-    cosine, no inverse trigonometry: its sine det / (|a x b| |a x c|), exact for thin angles
-    where sqrt(1 - cos^2) is not)."""
+def _arvo_setup(a0, a1, a2, b0, b1, b2, c0, c1, c2, det):
+    """What sample_spherical needs of the spherical triangle a, b, c alone (triple product
+    det), the same for every sample of it: (the cosine and sine of its angle at a, a . b, the
+    unit tangent e at a towards c); a cosine 2 where the triangle is degenerate."""
     ab = _dot(a0, a1, a2, b0, b1, b2)
     ac = _dot(a0, a1, a2, c0, c1, c2)
     p0, p1, p2 = b0 - ab * a0, b1 - ab * a1, b2 - ab * a2  # towards b, tangent at a
@@ -322,10 +323,19 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
     lp = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     lq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
     if lp <= 0 or lq <= 0:
-        return a0, a1, a2
+        return 2.0, 0.0, 0.0, 0.0, 0.0, 0.0
     inv_pq = 1.0 / (lp * lq)
     cos_a = min(max(_dot(p0, p1, p2, q0, q1, q2) * inv_pq, -1.0), 1.0)
     sin_a = min(det * inv_pq, 1.0)
+    il = lp * inv_pq  # 1 / lq
+    return cos_a, sin_a, ab, q0 * il, q1 * il, q2 * il
+
+
+@njit(cache=True, inline="always")
+def _arvo_point(a0, a1, a2, b0, b1, b2, area, cos_a, sin_a, ab, e0, e1, e2, u1, u2):
+    """sample_spherical's direction at numbers u1, u2 from _arvo_setup's values."""
+    if cos_a > 1.5:
+        return a0, a1, a2
     sp, cp = sincos_turns(u1 * area / (2.0 * math.pi))  # of u1 x area
     s = sp * cos_a - cp * sin_a  # sin(part - alpha)
     t = cp * cos_a + sp * sin_a  # cos(part - alpha)
@@ -335,8 +345,6 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
     if abs(den) < 1e-300:
         den = 1e-300
     q = min(max(((v * t - u * s) * cos_a - v) / den, -1.0), 1.0)
-    il = lp * inv_pq  # 1 / lq
-    e0, e1, e2 = q0 * il, q1 * il, q2 * il
     sq = _sqrt32(max(1.0 - q * q, 0.0))
     h0, h1, h2 = q * a0 + sq * e0, q * a1 + sq * e1, q * a2 + sq * e2
     hb = _dot(h0, h1, h2, b0, b1, b2)
@@ -344,6 +352,16 @@ def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
     f0, f1, f2 = _unit3(h0 - hb * b0, h1 - hb * b1, h2 - hb * b2)
     sz = _sqrt32(max(1.0 - z * z, 0.0))
     return z * b0 + sz * f0, z * b1 + sz * f1, z * b2 + sz * f2
+
+
+@njit(cache=True, inline="always")
+def sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, area, det, u1, u2):
+    """A direction uniform over the spherical triangle of unit vectors a, b, c of solid angle
+    `area` and triple product |a . (b x c)| = det (Arvo 1995; the angle at a by its sine and
+    cosine, no inverse trigonometry: its sine det / (|a x b| |a x c|), exact for thin angles
+    where sqrt(1 - cos^2) is not): _arvo_setup, then _arvo_point."""
+    cos_a, sin_a, ab, e0, e1, e2 = _arvo_setup(a0, a1, a2, b0, b1, b2, c0, c1, c2, det)
+    return _arvo_point(a0, a1, a2, b0, b1, b2, area, cos_a, sin_a, ab, e0, e1, e2, u1, u2)
 
 
 @njit(cache=True, inline="always")
@@ -483,23 +501,25 @@ def _pick_row(W, j, lo, hi, tt, u0):
 
 
 @njit(cache=True, inline="always")
-def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, smin):
-    """emitter_sample's point on emitter row, chosen with probability p, from x (_near_solid's
-    om .. det from x: over its solid angle where near and at least smin, else over its area)."""
+def _on_solid(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, cos_a, sin_a, ab, e0, e1, e2, u1, u2):
+    """_on_row over the solid angle, from _arvo_setup's values."""
+    w0, w1, w2 = _arvo_point(a0, a1, a2, b0, b1, b2, om, cos_a, sin_a, ab, e0, e1, e2, u1, u2)
+    nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
+    wn = _dot(w0, w1, w2, nf0, nf1, nf2)
+    if abs(wn) < 1e-300:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    tpl = _dot(em.tri[row, 0, 0] - x0, em.tri[row, 0, 1] - x1, em.tri[row, 0, 2] - x2, nf0, nf1, nf2) / wn
+    if tpl <= 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p / om
+
+
+@njit(cache=True, inline="always")
+def _on_area(em, row, p, x0, x1, x2, u1, u2):
+    """_on_row over the area."""
     A0, A1, A2 = em.tri[row, 0, 0], em.tri[row, 0, 1], em.tri[row, 0, 2]
     B0, B1, B2 = em.tri[row, 1, 0], em.tri[row, 1, 1], em.tri[row, 1, 2]
     C0, C1, C2 = em.tri[row, 2, 0], em.tri[row, 2, 1], em.tri[row, 2, 2]
-    nf0, nf1, nf2 = em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]
-    if om >= smin:  # uniform over its solid angle
-        w0, w1, w2 = sample_spherical(a0, a1, a2, b0, b1, b2, c0, c1, c2, om, det, u1, u2)
-        wn = _dot(w0, w1, w2, nf0, nf1, nf2)
-        if abs(wn) < 1e-300:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        tpl = _dot(A0 - x0, A1 - x1, A2 - x2, nf0, nf1, nf2) / wn
-        if tpl <= 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        return row, w0, w1, w2, tpl, -1.0, 0.0, 0.0, p / om
-    # uniform over its area
     su = _sqrt32(u1)
     g0, g1, g2 = 1.0 - su, su * (1.0 - u2), su * u2
     y0 = g0 * A0 + g1 * B0 + g2 * C0 - x0
@@ -509,7 +529,7 @@ def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det,
     if d2 <= 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
-    yn = abs(_dot(y0, y1, y2, nf0, nf1, nf2))  # the distance x the cosine at the emitter
+    yn = abs(_dot(y0, y1, y2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))  # distance x the emitter's cosine
     if yn <= 1e-12 * dist:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     # one division for the direction and the density d^2 / (area cos): r = 1 / (area yn dist)
@@ -520,9 +540,26 @@ def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det,
 
 
 @njit(cache=True, inline="always")
-def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
-    """emitter_sample's point within cluster cl (chosen with probability p_c; u0 rescaled
-    within it): its row by power (coarse) or by the rows' weights into scratch row W[i]."""
+def _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, smin):
+    """emitter_sample's point on emitter row, chosen with probability p, from x (_near_solid's
+    om .. det from x: over its solid angle where near and at least smin, else over its area)."""
+    if om >= smin:  # uniform over its solid angle
+        cos_a, sin_a, ab, e0, e1, e2 = _arvo_setup(a0, a1, a2, b0, b1, b2, c0, c1, c2, det)
+        return _on_solid(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, cos_a, sin_a, ab, e0, e1, e2, u1, u2)
+    return _on_area(em, row, p, x0, x1, x2, u1, u2)
+
+
+@njit(cache=True, inline="always")
+def emitter_row(em, W, i, x0, x1, x2, n0, n1, n2, u0):
+    """emitter_sample's row from x (normal n) and its probability: a cluster by the clusters'
+    weights, then within it a row by power (coarse) or by the rows' weights (W: scratch row
+    i); (-1, 0) when nothing can light x."""
+    cl, p_c = 0, 1.0
+    if len(em.start) > 2:
+        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
+        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
+        if cl < 0:
+            return -1, 0.0
     lo, hi = em.start[cl], em.start[cl + 1]
     if em.coarse:
         row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
@@ -530,9 +567,16 @@ def _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2):
         tt = _triangle_weights(em, W, i, lo, hi, x0, x1, x2, n0, n1, n2)
         row, p_t = _pick_row(W, i, lo, hi, tt, u0)
     if row < 0:
-        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return -1, 0.0
+    return row, p_c * p_t
+
+
+@njit(cache=True, inline="always")
+def emitter_point(em, row, p, x0, x1, x2, u1, u2):
+    """emitter_sample's point on emitter row (chosen with probability p) from x: over its
+    solid angle where near (_near_solid), else over its area (_on_row)."""
     om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
-    return _on_row(em, row, p_c * p_t, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, SOLID_MIN)
+    return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, SOLID_MIN)
 
 
 @njit(cache=True, inline="always")
@@ -541,14 +585,12 @@ def emitter_sample(em, W, i, x0, x1, x2, n0, n1, n2, u0, u1, u2):
     (3), pdf per solid angle); row -1 when nothing can light x. A point sampled over the
     triangle's solid angle comes without its barycentrics (-1, 0, 0: _barycentric at x +
     distance x direction gives them where a texture needs them). W (m, max(size, clusters)):
-    scratch row i for the cluster weights, then the triangle weights."""
-    cl, p_c = 0, 1.0
-    if len(em.start) > 2:
-        total = _cluster_weights(em, W, i, x0, x1, x2, n0, n1, n2)
-        cl, p_c, u0 = _pick_cluster(em, W, i, total, u0)
-        if cl < 0:
-            return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    return _in_cluster(em, W, i, cl, p_c, x0, x1, x2, n0, n1, n2, u0, u1, u2)
+    scratch row i for the cluster weights, then the triangle weights. emitter_row, then
+    emitter_point (the path kernel runs the two in passes of their own)."""
+    row, p = emitter_row(em, W, i, x0, x1, x2, n0, n1, n2, u0)
+    if row < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return emitter_point(em, row, p, x0, x1, x2, u1, u2)
 
 
 @njit(cache=True, inline="always")
@@ -592,18 +634,18 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point, ex
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if em.coarse and not exact:  # (no room kept per row)
         om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
-    else:
-        _kept_solid(em, row, x0, x1, x2, cache, point, exact)
-        ns = cache.solid
-        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4],
-                                                      ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8], ns[row, 9],
-                                                      ns[row, 10])
-        if exact and om >= SOLID_MIN_EXACT:  # about cosine-weighted over the solid angle
-            ca, cb, cc = _corner_cosines(ns, row, n0, n1, n2)
-            u1, u2, bil = _warp(u1, u2, ca, cb, cc)
-            p *= bil
-    return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2,
-                   SOLID_MIN_EXACT if exact else SOLID_MIN)
+        return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, SOLID_MIN)
+    _kept_solid(em, row, x0, x1, x2, n0, n1, n2, cache, point, exact)
+    ns = cache.solid
+    om = ns[row, 0]
+    if om < (SOLID_MIN_EXACT if exact else SOLID_MIN):
+        return _on_area(em, row, p, x0, x1, x2, u1, u2)
+    if exact:  # about cosine-weighted over the solid angle
+        u1, u2, bil = _warp(u1, u2, ns[row, _KS_COS], ns[row, _KS_COS + 1], ns[row, _KS_COS + 2])
+        p *= bil
+    return _on_solid(em, row, p, x0, x1, x2, om, ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5],
+                     ns[row, 6], ns[row, _KS_ARVO], ns[row, _KS_ARVO + 1], ns[row, _KS_ARVO + 2],
+                     ns[row, _KS_ARVO + 3], ns[row, _KS_ARVO + 4], ns[row, _KS_ARVO + 5], u1, u2)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -728,13 +770,21 @@ def _exact_pick(EX, s, k, u0):
 
 
 @njit(cache=True, inline="always")
-def _kept_solid(em, row, x0, x1, x2, cache, point, anywhere):
-    """Emitter row's _near_solid from the point numbered `point`, kept in cache.solid (a
-    point's samples are all exact ones or none)."""
+def _kept_solid(em, row, x0, x1, x2, n0, n1, n2, cache, point, anywhere):
+    """Emitter row's _near_solid from the point numbered `point` (normal n), kept in
+    cache.solid (a point's samples are all exact ones or none), with _arvo_setup's values
+    where it has a solid angle, and with anywhere (exact) the corner cosines (_corner_cosines)."""
     ns = cache.solid
     if cache.solid_key[row] != point:
         (ns[row, 0], ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
          ns[row, 9], ns[row, 10]) = _near_solid(em, row, x0, x1, x2, anywhere)
+        if ns[row, 0] > 0:
+            (ns[row, _KS_ARVO], ns[row, _KS_ARVO + 1], ns[row, _KS_ARVO + 2], ns[row, _KS_ARVO + 3],
+             ns[row, _KS_ARVO + 4], ns[row, _KS_ARVO + 5]) = _arvo_setup(
+                ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7], ns[row, 8],
+                ns[row, 9], ns[row, 10])
+            if anywhere:
+                ns[row, _KS_COS], ns[row, _KS_COS + 1], ns[row, _KS_COS + 2] = _corner_cosines(ns, row, n0, n1, n2)
         cache.solid_key[row] = point
 
 
@@ -745,14 +795,13 @@ def exact_pdf(em, x0, x1, x2, n0, n1, n2, row, d0, d1, d2, dist, EX, s, cache, p
     if not EX[s, em.k] > 0:
         return 0.0
     p_t = (EX[s, row + 1] - EX[s, row]) / EX[s, em.k]
-    _kept_solid(em, row, x0, x1, x2, cache, point, True)
+    _kept_solid(em, row, x0, x1, x2, n0, n1, n2, cache, point, True)
     ns = cache.solid
     om = ns[row, 0]
     if om >= SOLID_MIN_EXACT:
         v1, v2 = _unwarp(ns[row, 1], ns[row, 2], ns[row, 3], ns[row, 4], ns[row, 5], ns[row, 6], ns[row, 7],
                          ns[row, 8], ns[row, 9], om, d0, d1, d2)
-        ca, cb, cc = _corner_cosines(ns, row, n0, n1, n2)
-        return p_t * _bilinear(v1, v2, ca, cb, cc) / om
+        return p_t * _bilinear(v1, v2, ns[row, _KS_COS], ns[row, _KS_COS + 1], ns[row, _KS_COS + 2]) / om
     cos_y = abs(_dot(d0, d1, d2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2]))
     return p_t * dist * dist / max(em.area[row] * cos_y, 1e-300)
 
@@ -1141,15 +1190,17 @@ _RUN = 512  # rays a thread takes at a time in cast_rays (a multiple of _LANES)
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
 # columns of a task's path state (a float64 row per path)
-# (_U: the first vertex's five numbers, made once per point; _RR: the vertex's roulette number)
+# (_U: the first vertex's five numbers, made once per point; _RR: the vertex's roulette number;
+# _G, _PN: the emitter sample's barycentrics and density; _Q: its point's two numbers)
 _X, _N, _NG, _B, _E, _O, _W, _DE, _C, _D, _CP, _HU, _HV = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25, 28, 29, 30
-_U, _RR = 31, 36
-_FLOATS = 37
+_U, _RR, _G, _PN, _Q = 31, 36, 37, 40, 41
+_FLOATS = 43
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
 # to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside, the seed of
-# the path's stream (its 64 bits), its texel's row of exact emitter weights in the task
-_I, _J, _CAND, _HIT, _IN, _ST, _SL = 0, 1, 2, 3, 4, 5, 6
-_INTS = 7
+# the path's stream (its 64 bits), its texel's row of exact emitter weights in the task, the
+# emitter sample's row
+_I, _J, _CAND, _HIT, _IN, _ST, _SL, _ROW = 0, 1, 2, 3, 4, 5, 6, 7
+_INTS = 8
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -1232,11 +1283,13 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
                 max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
                 gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
-    parallel loop around it quickly). Its paths go one vertex at a time, all of them, in three
-    passes: the arithmetic of the samples (the emitter point and the bounce), the rays, the
-    hits; each pass a loop whose iterations are independent, which the processor overlaps (a
-    path's own chain of square roots, divisions and branches, followed alone, leaves it waiting
-    most of the time). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
+    parallel loop around it quickly). Its paths go one vertex at a time, all of them, in
+    passes: the emitter sample (at a later vertex two: its row, then its point on the row), the
+    rest of the samples' arithmetic (the light the emitter sample brings, the bounce), the
+    rays, the hits; each pass a loop whose iterations are independent, which the processor
+    overlaps (a path's own chain of square roots, divisions and branches, followed alone, leaves
+    it waiting most of the time; the shorter each pass's chain, the more of the next path's it
+    overlaps). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
     (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
     the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
     emitters' weights; cache (Cache) what the first vertex keeps of a point; EX (runs, k + 1)
@@ -1291,8 +1344,16 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     for vertex in range(max_depth):
         if live == 0:
             break
+        if em.k > 0 and vertex == 0:
+            for q in range(live):
+                _first_emitter_point(act[q], F, I, em, cache, exact, EX)
+        elif em.k > 0:
+            for q in range(live):
+                _emitter_row(act[q], vertex, F, I, em, W)
+            for q in range(live):
+                _emitter_point(act[q], F, I, em)
         for q in range(live):
-            _sample(act[q], vertex, F, I, key, seed, geo, sh, em, W, cache, exact, EX)
+            _sample(act[q], vertex, F, I, geo, sh, em)
         if packets:
             s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
                                     sb, sptr, bb, bbi, bptr, valid, vptr, slots)
@@ -1324,29 +1385,73 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
 
 
 @njit(cache=True, inline="always")
-def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache, exact, EX):
-    """Path p at this vertex: its ray origin, its emitter sample (direction, distance and the
-    light it brings if nothing is in the way, multiple importance sampling's weight in it), its
-    bounce's direction."""
+def _first_emitter_point(p, F, I, em, cache, exact, EX):
+    """Path p's point on the emitters at its first vertex (emitter_sample_kept, from its
+    texel's point): its row in I[p, _ROW] (-1: none), direction F[p, _W], distance F[p, _DE],
+    barycentrics F[p, _G] and density F[p, _PN]."""
+    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample_kept(
+        em, F[p, _X], F[p, _X + 1], F[p, _X + 2], F[p, _N], F[p, _N + 1], F[p, _N + 2], F[p, _U + 2], F[p, _U + 3],
+        F[p, _U + 4], cache, I[p, _I] + 1, exact, EX, I[p, _SL])
+    _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n)
+
+
+@njit(cache=True, inline="always")
+def _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n):
+    I[p, _ROW] = row
+    F[p, _W], F[p, _W + 1], F[p, _W + 2] = w0, w1, w2
+    F[p, _DE] = dist
+    F[p, _G], F[p, _G + 1], F[p, _G + 2] = g0, g1, g2
+    F[p, _PN] = p_n
+
+
+@njit(cache=True, inline="always")
+def _emitter_row(p, vertex, F, I, em, W):
+    """Path p's emitter row at a later vertex (emitter_row) from the vertex's second and
+    third draws of its stream: the row in I[p, _ROW] (-1: none), its probability in F[p, _PN],
+    the point's two numbers in F[p, _Q]; and the vertex's roulette number. A pass of its own,
+    and emitter_point another: each path's chain of square roots and divisions is shorter,
+    and the processor overlaps more of the next path's with it."""
+    base = np.uint64(I[p, _ST])
+    q0, F[p, _Q] = _halves(base, 3 * vertex + 1)
+    F[p, _Q + 1], F[p, _RR] = _halves(base, 3 * vertex + 2)
+    I[p, _ROW], F[p, _PN] = emitter_row(em, W, 0, F[p, _X], F[p, _X + 1], F[p, _X + 2], F[p, _N], F[p, _N + 1],
+                                        F[p, _N + 2], q0)
+
+
+@njit(cache=True, inline="always")
+def _emitter_point(p, F, I, em):
+    """Path p's point on its emitter row at a later vertex (emitter_point), kept as
+    _first_emitter_point keeps its own."""
+    row = I[p, _ROW]
+    if row < 0:
+        return
+    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_point(em, row, F[p, _PN], F[p, _X], F[p, _X + 1], F[p, _X + 2],
+                                                           F[p, _Q], F[p, _Q + 1])
+    _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n)
+
+
+@njit(cache=True, inline="always")
+def _sample(p, vertex, F, I, geo, sh, em):
+    """Path p at this vertex: its ray origin, its emitter sample's light if nothing is in the way
+    (_emitter_point's, multiple importance sampling's weight in it), its bounce's direction."""
     x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
     n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
     ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
     if vertex == 0:
-        u1, u2, q0, q1, q2 = F[p, _U], F[p, _U + 1], F[p, _U + 2], F[p, _U + 3], F[p, _U + 4]
-    else:  # the vertex's three draws of the path's stream: six 32-bit numbers
+        u1, u2 = F[p, _U], F[p, _U + 1]
+    else:  # the vertex's first draw of the path's stream (and its roulette number where no
+        # emitter pass drew it)
         base = np.uint64(I[p, _ST])
         u1, u2 = _halves(base, 3 * vertex)
-        q0, q1 = _halves(base, 3 * vertex + 1)
-        q2, F[p, _RR] = _halves(base, 3 * vertex + 2)
+        if em.k == 0:
+            F[p, _RR] = _halves(base, 3 * vertex + 2)[1]
     cand = 0
     if em.k > 0:
-        if vertex == 0:  # a point's paths share x and n: what depends on them alone is kept
-            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, q0, q1, q2,
-                                                                         cache, I[p, _I] + 1, exact, EX, I[p, _SL])
-        else:
-            row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_sample(em, W, 0, x0, x1, x2, n0, n1, n2, q0, q1, q2)
+        row, p_n = I[p, _ROW], F[p, _PN]
         if row >= 0 and p_n > 0:
+            w0, w1, w2, dist = F[p, _W], F[p, _W + 1], F[p, _W + 2], F[p, _DE]
+            g0, g1, g2 = F[p, _G], F[p, _G + 1], F[p, _G + 2]
             cos_x = _dot(n0, n1, n2, w0, w1, w2)
             cos_y = -_dot(em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2], w0, w1, w2)
             if cos_x > 0 and (cos_y > 0 or em.two[row]) and _dot(ng0, ng1, ng2, w0, w1, w2) > 0:
@@ -1360,7 +1465,6 @@ def _sample(p, vertex, F, I, key, seed, geo, sh, em, W, cache, exact, EX):
                 # w's cosine there, which a ray grazing the emitter (x on a surface beside or
                 # facing it) makes far more than the offset
                 gn = _dot(ng0, ng1, ng2, em.nrm[row, 0], em.nrm[row, 1], em.nrm[row, 2])
-                F[p, _W], F[p, _W + 1], F[p, _W + 2] = w0, w1, w2
                 F[p, _DE] = dist + geo.offset / geo.inv_scale * gn / cos_y
                 F[p, _C] = F[p, _B] * l0 * wgt
                 F[p, _C + 1] = F[p, _B + 1] * l1 * wgt
