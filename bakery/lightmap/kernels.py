@@ -633,8 +633,7 @@ def emitter_sample_kept(em, x0, x1, x2, n0, n1, n2, u0, u1, u2, cache, point, ex
     if row < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if em.coarse and not exact:  # (no room kept per row)
-        om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det = _near_solid(em, row, x0, x1, x2, False)
-        return _on_row(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, c0, c1, c2, det, u1, u2, SOLID_MIN)
+        return emitter_point(em, row, p, x0, x1, x2, u1, u2)
     _kept_solid(em, row, x0, x1, x2, n0, n1, n2, cache, point, exact)
     ns = cache.solid
     om = ns[row, 0]
@@ -1190,11 +1189,11 @@ _RUN = 512  # rays a thread takes at a time in cast_rays (a multiple of _LANES)
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
 # columns of a task's path state (a float64 row per path)
-# (_U: the first vertex's five numbers, made once per point; _RR: the vertex's roulette number;
-# _G, _PN: the emitter sample's barycentrics and density; _Q: its point's two numbers)
+# (_U: the first vertex's five numbers, made once per point; _G, _PN: the emitter sample's
+# barycentrics and density; _Q: its point's two numbers)
 _X, _N, _NG, _B, _E, _O, _W, _DE, _C, _D, _CP, _HU, _HV = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25, 28, 29, 30
-_U, _RR, _G, _PN, _Q = 31, 36, 37, 40, 41
-_FLOATS = 43
+_U, _G, _PN, _Q = 31, 36, 39, 40
+_FLOATS = 42
 # and its integers: the point, the path's number in its texel, whether the emitter sample is
 # to be tested, the bounce's outcome (face hit, -1 the sky, -2 not cast), inside, the seed of
 # the path's stream (its 64 bits), its texel's row of exact emitter weights in the task, the
@@ -1408,12 +1407,12 @@ def _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n):
 def _emitter_row(p, vertex, F, I, em, W):
     """Path p's emitter row at a later vertex (emitter_row) from the vertex's second and
     third draws of its stream: the row in I[p, _ROW] (-1: none), its probability in F[p, _PN],
-    the point's two numbers in F[p, _Q]; and the vertex's roulette number. A pass of its own,
+    the point's two numbers in F[p, _Q]. A pass of its own,
     and emitter_point another: each path's chain of square roots and divisions is shorter,
     and the processor overlaps more of the next path's with it."""
     base = np.uint64(I[p, _ST])
     q0, F[p, _Q] = _halves(base, 3 * vertex + 1)
-    F[p, _Q + 1], F[p, _RR] = _halves(base, 3 * vertex + 2)
+    F[p, _Q + 1] = _halves(base, 3 * vertex + 2)[0]
     I[p, _ROW], F[p, _PN] = emitter_row(em, W, 0, F[p, _X], F[p, _X + 1], F[p, _X + 2], F[p, _N], F[p, _N + 1],
                                         F[p, _N + 2], q0)
 
@@ -1440,12 +1439,8 @@ def _sample(p, vertex, F, I, geo, sh, em):
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
     if vertex == 0:
         u1, u2 = F[p, _U], F[p, _U + 1]
-    else:  # the vertex's first draw of the path's stream (and its roulette number where no
-        # emitter pass drew it)
-        base = np.uint64(I[p, _ST])
-        u1, u2 = _halves(base, 3 * vertex)
-        if em.k == 0:
-            F[p, _RR] = _halves(base, 3 * vertex + 2)[1]
+    else:  # the vertex's first draw of the path's stream
+        u1, u2 = _halves(np.uint64(I[p, _ST]), 3 * vertex)
     cand = 0
     if em.k > 0:
         row, p_n = I[p, _ROW], F[p, _PN]
@@ -1672,7 +1667,10 @@ def _hit(p, vertex, F, I, key, seed, bounces, roulette, geo, sh, em, sky, gather
     b0, b1, b2 = b0 * r0, b1 * r1, b2 * r2
     if depth > bounces:  # Russian roulette: go on with the albedo's largest part
         q = min(max(max(r0, max(r1, r2)), 0.05), 0.95)
-        rr = F[p, _RR] if vertex > 0 else hash3(key[I[p, _I]], I[p, _J], seed * 64 * 8 + 5)
+        if vertex > 0:  # the second half of the vertex's third draw
+            rr = _halves(np.uint64(I[p, _ST]), 3 * vertex + 2)[1]
+        else:
+            rr = hash3(key[I[p, _I]], I[p, _J], seed * 64 * 8 + 5)
         if rr >= q:
             return False
         b0, b1, b2 = b0 / q, b1 / q, b2 / q
