@@ -191,6 +191,46 @@ def test_samples_kept_for_a_point_are_the_samples_made_afresh(kind):
 
 
 @njit(cache=True)
+def _rows_both(em, X, Nrm, U):
+    """Each point's emitter row and probability by emitter_row one point at a time, and by
+    emitter_rows across all the points (the later vertices' pass)."""
+    n = len(X)
+    one = np.empty((n, 2))
+    W = np.empty((1, 64))
+    for q in range(n):
+        one[q, 0], one[q, 1] = K.emitter_row(em, W, 0, X[q, 0], X[q, 1], X[q, 2], Nrm[q, 0], Nrm[q, 1], Nrm[q, 2],
+                                             U[q])
+    PX = np.zeros((K._LANE_ROWS, n))
+    PX[:3] = X.T
+    PX[3:6] = Nrm.T
+    PX[6] = U
+    WL = np.full((max(len(em.start) - 1, em.k), n), np.nan)
+    K.emitter_rows(em, PX, WL, W, n)
+    return one, np.stack((PX[8], PX[7]), 1)
+
+
+@pytest.mark.parametrize("kind", ["one cluster", "clusters", "coarse"])
+def test_rows_chosen_across_points_are_the_rows_chosen_one_at_a_time(kind):
+    """emitter_rows (the weights of an emitter row or cluster from a task's paths at once,
+    without branches) gives emitter_row's rows exactly and its probabilities to 1e-14, points
+    behind, beside, below and under the emitters (some seeing none) of one cluster, several,
+    and many chosen by power, the point count not a multiple of the processor's lanes."""
+    es = {"one cluster": _emitters, "clusters": lambda: _many(4, True), "coarse": lambda: _many(32, False)}[kind]()
+    em = es.kernel_tuple()
+    rng = np.random.default_rng(9)
+    n = 1001
+    X = rng.uniform(-0.5, 1.5, (n, 3))
+    X[:50, 1] = 1.0  # in the emitters' plane
+    Nrm = rng.normal(size=(n, 3))
+    Nrm /= np.linalg.norm(Nrm, axis=1, keepdims=True)
+    one, many = _rows_both(em, X, Nrm, rng.random(n))
+    assert 0.1 < (one[:, 0] >= 0).mean() < 1.0
+    assert np.array_equal(one[:, 0], many[:, 0])
+    assert np.allclose(one[:, 1], many[:, 1], rtol=1e-14, atol=0)
+    assert np.all(np.isfinite(many))
+
+
+@njit(cache=True)
 def _lamberts(em, X, Nrm):
     """(points, k) each emitter row's lambert from each point."""
     out = np.empty((len(X), em.k))

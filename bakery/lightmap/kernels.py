@@ -500,6 +500,131 @@ def _pick_row(W, j, lo, hi, tt, u0):
     return row, wt / tt
 
 
+# the emitters' weights from many points at once: one emitter row (or cluster) across a task's
+# paths, the same numbers as _triangle_weight's (_cluster_weight's) without branches, so that the
+# compiler gives the loop to the processor's SIMD lanes (four points in each square root and
+# division); the points' positions and normals in the rows 0-5 of PX (_LANE_ROWS, n)
+_LANE_ROWS = 10  # x, n, the row's number u0, then the running sums of _pick_lanes
+
+
+@njit(cache=True, inline="always")
+def _triangle_weight_lanes(em, t, PX, WL, n):
+    """_triangle_weight of emitter row t from the points PX[:, :n] into WL[t, :n]."""
+    a0, a1, a2 = em.tri[t, 0, 0], em.tri[t, 0, 1], em.tri[t, 0, 2]
+    b0, b1, b2 = em.tri[t, 1, 0], em.tri[t, 1, 1], em.tri[t, 1, 2]
+    c0, c1, c2 = em.tri[t, 2, 0], em.tri[t, 2, 1], em.tri[t, 2, 2]
+    m0, m1, m2 = em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2]
+    e0, e1, e2 = em.cen[t, 0], em.cen[t, 1], em.cen[t, 2]
+    rad, area, two = em.rad[t], em.area[t], em.two[t]
+    for q in range(n):
+        x0, x1, x2 = PX[0, q], PX[1, q], PX[2, q]
+        n0, n1, n2 = PX[3, q], PX[4, q], PX[5, q]
+        A0, A1, A2 = a0 - x0, a1 - x1, a2 - x2
+        h = -_dot(A0, A1, A2, m0, m1, m2)
+        up = max(max(_dot(A0, A1, A2, n0, n1, n2), _dot(b0 - x0, b1 - x1, b2 - x2, n0, n1, n2)),
+                 _dot(c0 - x0, c1 - x1, c2 - x2, n0, n1, n2))
+        v0, v1, v2 = e0 - x0, e1 - x1, e2 - x2
+        d2 = v0 * v0 + v1 * v1 + v2 * v2
+        inv = 1.0 / (d2 * math.sqrt(d2))
+        w = rad * min(area * abs(h) * inv, 2.0 * math.pi) * (min(up * d2 * inv, 1.0) + 1e-3)
+        WL[t, q] = w if ((h > 0) | two) & (up > 0) & (d2 > 0) else 0.0
+
+
+@njit(cache=True, inline="always")
+def _cluster_weight_lanes(em, c, PX, WL, n):
+    """_cluster_weight of cluster c from the points PX[:, :n] into WL[c, :n]."""
+    k0, k1, k2 = em.centre[c, 0], em.centre[c, 1], em.centre[c, 2]
+    r, power, two = em.radius[c], em.c_power[c], em.c_two[c]
+    s0, s1, s2 = em.axis[c, 0], em.axis[c, 1], em.axis[c, 2]
+    cb, sb = em.cos_b[c], em.sin_b[c]
+    near = power / max(r * r, 1e-300)
+    for q in range(n):
+        x0, x1, x2 = PX[0, q], PX[1, q], PX[2, q]
+        n0, n1, n2 = PX[3, q], PX[4, q], PX[5, q]
+        v0, v1, v2 = k0 - x0, k1 - x1, k2 - x2
+        d2 = v0 * v0 + v1 * v1 + v2 * v2
+        d = math.sqrt(d2)
+        sin_a = min(r / d, 1.0)
+        cos_a = math.sqrt(1.0 - sin_a * sin_a)
+        w0, w1, w2 = v0 / d, v1 / d, v2 / d
+        cos_t = _dot(w0, w1, w2, n0, n1, n2)
+        horizon = 1.0 if cos_t >= cos_a else cos_t * cos_a + math.sqrt(max(1.0 - cos_t * cos_t, 0.0)) * sin_a
+        cos_p = -_dot(w0, w1, w2, s0, s1, s2)
+        inside = cos_p >= cb
+        cos_pb = 1.0 if inside else cos_p * cb + math.sqrt(max(1.0 - cos_p * cos_p, 0.0)) * sb
+        sin_pb = 0.0 if inside else math.sqrt(max(1.0 - cos_pb * cos_pb, 0.0))
+        facing = 1.0 if (cos_pb >= cos_a) | two else cos_pb * cos_a + sin_pb * sin_a
+        base = power / max(d2, r * r)
+        w = max(base * max(horizon, 0.0) * max(facing, 0.0), 1e-12 * base)
+        w = 0.0 if (horizon <= -1e-9) | (facing <= -1e-9) else w
+        WL[c, q] = near if d <= r else w
+
+
+@njit(cache=True, inline="always")
+def _pick_lanes(PX, WL, k, n):
+    """_pick_row's sums for a single cluster of k rows, whose weights from the points are in
+    WL[:k, :n] and numbers u0 in PX[6, :n], across the points: their total into PX[7], how many
+    running sums stay at or below the target into PX[8] (the row's index within the cluster)."""
+    for q in range(n):
+        PX[7, q] = 0.0
+        PX[8, q] = 0.0
+        PX[9, q] = 0.0
+    for t in range(k):
+        for q in range(n):
+            PX[7, q] += WL[t, q]
+    for t in range(k):
+        for q in range(n):
+            PX[9, q] += WL[t, q]
+            PX[8, q] += 1.0 if PX[9, q] <= PX[6, q] * PX[7, q] else 0.0
+
+
+@njit(cache=True, inline="always")
+def emitter_rows(em, PX, WL, W, n):
+    """emitter_row from each of the points PX[:, :n] (positions, normals, numbers u0 in row 6):
+    the rows into PX[8, :n] (-1 where nothing can light the point), their probabilities into
+    PX[7, :n]; the clusters' weights (with one cluster, the rows' and their sums) made across
+    the points (_cluster_weight_lanes, _triangle_weight_lanes, _pick_lanes), the rest point by
+    point (W: scratch for a cluster's rows). The same rows and probabilities as emitter_row."""
+    C = len(em.start) - 1
+    if C == 1 and not em.coarse:
+        k = em.start[1]
+        for t in range(k):
+            _triangle_weight_lanes(em, t, PX, WL, n)
+        _pick_lanes(PX, WL, k, n)
+        for q in range(n):
+            tt = PX[7, q]
+            j = min(int(PX[8, q]), k - 1)
+            wt = WL[j, q]
+            ok = (tt > 0) & (wt > 0)
+            PX[8, q] = float(j) if ok else -1.0
+            PX[7, q] = wt / tt if ok else 0.0
+        return
+    if C > 1:
+        for c in range(C):
+            _cluster_weight_lanes(em, c, PX, WL, n)
+    WT = WL.T
+    for q in range(n):
+        x0, x1, x2 = PX[0, q], PX[1, q], PX[2, q]
+        n0, n1, n2 = PX[3, q], PX[4, q], PX[5, q]
+        u0 = PX[6, q]
+        cl, p_c = 0, 1.0
+        if C > 1:
+            total = 0.0
+            for c in range(C):
+                total += WL[c, q]
+            cl, p_c, u0 = _pick_cluster(em, WT, q, total, u0)
+        row, p_t = -1, 0.0
+        if cl >= 0:
+            lo, hi = em.start[cl], em.start[cl + 1]
+            if em.coarse:
+                row, p_t = _by_power(em, lo, hi, u0, x0, x1, x2, n0, n1, n2)
+            else:
+                tt = _triangle_weights(em, W, 0, lo, hi, x0, x1, x2, n0, n1, n2)
+                row, p_t = _pick_row(W, 0, lo, hi, tt, u0)
+        PX[8, q] = float(row)
+        PX[7, q] = p_c * p_t if row >= 0 else 0.0
+
+
 @njit(cache=True, inline="always")
 def _on_solid(em, row, p, x0, x1, x2, om, a0, a1, a2, b0, b1, b2, cos_a, sin_a, ab, e0, e1, e2, u1, u2):
     """_on_row over the solid angle, from _arvo_setup's values."""
@@ -1225,6 +1350,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
     surface at the first bounce; rays (tasks, 2) the shadow rays and the bounce rays each task
     cast. workers: the threads' number (numba.get_num_threads())."""
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
+    lanes = max(len(em.start) - 1, em.k if len(em.start) == 2 and not em.coarse else 1, 1)
     tasks = len(bounds) - 1
     most = 1
     runs = 1
@@ -1245,6 +1371,8 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
         pwords = np.zeros((2, _PACKET_WORDS + _LANES + 8), np.float32)
         slots = np.zeros(2 * _LANES, np.int64)
         scratch = np.empty((1, width))
+        PX = np.empty((_LANE_ROWS, most))
+        WL = np.empty((lanes, most))
         cache = new_cache(em, exact)
         EX = np.empty((runs, em.k + 1) if exact else (1, 1))
         while True:
@@ -1257,7 +1385,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
                                                        seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
                                                        scene, intersect1, occluded1, intersect8, occluded8, packets,
                                                        gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
-                                                       act[:n], words, pwords, slots, scratch, cache, EX)
+                                                       act[:n], words, pwords, slots, scratch, PX, WL, cache, EX)
 
 
 @njit(cache=True, inline="always")
@@ -1280,7 +1408,8 @@ def _runs_of(key, lo, hi):
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed, ld, bounces, roulette,
                 max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
-                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, cache, EX):
+                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, PX, WL, cache,
+                EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in
     passes: the emitter sample (at a later vertex two: its row, then its point on the row), the
@@ -1302,6 +1431,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
     slots = _borrowed(slots)
     W = _borrowed(scratch)
+    PX, WL = _borrowed(PX), _borrowed(WL)
     EX = _borrowed(EX)
     F, I, act, key, ld, RK = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld), _borrowed(RK)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
@@ -1347,10 +1477,9 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
             for q in range(live):
                 _first_emitter_point(act[q], F, I, em, cache, exact, EX)
         elif em.k > 0:
+            _emitter_rows(act, live, vertex, F, I, em, W, PX, WL)
             for q in range(live):
-                _emitter_row(act[q], vertex, F, I, em, W)
-            for q in range(live):
-                _emitter_point(act[q], F, I, em)
+                _emitter_point(act[q], q, F, I, em, PX)
         for q in range(live):
             _sample(act[q], vertex, F, I, geo, sh, em)
         if packets:
@@ -1404,27 +1533,33 @@ def _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n):
 
 
 @njit(cache=True, inline="always")
-def _emitter_row(p, vertex, F, I, em, W):
-    """Path p's emitter row at a later vertex (emitter_row) from the vertex's second and
-    third draws of its stream: the row in I[p, _ROW] (-1: none), its probability in F[p, _PN],
-    the point's two numbers in F[p, _Q]. A pass of its own,
-    and emitter_point another: each path's chain of square roots and divisions is shorter,
+def _emitter_rows(act, live, vertex, F, I, em, W, PX, WL):
+    """The emitter rows of the paths act[:live] at a later vertex (emitter_rows, from each
+    path's point: its position, normal and the vertex's second draw of its stream) into PX[8]
+    (-1: none) and PX[7] (the row's probability), in the order of act; the point's two numbers
+    (the second draw's other half and the third draw's first) in F[p, _Q]. A pass of its own,
+    and _emitter_point another: each path's chain of square roots and divisions is shorter,
     and the processor overlaps more of the next path's with it."""
-    base = np.uint64(I[p, _ST])
-    q0, F[p, _Q] = _halves(base, 3 * vertex + 1)
-    F[p, _Q + 1] = _halves(base, 3 * vertex + 2)[0]
-    I[p, _ROW], F[p, _PN] = emitter_row(em, W, 0, F[p, _X], F[p, _X + 1], F[p, _X + 2], F[p, _N], F[p, _N + 1],
-                                        F[p, _N + 2], q0)
+    for q in range(live):
+        p = act[q]
+        base = np.uint64(I[p, _ST])
+        PX[6, q], F[p, _Q] = _halves(base, 3 * vertex + 1)
+        F[p, _Q + 1] = _halves(base, 3 * vertex + 2)[0]
+        for k in range(3):
+            PX[k, q] = F[p, _X + k]
+            PX[3 + k, q] = F[p, _N + k]
+    emitter_rows(em, PX, WL, W, live)
 
 
 @njit(cache=True, inline="always")
-def _emitter_point(p, F, I, em):
-    """Path p's point on its emitter row at a later vertex (emitter_point), kept as
-    _first_emitter_point keeps its own."""
-    row = I[p, _ROW]
+def _emitter_point(p, q, F, I, em, PX):
+    """Path p's point on its emitter row (act[q] = p: _emitter_rows's row and probability) at a
+    later vertex (emitter_point), kept as _first_emitter_point keeps its own."""
+    row = int(PX[8, q])
+    I[p, _ROW] = row
     if row < 0:
         return
-    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_point(em, row, F[p, _PN], F[p, _X], F[p, _X + 1], F[p, _X + 2],
+    row, w0, w1, w2, dist, g0, g1, g2, p_n = emitter_point(em, row, PX[7, q], PX[0, q], PX[1, q], PX[2, q],
                                                            F[p, _Q], F[p, _Q + 1])
     _keep_emitter_point(p, F, I, row, w0, w1, w2, dist, g0, g1, g2, p_n)
 
