@@ -1,7 +1,9 @@
 """The path tracer's work, compiled with numba (cached on disk after the first run).
 
 `trace_paths` gives each core tasks of whole texel points, about 256 paths, and follows a
-task's paths one vertex at a time, all of them: a pass computing their samples, a pass casting
+task's paths one vertex at a time, all of them: passes computing their samples (at a later
+vertex the emitter rows of all the paths at once, each emitter triangle's weight from every
+path's point in a loop the processor runs in SIMD lanes: emitter_rows), a pass casting
 their rays through Embree's C entry points (on the RayCaster's own scene: no arrays of rays in
 between, no Python per step; shadow rays and bounces each gathered into 8-ray packets,
 rtcOccluded8 and rtcIntersect8, where the processor traces packets natively, else one at a time,
@@ -504,7 +506,7 @@ def _pick_row(W, j, lo, hi, tt, u0):
 # paths, the same numbers as _triangle_weight's (_cluster_weight's) without branches, so that the
 # compiler gives the loop to the processor's SIMD lanes (four points in each square root and
 # division); the points' positions and normals in the rows 0-5 of PX (_LANE_ROWS, n)
-_LANE_ROWS = 10  # x, n, the row's number u0, then the running sums of _pick_lanes
+_LANE_ROWS = 14  # x, n, the row's number u0, the running sums of _pick_lanes; 12-13: the bounce's numbers
 
 
 @njit(cache=True, inline="always")
@@ -1373,6 +1375,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
         scratch = np.empty((1, width))
         PX = np.empty((_LANE_ROWS, most))
         WL = np.empty((lanes, most))
+        BD = np.empty((3, most))
         cache = new_cache(em, exact)
         EX = np.empty((runs, em.k + 1) if exact else (1, 1))
         while True:
@@ -1385,7 +1388,8 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
                                                        seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
                                                        scene, intersect1, occluded1, intersect8, occluded8, packets,
                                                        gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
-                                                       act[:n], words, pwords, slots, scratch, PX, WL, cache, EX)
+                                                       act[:n], words, pwords, slots, scratch, PX, WL, BD, cache,
+                                                       EX)
 
 
 @njit(cache=True, inline="always")
@@ -1408,11 +1412,12 @@ def _runs_of(key, lo, hi):
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed, ld, bounces, roulette,
                 max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
-                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, PX, WL, cache,
-                EX):
+                gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, PX, WL, BD,
+                cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in
-    passes: the emitter sample (at a later vertex two: its row, then its point on the row), the
+    passes: the emitter sample (at a later vertex two: the rows of all the paths at once,
+    _emitter_rows, then each path's point on its row), the
     rest of the samples' arithmetic (the light the emitter sample brings, the bounce), the
     rays, the hits; each pass a loop whose iterations are independent, which the processor
     overlaps (a path's own chain of square roots, divisions and branches, followed alone, leaves
@@ -1420,8 +1425,9 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     overlaps). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
     (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
     the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
-    emitters' weights; cache (Cache) what the first vertex keeps of a point; EX (runs, k + 1)
-    with exact, each run of one key's exact_weights.
+    emitters' weights; PX (_LANE_ROWS, n), WL (clusters or rows, n) the rows' lanes
+    (emitter_rows); cache (Cache) what the first vertex keeps of a point; EX (runs, k + 1) with
+    exact, each run of one key's exact_weights.
     Returns the shadow rays and the bounce rays cast.
 
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
@@ -1431,7 +1437,7 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
     slots = _borrowed(slots)
     W = _borrowed(scratch)
-    PX, WL = _borrowed(PX), _borrowed(WL)
+    PX, WL, BD = _borrowed(PX), _borrowed(WL), _borrowed(BD)
     EX = _borrowed(EX)
     F, I, act, key, ld, RK = _borrowed(F), _borrowed(I), _borrowed(act), _borrowed(key), _borrowed(ld), _borrowed(RK)
     geo, sh, lights, em, sky = _borrow_all(geo, sh, lights, em, sky)
@@ -1480,8 +1486,9 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
             _emitter_rows(act, live, vertex, F, I, em, W, PX, WL)
             for q in range(live):
                 _emitter_point(act[q], q, F, I, em, PX)
+        _bounces(act, live, vertex, F, I, PX, BD)
         for q in range(live):
-            _sample(act[q], vertex, F, I, geo, sh, em)
+            _sample(act[q], q, F, I, geo, sh, em, BD)
         if packets:
             s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
                                     sb, sptr, bb, bbi, bptr, valid, vptr, slots)
@@ -1565,17 +1572,14 @@ def _emitter_point(p, q, F, I, em, PX):
 
 
 @njit(cache=True, inline="always")
-def _sample(p, vertex, F, I, geo, sh, em):
-    """Path p at this vertex: its ray origin, its emitter sample's light if nothing is in the way
-    (_emitter_point's, multiple importance sampling's weight in it), its bounce's direction."""
+def _sample(p, q, F, I, geo, sh, em, BD):
+    """Path p (act[q]) at this vertex: its ray origin, its emitter sample's light if nothing is
+    in the way (_emitter_point's, multiple importance sampling's weight in it), its bounce's
+    direction (_bounces's, BD[:, q])."""
     x0, x1, x2 = F[p, _X], F[p, _X + 1], F[p, _X + 2]
     n0, n1, n2 = F[p, _N], F[p, _N + 1], F[p, _N + 2]
     ng0, ng1, ng2 = F[p, _NG], F[p, _NG + 1], F[p, _NG + 2]
     F[p, _O], F[p, _O + 1], F[p, _O + 2] = _local(geo, x0, x1, x2, ng0, ng1, ng2)
-    if vertex == 0:
-        u1, u2 = F[p, _U], F[p, _U + 1]
-    else:  # the vertex's first draw of the path's stream
-        u1, u2 = _halves(np.uint64(I[p, _ST]), 3 * vertex)
     cand = 0
     if em.k > 0:
         row, p_n = I[p, _ROW], F[p, _PN]
@@ -1601,10 +1605,28 @@ def _sample(p, vertex, F, I, geo, sh, em):
                 F[p, _C + 2] = F[p, _B + 2] * l2 * wgt
                 cand = 1
     I[p, _CAND] = cand
-    d0, d1, d2 = _cosine(n0, n1, n2, u1, u2)
+    d0, d1, d2 = BD[0, q], BD[1, q], BD[2, q]
     F[p, _D], F[p, _D + 1], F[p, _D + 2] = d0, d1, d2
     F[p, _CP] = _dot(d0, d1, d2, n0, n1, n2)
     I[p, _HIT] = -2 if _dot(d0, d1, d2, ng0, ng1, ng2) <= 0 else -1  # into its own surface: not cast
+
+
+@njit(cache=True, inline="always")
+def _bounces(act, live, vertex, F, I, PX, BD):
+    """The bounce directions of the paths act[:live] at this vertex (cosine-weighted about
+    each path's shading normal, at the first vertex by its texel's low-discrepancy numbers,
+    deeper by the vertex's first draw of its stream) into BD (3, live), in the order of act:
+    the numbers and normals gathered into PX's rows 12-13 and 3-5, then every path's direction
+    in one loop without branches, which the processor runs in SIMD lanes."""
+    for q in range(live):
+        p = act[q]
+        if vertex == 0:
+            PX[12, q], PX[13, q] = F[p, _U], F[p, _U + 1]
+        else:
+            PX[12, q], PX[13, q] = _halves(np.uint64(I[p, _ST]), 3 * vertex)
+        PX[3, q], PX[4, q], PX[5, q] = F[p, _N], F[p, _N + 1], F[p, _N + 2]
+    for q in range(live):
+        BD[0, q], BD[1, q], BD[2, q] = _cosine(PX[3, q], PX[4, q], PX[5, q], PX[12, q], PX[13, q])
 
 
 @njit(cache=True, inline="always")
