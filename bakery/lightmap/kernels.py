@@ -3,7 +3,8 @@
 `trace_paths` gives each core tasks of whole texel points, about 256 paths, and follows a
 task's paths one vertex at a time, all of them: passes computing their samples (at a later
 vertex the emitter rows of all the paths at once, each emitter triangle's weight from every
-path's point in a loop the processor runs in SIMD lanes: emitter_rows), a pass casting
+path's point in a loop the processor runs in SIMD lanes: emitter_rows; the bounces' directions
+the same way: _bounces), a pass casting
 their rays through Embree's C entry points (on the RayCaster's own scene: no arrays of rays in
 between, no Python per step; shadow rays and bounces each gathered into 8-ray packets,
 rtcOccluded8 and rtcIntersect8, where the processor traces packets natively, else one at a time,
@@ -1417,17 +1418,17 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
     parallel loop around it quickly). Its paths go one vertex at a time, all of them, in
     passes: the emitter sample (at a later vertex two: the rows of all the paths at once,
-    _emitter_rows, then each path's point on its row), the
-    rest of the samples' arithmetic (the light the emitter sample brings, the bounce), the
-    rays, the hits; each pass a loop whose iterations are independent, which the processor
+    _emitter_rows, then each path's point on its row), the bounces' directions (_bounces),
+    the rest of the samples' arithmetic (the light the emitter sample brings), the rays, the
+    hits; each pass a loop whose iterations are independent, which the processor
     overlaps (a path's own chain of square roots, divisions and branches, followed alone, leaves
     it waiting most of the time; the shorter each pass's chain, the more of the next path's it
     overlaps). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
     (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
     the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
     emitters' weights; PX (_LANE_ROWS, n), WL (clusters or rows, n) the rows' lanes
-    (emitter_rows); cache (Cache) what the first vertex keeps of a point; EX (runs, k + 1) with
-    exact, each run of one key's exact_weights.
+    (emitter_rows); BD (3, n) the bounces' directions (_bounces); cache (Cache) what the first
+    vertex keeps of a point; EX (runs, k + 1) with exact, each run of one key's exact_weights.
     Returns the shadow rays and the bounce rays cast.
 
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
