@@ -261,22 +261,47 @@ def _triangle_weight(em, t, x0, x1, x2, n0, n1, n2):
     """The importance of emitter row t from x (normal n): its radiance x its solid angle (taken
     as area x cosine / distance^2 at its centroid, at most 2 pi) x (its corners' largest height
     above x's horizon over the centroid's distance, at most 1, + 1e-3); 0 where x is behind it
-    or it is wholly below x's horizon."""
-    A0, A1, A2 = em.tri[t, 0, 0] - x0, em.tri[t, 0, 1] - x1, em.tri[t, 0, 2] - x2
-    h = -_dot(A0, A1, A2, em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2])  # x's height over its plane
-    if not em.two[t] and h <= 0:
-        return 0.0  # x is behind it
-    up = max(max(_dot(A0, A1, A2, n0, n1, n2),
-                 _dot(em.tri[t, 1, 0] - x0, em.tri[t, 1, 1] - x1, em.tri[t, 1, 2] - x2, n0, n1, n2)),
-             _dot(em.tri[t, 2, 0] - x0, em.tri[t, 2, 1] - x1, em.tri[t, 2, 2] - x2, n0, n1, n2))
-    if up <= 0:
-        return 0.0  # below x's horizon
-    v0, v1, v2 = em.cen[t, 0] - x0, em.cen[t, 1] - x1, em.cen[t, 2] - x2
-    d2 = v0 * v0 + v1 * v1 + v2 * v2
-    if d2 <= 0:
+    or it is wholly below x's horizon (_triangle_facing, then _triangle_weight_of, of row t's
+    _triangle_data; the rows x cannot see cost no square root)."""
+    td = _triangle_data(em, t)
+    h, up, seen = _triangle_facing(td, x0, x1, x2, n0, n1, n2)
+    if not seen:
         return 0.0
+    return _triangle_weight_of(td, h, up, x0, x1, x2)
+
+
+@njit(cache=True, inline="always")
+def _triangle_data(em, t):
+    """Emitter row t's numbers _triangle_facing and _triangle_weight_of take, a tuple: read once
+    for a loop over many points (_triangle_weight_lanes)."""
+    return (em.tri[t, 0, 0], em.tri[t, 0, 1], em.tri[t, 0, 2], em.tri[t, 1, 0], em.tri[t, 1, 1], em.tri[t, 1, 2],
+            em.tri[t, 2, 0], em.tri[t, 2, 1], em.tri[t, 2, 2], em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2],
+            em.cen[t, 0], em.cen[t, 1], em.cen[t, 2], em.rad[t], em.area[t], em.two[t])
+
+
+@njit(cache=True, inline="always")
+def _triangle_facing(td, x0, x1, x2, n0, n1, n2):
+    """(x's height over the plane of the row whose _triangle_data is td, its corners' largest
+    height over x's horizon, whether x is in front of it (or it is two-sided) and it rises
+    above the horizon)."""
+    a0, a1, a2, b0, b1, b2, c0, c1, c2, m0, m1, m2, _, _, _, _, _, two = td
+    A0, A1, A2 = a0 - x0, a1 - x1, a2 - x2
+    h = -_dot(A0, A1, A2, m0, m1, m2)
+    up = max(max(_dot(A0, A1, A2, n0, n1, n2), _dot(b0 - x0, b1 - x1, b2 - x2, n0, n1, n2)),
+             _dot(c0 - x0, c1 - x1, c2 - x2, n0, n1, n2))
+    return h, up, ((h > 0) | two) & (up > 0)
+
+
+@njit(cache=True, inline="always")
+def _triangle_weight_of(td, h, up, x0, x1, x2):
+    """_triangle_weight from _triangle_data td and _triangle_facing's h and up, without a
+    branch (0 where x is at its centroid)."""
+    e0, e1, e2, rad, area = td[12], td[13], td[14], td[15], td[16]
+    v0, v1, v2 = e0 - x0, e1 - x1, e2 - x2
+    d2 = v0 * v0 + v1 * v1 + v2 * v2
     inv = 1.0 / (d2 * math.sqrt(d2))  # 1 / d^3
-    return em.rad[t] * min(em.area[t] * abs(h) * inv, 2.0 * math.pi) * (min(up * d2 * inv, 1.0) + 1e-3)
+    w = rad * min(area * abs(h) * inv, 2.0 * math.pi) * (min(up * d2 * inv, 1.0) + 1e-3)
+    return w if d2 > 0 else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -504,33 +529,22 @@ def _pick_row(W, j, lo, hi, tt, u0):
 
 
 # the emitters' weights from many points at once: one emitter row (or cluster) across a task's
-# paths, the same numbers as _triangle_weight's (_cluster_weight's) without branches, so that the
-# compiler gives the loop to the processor's SIMD lanes (four points in each square root and
-# division); the points' positions and normals in the rows 0-5 of PX (_LANE_ROWS, n)
+# paths, without branches, so that the compiler gives the loop to the processor's SIMD lanes
+# (four points in each square root and division): a row's weight by _triangle_weight's own
+# parts, a cluster's the same numbers as _cluster_weight's (whose branches spare a point at a
+# time the facing bound); the points' positions and normals in the rows 0-5 of PX (_LANE_ROWS, n)
 _LANE_ROWS = 14  # x, n, the row's number u0, the running sums of _pick_lanes; 12-13: the bounce's numbers
 
 
 @njit(cache=True, inline="always")
 def _triangle_weight_lanes(em, t, PX, WL, n):
     """_triangle_weight of emitter row t from the points PX[:, :n] into WL[t, :n]."""
-    a0, a1, a2 = em.tri[t, 0, 0], em.tri[t, 0, 1], em.tri[t, 0, 2]
-    b0, b1, b2 = em.tri[t, 1, 0], em.tri[t, 1, 1], em.tri[t, 1, 2]
-    c0, c1, c2 = em.tri[t, 2, 0], em.tri[t, 2, 1], em.tri[t, 2, 2]
-    m0, m1, m2 = em.nrm[t, 0], em.nrm[t, 1], em.nrm[t, 2]
-    e0, e1, e2 = em.cen[t, 0], em.cen[t, 1], em.cen[t, 2]
-    rad, area, two = em.rad[t], em.area[t], em.two[t]
+    td = _triangle_data(em, t)
     for q in range(n):
         x0, x1, x2 = PX[0, q], PX[1, q], PX[2, q]
-        n0, n1, n2 = PX[3, q], PX[4, q], PX[5, q]
-        A0, A1, A2 = a0 - x0, a1 - x1, a2 - x2
-        h = -_dot(A0, A1, A2, m0, m1, m2)
-        up = max(max(_dot(A0, A1, A2, n0, n1, n2), _dot(b0 - x0, b1 - x1, b2 - x2, n0, n1, n2)),
-                 _dot(c0 - x0, c1 - x1, c2 - x2, n0, n1, n2))
-        v0, v1, v2 = e0 - x0, e1 - x1, e2 - x2
-        d2 = v0 * v0 + v1 * v1 + v2 * v2
-        inv = 1.0 / (d2 * math.sqrt(d2))
-        w = rad * min(area * abs(h) * inv, 2.0 * math.pi) * (min(up * d2 * inv, 1.0) + 1e-3)
-        WL[t, q] = w if ((h > 0) | two) & (up > 0) & (d2 > 0) else 0.0
+        h, up, seen = _triangle_facing(td, x0, x1, x2, PX[3, q], PX[4, q], PX[5, q])
+        w = _triangle_weight_of(td, h, up, x0, x1, x2)
+        WL[t, q] = w if seen else 0.0
 
 
 @njit(cache=True, inline="always")
