@@ -233,26 +233,31 @@ def _cluster_weight(em, c, x0, x1, x2, n0, n1, n2):
     sin_a = min(r / d, 1.0)
     cos_a = math.sqrt(1.0 - sin_a * sin_a)
     w0, w1, w2 = v0 / d, v1 / d, v2 / d
-    cos_t = _dot(w0, w1, w2, n0, n1, n2)
-    if cos_t >= cos_a:
-        horizon = 1.0
-    else:
-        horizon = cos_t * cos_a + math.sqrt(max(1.0 - cos_t * cos_t, 0.0)) * sin_a
+    horizon = _cone_bound(_dot(w0, w1, w2, n0, n1, n2), cos_a, sin_a)
     if horizon <= -1e-9:
         return 0.0
     facing = 1.0
     if not em.c_two[c]:
-        cos_p = -_dot(w0, w1, w2, em.axis[c, 0], em.axis[c, 1], em.axis[c, 2])
-        cb = em.cos_b[c]
-        if cos_p >= cb:
-            cos_pb, sin_pb = 1.0, 0.0
-        else:
-            cos_pb = cos_p * cb + math.sqrt(max(1.0 - cos_p * cos_p, 0.0)) * em.sin_b[c]
-            sin_pb = math.sqrt(max(1.0 - cos_pb * cos_pb, 0.0))
-        facing = 1.0 if cos_pb >= cos_a else cos_pb * cos_a + sin_pb * sin_a
+        cos_pb = _cone_bound(-_dot(w0, w1, w2, em.axis[c, 0], em.axis[c, 1], em.axis[c, 2]), em.cos_b[c], em.sin_b[c])
+        facing = _cone_bound(cos_pb, cos_a, sin_a)
         if facing <= -1e-9:
             return 0.0
-    base = em.c_power[c] / max(d2, r * r)
+    return _cluster_weight_of(em.c_power[c], r, d2, horizon, facing)
+
+
+@njit(cache=True, inline="always")
+def _cone_bound(cos_t, cos_a, sin_a):
+    """The largest cosine between a direction at angle t from an axis (cos_t) and the
+    directions within angle a of that axis (cos_a, sin_a): 1 where t <= a, else cos(t - a)."""
+    return 1.0 if cos_t >= cos_a else cos_t * cos_a + math.sqrt(max(1.0 - cos_t * cos_t, 0.0)) * sin_a
+
+
+@njit(cache=True, inline="always")
+def _cluster_weight_of(power, r, d2, horizon, facing):
+    """_cluster_weight from a point outside the cluster's bounding sphere (radius r, squared
+    distance d2 to its centre) by _cone_bound's bounds at x (horizon) and at the cluster
+    (facing): never below 1e-12 of the power over the distance squared."""
+    base = power / max(d2, r * r)
     return max(base * max(horizon, 0.0) * max(facing, 0.0), 1e-12 * base)
 
 
@@ -531,8 +536,9 @@ def _pick_row(W, j, lo, hi, tt, u0):
 # the emitters' weights from many points at once: one emitter row (or cluster) across a task's
 # paths, without branches, so that the compiler gives the loop to the processor's SIMD lanes
 # (four points in each square root and division): a row's weight by _triangle_weight's own
-# parts, a cluster's the same numbers as _cluster_weight's (whose branches spare a point at a
-# time the facing bound); the points' positions and normals in the rows 0-5 of PX (_LANE_ROWS, n)
+# parts, a cluster's by _cluster_weight's (_cone_bound, _cluster_weight_of; its branches spare a
+# point at a time the facing bound); the points' positions and normals in the rows 0-5 of PX
+# (_LANE_ROWS, n)
 _LANE_ROWS = 14  # x, n, the row's number u0, the running sums of _pick_lanes; 12-13: the bounce's numbers
 
 
@@ -564,15 +570,10 @@ def _cluster_weight_lanes(em, c, PX, WL, n):
         sin_a = min(r / d, 1.0)
         cos_a = math.sqrt(1.0 - sin_a * sin_a)
         w0, w1, w2 = v0 / d, v1 / d, v2 / d
-        cos_t = _dot(w0, w1, w2, n0, n1, n2)
-        horizon = 1.0 if cos_t >= cos_a else cos_t * cos_a + math.sqrt(max(1.0 - cos_t * cos_t, 0.0)) * sin_a
-        cos_p = -_dot(w0, w1, w2, s0, s1, s2)
-        inside = cos_p >= cb
-        cos_pb = 1.0 if inside else cos_p * cb + math.sqrt(max(1.0 - cos_p * cos_p, 0.0)) * sb
-        sin_pb = 0.0 if inside else math.sqrt(max(1.0 - cos_pb * cos_pb, 0.0))
-        facing = 1.0 if (cos_pb >= cos_a) | two else cos_pb * cos_a + sin_pb * sin_a
-        base = power / max(d2, r * r)
-        w = max(base * max(horizon, 0.0) * max(facing, 0.0), 1e-12 * base)
+        horizon = _cone_bound(_dot(w0, w1, w2, n0, n1, n2), cos_a, sin_a)
+        cos_pb = _cone_bound(-_dot(w0, w1, w2, s0, s1, s2), cb, sb)
+        facing = 1.0 if two else _cone_bound(cos_pb, cos_a, sin_a)
+        w = _cluster_weight_of(power, r, d2, horizon, facing)
         w = 0.0 if (horizon <= -1e-9) | (facing <= -1e-9) else w
         WL[c, q] = near if d <= r else w
 
