@@ -11,8 +11,8 @@ prints the manual's tables (docs/).
    bounces then Russian roulette (every bounce: more light than Cycles' bake holds).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
 3. The ray rate of the bakes against Embree's own on random rays in the same scene (both
-   threads; through embreex and through Embree's C entry points, one ray at a time and in 8-ray
-   packets), measured just before and just after each bake, and between every kernel call of
+   threads; through embreex and through Embree's C entry points, one ray at a time and in packets
+   as wide as the tracer's, 16 or 8 rays), measured just before and just after each bake, and between every kernel call of
    the bakes (interleaved_rate).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
@@ -141,7 +141,7 @@ def _random_rays(scene, n):
 
     tr = Tracer(scene, TraceOptions())
     nat = tr.caster.native()
-    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
+    entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersectk, nat.occludedk)
     rng = np.random.default_rng(1)
     o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
     d = rng.normal(size=(n, 3))
@@ -153,7 +153,8 @@ def ray_rate(scene):
     """Embree's rates on 2M random rays in the scene (origins in the box, directions uniform),
     both threads: through embreex's batch calls, and through its C entry points in a compiled
     loop (kernels.cast_rays: nothing around each call, as the tracer casts its own), one ray at
-    a time and in 8-ray packets (the tracer's way where the processor has them)."""
+    a time and in packets as wide as the tracer's (16 or 8 rays, the widest the processor traces
+    natively)."""
     import numba
 
     from bakery.lightmap.kernels import cast_rays
@@ -161,14 +162,15 @@ def ray_rate(scene):
     n = 2_000_000
     tr, entry, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
-    rates = {}
+    k = tr.caster.native().lanes
+    rates = {"lanes": k}
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
                      ("intersect with hit data", lambda: tr.caster.raw(o, d, t)),
                      ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3)),
-                     ("native intersect", lambda: cast_rays(o, d, t, *entry, False, False, out, w)),
-                     ("native occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, False, out, w)),
-                     ("packet intersect", lambda: cast_rays(o, d, t, *entry, False, True, out, w)),
-                     ("packet occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, True, out, w))):
+                     ("native intersect", lambda: cast_rays(o, d, t, *entry, False, 0, out, w)),
+                     ("native occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, 0, out, w)),
+                     ("packet intersect", lambda: cast_rays(o, d, t, *entry, False, k, out, w)),
+                     ("packet occluded", lambda: cast_rays(o, d, t * np.float32(0.3), *entry, True, k, out, w))):
         fn()
         t0 = time.perf_counter()
         fn()
@@ -205,9 +207,10 @@ def ray_rate_table(scene, res, samples, n_runs):
     print("| Embree intersect, its C entry point in a compiled loop (random rays) | "
           f"{rates['native intersect'] / 1e6:.2f} |")
     print(f"| Embree occluded, the same | {rates['native occluded'] / 1e6:.2f} |")
-    print("| Embree intersect, 8-ray packets of the same random rays (rtcIntersect8) | "
+    k = rates["lanes"]
+    print(f"| Embree intersect, {k}-ray packets of the same random rays (rtcIntersect{k}) | "
           f"{rates['packet intersect'] / 1e6:.2f} |")
-    print(f"| Embree occluded, the same (rtcOccluded8) | {rates['packet occluded'] / 1e6:.2f} |")
+    print(f"| Embree occluded, the same (rtcOccluded{k}) | {rates['packet occluded'] / 1e6:.2f} |")
     print(f"| Embree intersect through embreex's batch call | {rates['intersect'] / 1e6:.2f} |")
     print(f"| the same with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
     print(f"| Embree occluded through embreex | {rates['occluded'] / 1e6:.2f} |")
@@ -218,7 +221,7 @@ def ray_rate_table(scene, res, samples, n_runs):
           f"{rate / rates['packet intersect'] * 100:.1f} % of its packets', "
           f"{rate / rates['intersect'] * 100:.1f} % of embreex's; {rate / native_mix * 100:.0f} % of the mix) |\n")
     print(f"Of Embree's intersect rate (C entry point) over the {len(runs)} bakes: "
-          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + "; of its 8-ray packets': "
+          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + f"; of its {k}-ray packets': "
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['packet intersect'] * 100:.1f} %" for x in runs)
           + "; of embreex's: "
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
@@ -226,7 +229,7 @@ def ray_rate_table(scene, res, samples, n_runs):
 
 def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     """The tracer's rays against Embree's rate at the same moments: Embree's rates (300,000
-    random rays, one at a time and in 8-ray packets) measured before and after every kernel call
+    random rays, one at a time and in packets as wide as the tracer's) measured before and after every kernel call
     of the bakes (a million paths, about half a second each), each call's time weighted by the
     mean of the two (this machine's speed changes within seconds, by more than the bakes' own
     spread, and a measurement seconds away from the rays it is compared with is not theirs)."""
@@ -238,12 +241,13 @@ def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     n = 300_000
     tr, entry, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
+    k = tr.caster.native().lanes
 
     def probe():
         rates = []
-        for packets in (False, True):
+        for lanes in (0, k):
             t0 = time.perf_counter()
-            cast_rays(o, d, t, *entry, False, packets, out, w)
+            cast_rays(o, d, t, *entry, False, lanes, out, w)
             rates.append(n / (time.perf_counter() - t0))
         return np.array(rates)
 
@@ -282,7 +286,7 @@ def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     print(f"| bakery lightmap, its rays over its kernels' time | {L[:, 0].sum() / L[:, 1].sum() / 1e6:.2f} | |")
     print(f"| Embree intersect at the same moments, one ray at a time (rtcIntersect1) | "
           f"{(L[:, 1] * L[:, 2]).sum() / L[:, 1].sum() / 1e6:.2f} | {single * 100:.1f} % |")
-    print(f"| the same, 8-ray packets of random rays (rtcIntersect8) | "
+    print(f"| the same, {k}-ray packets of random rays (rtcIntersect{k}) | "
           f"{(L[:, 1] * L[:, 3]).sum() / L[:, 1].sum() / 1e6:.2f} | {packet * 100:.1f} % |\n")
     print("Per bake, of the single-ray rate: " + ", ".join(f"{b[0] * 100:.1f} %" for b in bakes)
           + "; of the packets': " + ", ".join(f"{b[1] * 100:.1f} %" for b in bakes)

@@ -318,8 +318,8 @@ def test_a_bake_is_the_same_on_one_thread_as_on_all():
     assert np.array_equal(a.E, b.E)
 
 
-def test_rays_in_packets_of_eight_give_the_map_rays_one_at_a_time_give(monkeypatch):
-    """The tracer's rays go to Embree eight at a time where the processor traces packets
+def test_rays_in_packets_give_the_map_rays_one_at_a_time_give(monkeypatch):
+    """The tracer's rays go to Embree 16 or 8 at a time where the processor traces packets
     natively, else one at a time: the same map (Embree's packet and single-ray kernels find the
     same hits), on the Cornell box with a point light and a spot besides its emitter."""
     from bakery.bake import rays
@@ -329,12 +329,16 @@ def test_rays_in_packets_of_eight_give_the_map_rays_one_at_a_time_give(monkeypat
     scene = dataclasses.replace(cornell_box(), lights=lights)
     opts = LightmapOptions(res=32, samples=16)
     a = bake_lightmap(scene, opts)
-    monkeypatch.setattr(rays, "_packets", lambda lib, scene: False)
+    real = rays._lanes
+    monkeypatch.setattr(rays, "_lanes", lambda lib, scene: min(real(lib, scene), 8))
+    eight = bake_lightmap(scene, opts)
+    monkeypatch.setattr(rays, "_lanes", lambda lib, scene: 0)
     b = bake_lightmap(scene, opts)
-    assert a.report["counts"] == b.report["counts"]
-    assert abs(a.E.mean() / b.E.mean() - 1) < 1e-4
-    differ = ~np.isclose(a.E, b.E, rtol=1e-6, atol=1e-9).all(axis=2)
-    assert differ[a.coverage].mean() < 0.01
+    for other in (eight, b):
+        assert a.report["counts"] == other.report["counts"]
+        assert abs(a.E.mean() / other.E.mean() - 1) < 1e-4
+        differ = ~np.isclose(a.E, other.E, rtol=1e-6, atol=1e-9).all(axis=2)
+        assert differ[a.coverage].mean() < 0.01
 
 
 def test_bake_light_with_bounces_inside_a_sphere_lit_from_its_centre():

@@ -49,7 +49,7 @@ def test_hit_distance_on_a_plane_is_exact():
 
 def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkeypatch):
     """The light-map tracer's entry points (kernels.cast_rays: one worker per thread, as the
-    tracer casts; rays one at a time and in packets of eight), on embreex's own scene and on a
+    tracer casts; rays one at a time and in packets of 16 and of 8), on embreex's own scene and on a
     scene built beside it when embreex's layout is unknown: the same hits as embreex's batch
     call, 5,003 rays (the last packet not full)."""
     import ctypes
@@ -58,13 +58,13 @@ def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkey
 
     from bakery.lightmap.kernels import cast_rays
 
-    def first_hits(nat, o32, d32, t32, packets):
+    def first_hits(nat, o32, d32, t32, lanes):
         prim = np.full(len(o32), -7, np.int32)
         blocked = np.full(len(o32), -7, np.int32)
         workers = numba.get_num_threads()
-        entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersect8, nat.occluded8)
-        cast_rays(o32, d32, t32, *entry, False, packets, prim, workers)
-        cast_rays(o32, d32, t32 * np.float32(0.5), *entry, True, packets, blocked, workers)
+        entry = (nat.scene, nat.intersect1, nat.occluded1, nat.intersectk, nat.occludedk)
+        cast_rays(o32, d32, t32, *entry, False, lanes, prim, workers)
+        cast_rays(o32, d32, t32 * np.float32(0.5), *entry, True, lanes, blocked, workers)
         assert set(np.unique(blocked)) <= {0, 1}
         return prim, blocked.astype(bool)
 
@@ -78,14 +78,20 @@ def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkey
     with monkeypatch.context() as m:
         m.setattr(rays, "_attach_shared", lambda *a: False)
         other = rays.RayCaster(mesh.vertices, mesh.faces)
-    for caster, owned in ((ref, False), (other, True)):
+    narrow = rays.RayCaster(mesh.vertices, mesh.faces)  # packets of 8 where the device has 16
+    real = rays._lanes
+    with monkeypatch.context() as m:
+        m.setattr(rays, "_lanes", lambda lib, scene: min(real(lib, scene), 8))
+        assert narrow.native().lanes in (0, 8)
+    for caster, owned in ((ref, False), (other, True), (narrow, False)):
         nat = caster.native()
-        assert (nat.owned is not None) == owned
-        for packets in (False, True) if nat.packets else (False,):
-            prim, blocked = first_hits(nat, o32, d32, t32, packets)
+        assert (nat.owned is not None) == owned and nat.lanes in (0, 8, 16)
+        for lanes in (0, nat.lanes) if nat.lanes else (0,):
+            prim, blocked = first_hits(nat, o32, d32, t32, lanes)
             assert (prim >= 0).mean() > 0.5 and blocked.any() and not blocked.all()
             np.testing.assert_array_equal(prim, want)
             np.testing.assert_array_equal(blocked, want_blocked)
     assert isinstance(ref.native().scene, int) and ctypes.sizeof(ctypes.c_void_p) == 8
     ref.close()
     other.close()
+    narrow.close()

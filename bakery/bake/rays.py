@@ -324,18 +324,25 @@ class NativeScene:
     args) and occluded1(scene, ray, args), every argument a 64-bit address (args 0: Embree's
     defaults). The ray and hit are Embree's RTCRayHit, 16-byte aligned: org, tnear, dir, time,
     tfar, mask, id, flags, then Ng, u, v, primID, geomID, instID (32-bit words 0-19). The same
-    for 8 rays at once, intersect8(valid, scene, rayhit8, args) and occluded8(valid, scene,
-    ray8, args): valid eight int32 (-1 a ray to trace, 0 none), RTCRayHit8 each of those
-    fields as eight words in a row (org_x at 0, tfar at 64, u at 120, v at 128, primID at 136,
-    geomID at 144), both 32-byte aligned."""
+    for K = `lanes` rays at once where the device traces K-ray packets natively (16 with
+    AVX-512, else 8 with AVX), intersectk(valid, scene, rayhitK, args) and occludedk(valid,
+    scene, rayK, args) (rtcIntersect16 / rtcOccluded16 or rtcIntersect8 / rtcOccluded8): valid
+    K int32 (-1 a ray to trace, 0 none), RTCRayHitK each of those fields as K words in a row
+    (org_x at 0, tfar at 8K, u at 15K, v at 16K, primID at 17K, geomID at 18K), both aligned to
+    4K bytes. lanes 0: no packets (intersectk, occludedk then rtcIntersect8 and rtcOccluded8,
+    not called)."""
 
     scene: int
     intersect1: object
     occluded1: object
-    intersect8: object
-    occluded8: object
-    packets: bool = False  # whether the device traces 8-ray packets natively (the last two)
+    intersectk: object
+    occludedk: object
+    lanes: int = 0  # the packets' width the device traces natively (16, 8), 0 for none
     owned: tuple | None = None  # (device, scene) this object releases
+
+    @property
+    def packets(self) -> bool:
+        return self.lanes > 0
 
     @classmethod
     def of(cls, caster: "RayCaster") -> "NativeScene":
@@ -346,12 +353,18 @@ class NativeScene:
             raise RuntimeError("the Embree library embreex loaded was not found for the light-map tracer")
         u64 = ctypes.c_uint64
         proto = ctypes.CFUNCTYPE(None, u64, u64, u64)
-        entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect1", "rtcOccluded1")]
-        proto8 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)
-        entry += [proto8(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect8", "rtcOccluded8")]
+        protok = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)
+
+        def made(scene, owned=None):
+            lanes = _lanes(lib, scene)
+            names = ("rtcIntersect16", "rtcOccluded16") if lanes == 16 else ("rtcIntersect8", "rtcOccluded8")
+            entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect1", "rtcOccluded1")]
+            entry += [protok(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in names]
+            return cls(scene, *entry, lanes=lanes, owned=owned)
+
         handles = _handles(caster._scene) if caster.shared else None
         if handles is not None and handles[0]:
-            return cls(handles[0], *entry, packets=_packets(lib, handles[0]))
+            return made(handles[0])
         vp = ctypes.c_void_p
         for name, res, args in (("rtcNewDevice", vp, [ctypes.c_char_p]), ("rtcNewScene", vp, [vp]),
                                 ("rtcCommitScene", None, [vp]), ("rtcReleaseScene", None, [vp])):
@@ -364,7 +377,7 @@ class NativeScene:
         if not _attach_triangles(lib, device, scene, *caster._buffers):
             raise RuntimeError("Embree could not make a scene for the light-map tracer")
         lib.rtcCommitScene(scene)
-        return cls(scene, *entry, packets=_packets(lib, scene), owned=(device, scene))
+        return made(scene, (device, scene))
 
     def release(self) -> None:
         if self.owned is not None:
@@ -374,16 +387,16 @@ class NativeScene:
             self.owned = None
 
 
-def _packets(lib, scene: int) -> bool:
-    """Whether the device of an RTCScene traces 8-ray packets natively (Embree built with
-    packets, on a processor with AVX)."""
+def _lanes(lib, scene: int) -> int:
+    """The widest ray packets the device of an RTCScene traces natively: 16 (Embree built with
+    AVX-512, on a processor with it), 8 (AVX), else 0."""
     import ctypes
 
     prop = lib.rtcGetDeviceProperty
     prop.restype, prop.argtypes = ctypes.c_ssize_t, [ctypes.c_void_p, ctypes.c_int]
     device = lib.rtcGetSceneDevice(scene)  # a new reference
-    try:
-        return bool(prop(device, 33))  # RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED
+    try:  # RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED, RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED
+        return 16 if prop(device, 34) else 8 if prop(device, 33) else 0
     finally:
         lib.rtcReleaseDevice(device)
 

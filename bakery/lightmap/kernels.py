@@ -6,8 +6,9 @@ vertex the emitter rows of all the paths at once, each emitter triangle's weight
 path's point in a loop the processor runs in SIMD lanes: emitter_rows; the bounces' directions
 the same way: _bounces), a pass casting
 their rays through Embree's C entry points (on the RayCaster's own scene: no arrays of rays in
-between, no Python per step; shadow rays and bounces each gathered into 8-ray packets,
-rtcOccluded8 and rtcIntersect8, where the processor traces packets natively, else one at a time,
+between, no Python per step; shadow rays and bounces each gathered into packets of the widest
+the processor traces natively, 16 rays with AVX-512 (rtcOccluded16 and rtcIntersect16), else 8
+(rtcOccluded8 and rtcIntersect8), else one at a time,
 rtcOccluded1 and rtcIntersect1: the same hits), a pass over the hits; each point's paths summed
 where they end. At the first vertex a point's paths share its position and normal: what the
 emitter sample takes from them alone (the emitters' weights, a near triangle's solid angle) is
@@ -1204,65 +1205,68 @@ def _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, tfar):
     return np.int64(bi[17]) if bi[18] != _INVALID else -1
 
 
-# an RTCRayHit8: each field eight 32-bit words in a row (the ray's twelve, then the hit's Ng,
-# u, v, primID, geomID, instID, instPrimID), 32-byte aligned, then the eight lanes' valid mask
-_LANES = 8
-_P_TFAR, _P_MASK, _P_U, _P_V, _P_PRIM, _P_GEOM, _P_INST = 64, 72, 120, 128, 136, 144, 152
-_PACKET_WORDS = 168
+# an RTCRayHitK (K lanes, 8 or 16: NativeScene.lanes): each field K 32-bit words in a row (the
+# ray's twelve, then the hit's Ng, u, v, primID, geomID, instID, instPrimID), aligned to 4K
+# bytes, then the K lanes' valid mask; the fields' places in units of K words
+_F_TFAR, _F_MASK, _F_U, _F_V, _F_PRIM, _F_GEOM, _F_INST = 8, 9, 15, 16, 17, 18, 19
+_FIELDS = 21
+_MOST_LANES = 16
+_PACKET_WORDS = _FIELDS * _MOST_LANES + _MOST_LANES + 16  # the widest packet, its mask, its alignment
 _VALID = -1  # a lane to trace
 
 
 @njit(cache=True, inline="always")
-def _packet_buffer(words):
-    """The RTCRayHit8 and its valid mask in words ((_PACKET_WORDS + _LANES + 8,) float32,
+def _packet_buffer(words, L):
+    """The RTCRayHitK of L lanes and its valid mask in words ((_PACKET_WORDS,) float32,
     zeroed, owned by the caller and outliving the use): (its float32 words, the same as
-    uint32, its address, the mask (8,) int32, its address), both 32-byte aligned. The words
-    Embree only reads, or writes only with the same value, are set here once: tnear and time 0,
-    mask every geometry, id and flags 0, instID none (a triangle of the scene itself)."""
-    align = ((32 - words.ctypes.data % 32) % 32) // 4
-    b = _borrowed(words[align:align + _PACKET_WORDS])
+    uint32, its address, the mask (L,) int32, its address), both aligned to 4L bytes. The
+    words Embree only reads, or writes only with the same value, are set here once: tnear and
+    time 0, mask every geometry, id and flags 0, instID none (a triangle of the scene itself)."""
+    align = ((4 * L - words.ctypes.data % (4 * L)) % (4 * L)) // 4
+    b = _borrowed(words[align:align + _FIELDS * L])
     bi = _borrowed(b.view(np.uint32))
-    for k in range(_LANES):
-        b[24 + k], b[56 + k] = 0.0, 0.0
-        bi[_P_MASK + k], bi[_P_MASK + 8 + k], bi[_P_MASK + 16 + k] = _INVALID, 0, 0
-        bi[_P_INST + k] = _INVALID
-    v = _borrowed(words[align + _PACKET_WORDS:align + _PACKET_WORDS + _LANES].view(np.int32))
+    for k in range(L):
+        b[3 * L + k], b[7 * L + k] = 0.0, 0.0
+        bi[_F_MASK * L + k], bi[(_F_MASK + 1) * L + k], bi[(_F_MASK + 2) * L + k] = _INVALID, 0, 0
+        bi[_F_INST * L + k] = _INVALID
+    v = _borrowed(words[align + _FIELDS * L:align + (_FIELDS + 1) * L].view(np.int32))
     return b, bi, b.ctypes.data, v, v.ctypes.data
 
 
 @njit(cache=True, inline="always")
-def _set_lane(b, k, o0, o1, o2, d0, d1, d2, tfar):
-    """Lane k of the RTCRay8 at the start of b: its origin, direction and length (the rest
-    _packet_buffer set)."""
-    b[k], b[8 + k], b[16 + k] = o0, o1, o2
-    b[32 + k], b[40 + k], b[48 + k] = d0, d1, d2
-    b[_P_TFAR + k] = tfar
+def _set_lane(b, L, k, o0, o1, o2, d0, d1, d2, tfar):
+    """Lane k of the RTCRayK (L lanes) at the start of b: its origin, direction and length (the
+    rest _packet_buffer set)."""
+    b[k], b[L + k], b[2 * L + k] = o0, o1, o2
+    b[4 * L + k], b[5 * L + k], b[6 * L + k] = d0, d1, d2
+    b[_F_TFAR * L + k] = tfar
 
 
 @njit(cache=True, inline="always")
-def _cast8(n, scene, entry8, pptr, valid, vptr):
-    """The packet at pptr's first n lanes through entry8 (rtcIntersect8 or rtcOccluded8)."""
-    for k in range(_LANES):
+def _cast_packet(n, L, scene, entry, pptr, valid, vptr):
+    """The packet (L lanes) at pptr's first n lanes through entry (rtcIntersectK or
+    rtcOccludedK)."""
+    for k in range(L):
         valid[k] = _VALID if k < n else 0
-    entry8(vptr, scene, pptr, 0)
+    entry(vptr, scene, pptr, 0)
 
 
 @njit(cache=True, inline="always")
-def _lane_blocked(b, k):
-    """Whether something was in the way of lane k after rtcOccluded8 (it sets tfar to -inf)."""
-    return b[_P_TFAR + k] < 0
+def _lane_blocked(b, L, k):
+    """Whether something was in the way of lane k after rtcOccludedK (it sets tfar to -inf)."""
+    return b[_F_TFAR * L + k] < 0
 
 
 @njit(cache=True, inline="always")
-def _lane_hit(b, bi, k):
-    """The triangle lane k of the RTCRayHit8 hit after rtcIntersect8, -1 for none."""
-    return np.int64(bi[_P_PRIM + k]) if bi[_P_GEOM + k] != _INVALID else -1
+def _lane_hit(b, bi, L, k):
+    """The triangle lane k of the RTCRayHitK hit after rtcIntersectK, -1 for none."""
+    return np.int64(bi[_F_PRIM * L + k]) if bi[_F_GEOM * L + k] != _INVALID else -1
 
 
 @njit(cache=True, inline="always")
-def _set_lane_hit(bi, k):
-    """Lane k's hit to none before rtcIntersect8 (its primID is read only where geomID is set)."""
-    bi[_P_GEOM + k] = _INVALID
+def _set_lane_hit(bi, L, k):
+    """Lane k's hit to none before rtcIntersectK (its primID is read only where geomID is set)."""
+    bi[_F_GEOM * L + k] = _INVALID
 
 
 @njit(cache=True, inline="always")
@@ -1284,10 +1288,10 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occluded, packets, out, workers):
+def cast_rays(O, D, T, scene, intersect1, occluded1, intersectk, occludedk, occluded, lanes, out, workers):
     """Rays cast through Embree's own entry points, one worker per thread, as the tracer
-    casts its own: one at a time, or with packets eight at a time (the rays i .. i + 7 of a
-    run). O, D (n, 3) float32 origins and directions in the scene's local frame, T (n,) float32
+    casts its own: one at a time (lanes 0), or in packets of `lanes` (8 or 16: the rays i ..
+    i + lanes - 1 of a run; intersectk and occludedk rtcIntersectK and rtcOccludedK). O, D (n, 3) float32 origins and directions in the scene's local frame, T (n,) float32
     lengths; out (n,) int32 the triangle each hits (-1 none), or with occluded whether something
     is in the way (1) or not (0). Embree's rate with nothing around each call but the rays'
     bytes: what samples/bench_lightmap.py measures the tracer's rays against."""
@@ -1296,14 +1300,15 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occl
     for w in prange(workers):
         words = np.zeros(_RAY_WORDS + 4, np.float32)
         b, bi, ptr = _ray_buffer(words)
-        pwords = np.zeros(_PACKET_WORDS + _LANES + 8, np.float32)
-        pb, pbi, pptr, valid, vptr = _packet_buffer(pwords)
+        pwords = np.zeros(_PACKET_WORDS, np.float32)
+        L = max(lanes, 1)
+        pb, pbi, pptr, valid, vptr = _packet_buffer(pwords, L)
         while True:  # runs of _RUN rays, each thread taking the next as it finishes one (_take)
             start = _take(counter) * _RUN
             if start >= n:
                 break
             end = min(start + _RUN, n)
-            if not packets:
+            if not lanes:
                 for i in range(start, end):
                     o0, o1, o2, d0, d1, d2 = O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2]
                     if occluded:
@@ -1311,23 +1316,23 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, intersect8, occluded8, occl
                     else:
                         out[i] = _intersect(b, bi, ptr, scene, intersect1, o0, o1, o2, d0, d1, d2, T[i])
                 continue
-            for i0 in range(start, end, _LANES):
-                m = min(_LANES, end - i0)
+            for i0 in range(start, end, L):
+                m = min(L, end - i0)
                 for k in range(m):
                     i = i0 + k
-                    _set_lane(pb, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
-                    _set_lane_hit(pbi, k)
+                    _set_lane(pb, L, k, O[i, 0], O[i, 1], O[i, 2], D[i, 0], D[i, 1], D[i, 2], T[i])
+                    _set_lane_hit(pbi, L, k)
                 if occluded:
-                    _cast8(m, scene, occluded8, pptr, valid, vptr)
+                    _cast_packet(m, L, scene, occludedk, pptr, valid, vptr)
                     for k in range(m):
-                        out[i0 + k] = _lane_blocked(pb, k)
+                        out[i0 + k] = _lane_blocked(pb, L, k)
                 else:
-                    _cast8(m, scene, intersect8, pptr, valid, vptr)
+                    _cast_packet(m, L, scene, intersectk, pptr, valid, vptr)
                     for k in range(m):
-                        out[i0 + k] = _lane_hit(pb, pbi, k)
+                        out[i0 + k] = _lane_hit(pb, pbi, L, k)
 
 
-_RUN = 512  # rays a thread takes at a time in cast_rays (a multiple of _LANES)
+_RUN = 512  # rays a thread takes at a time in cast_rays (a multiple of the packets' lanes)
 
 # -- the kernels: a task's paths one vertex at a time ----------------------------------------------
 
@@ -1347,11 +1352,12 @@ _INTS = 8
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, seed, ld, bounces, roulette,
-                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
+                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersectk, occludedk, lanes,
                 gather, GE, GOK, GUV, GNEAR, S, SQ, inside, rays, workers):
     """count[i] paths from every point i (module docstring), their rays cast by Embree
     (intersect1, occluded1: rtcIntersect1 and rtcOccluded1 on the RTCScene `scene`; with
-    packets, intersect8 and occluded8: rtcIntersect8 and rtcOccluded8), summed per point.
+    lanes 8 or 16, intersectk and occludedk: rtcIntersectK and rtcOccludedK, packets of that
+    many rays), summed per point.
 
     X0, N0, NG0 (m, 3) the points, their shading and geometric normals (on the side the paths
     leave); key (m,) the texel; point i's paths are the texel's paths j0[i] .. j0[i] + count[i]
@@ -1368,7 +1374,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
     surface at the first bounce; rays (tasks, 2) the shadow rays and the bounce rays each task
     cast. workers: the threads' number (numba.get_num_threads())."""
     width = max(1 if em.coarse else em.size, len(em.start) - 1)
-    lanes = max(len(em.start) - 1, em.k if len(em.start) == 2 and not em.coarse else 1, 1)
+    wl_rows = max(len(em.start) - 1, em.k if len(em.start) == 2 and not em.coarse else 1, 1)
     tasks = len(bounds) - 1
     most = 1
     runs = 1
@@ -1386,11 +1392,11 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
         I = np.empty((most, _INTS), np.int64)
         act = np.empty(most, np.int64)
         words = np.zeros(_RAY_WORDS + 4, np.float32)
-        pwords = np.zeros((2, _PACKET_WORDS + _LANES + 8), np.float32)
-        slots = np.zeros(2 * _LANES, np.int64)
+        pwords = np.zeros((2, _PACKET_WORDS), np.float32)
+        slots = np.zeros(2 * _MOST_LANES, np.int64)
         scratch = np.empty((1, width))
         PX = np.empty((_LANE_ROWS, most))
-        WL = np.empty((lanes, most))
+        WL = np.empty((wl_rows, most))
         BD = np.empty((3, most))
         cache = new_cache(em, exact)
         EX = np.empty((runs, em.k + 1) if exact else (1, 1))
@@ -1402,7 +1408,7 @@ def trace_paths(X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, bounds, s
             n = _paths_of(count, lo, hi)
             rays[task, 0], rays[task, 1] = _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count,
                                                        seed, ld, bounces, roulette, max_depth, geo, sh, lights, em, sky,
-                                                       scene, intersect1, occluded1, intersect8, occluded8, packets,
+                                                       scene, intersect1, occluded1, intersectk, occludedk, lanes,
                                                        gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F[:n], I[:n],
                                                        act[:n], words, pwords, slots, scratch, PX, WL, BD, cache,
                                                        EX)
@@ -1427,7 +1433,7 @@ def _runs_of(key, lo, hi):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, seed, ld, bounces, roulette,
-                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersect8, occluded8, packets,
+                max_depth, geo, sh, lights, em, sky, scene, intersect1, occluded1, intersectk, occludedk, lanes,
                 gather, GE, GOK, GUV, GNEAR, S, SQ, inside, F, I, act, words, pwords, slots, scratch, PX, WL, BD,
                 cache, EX):
     """trace_paths for points lo..hi-1 in one thread (a separate function: numba compiles the
@@ -1439,8 +1445,8 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     overlaps (a path's own chain of square roots, divisions and branches, followed alone, leaves
     it waiting most of the time; the shorter each pass's chain, the more of the next path's it
     overlaps). F (n, _FLOATS), I (n, _INTS), act (n,) the paths' state; words
-    (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS + _LANES + 8) float32
-    the shadow and the bounce packets, slots (16,) their lanes' paths; scratch (1, width) the
+    (_RAY_WORDS + 4,) float32 the ray's buffer; pwords (2, _PACKET_WORDS) float32
+    the shadow and the bounce packets, slots (2 x _MOST_LANES,) their lanes' paths; scratch (1, width) the
     emitters' weights; PX (_LANE_ROWS, n), WL (clusters or rows, n) the rows' lanes
     (emitter_rows); BD (3, n) the bounces' directions (_bounces); cache (Cache) what the first
     vertex keeps of a point; EX (runs, k + 1) with exact, each run of one key's exact_weights.
@@ -1449,8 +1455,9 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
     The arrays are borrowed (_borrowed) from the arguments, which outlive the call: numba
     frees a local array after its last use, not at the function's end."""
     b, bi, ptr = _ray_buffer(words)
-    sb, _, sptr, valid, vptr = _packet_buffer(pwords[0])
-    bb, bbi, bptr, _, _ = _packet_buffer(pwords[1])  # (the shadow packet's mask serves both)
+    L = max(lanes, 1)
+    sb, _, sptr, valid, vptr = _packet_buffer(pwords[0], L)
+    bb, bbi, bptr, _, _ = _packet_buffer(pwords[1], L)  # (the shadow packet's mask serves both)
     slots = _borrowed(slots)
     W = _borrowed(scratch)
     PX, WL, BD = _borrowed(PX), _borrowed(WL), _borrowed(BD)
@@ -1505,8 +1512,8 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
         _bounces(act, live, vertex, F, I, PX, BD)
         for q in range(live):
             _sample(act[q], q, F, I, geo, sh, em, BD)
-        if packets:
-            s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr,
+        if lanes:
+            s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersectk, occludedk, L, b, bi, ptr,
                                     sb, sptr, bb, bbi, bptr, valid, vptr, slots)
             shadow += s_q
             bounce += b_q
@@ -1708,37 +1715,37 @@ def _rays(p, F, I, geo, lights, scene, intersect1, occluded1, b, bi, ptr):
 
 
 @njit(cache=True, inline="always")
-def _cast_shadows(n, slots, F, scene, occluded8, pb, pptr, valid, vptr):
+def _cast_shadows(n, L, slots, F, scene, occludedk, pb, pptr, valid, vptr):
     """The first n lanes of the shadow packet (paths slots[:n]): their emitter samples' light
     added where nothing is in the way."""
-    _cast8(n, scene, occluded8, pptr, valid, vptr)
+    _cast_packet(n, L, scene, occludedk, pptr, valid, vptr)
     for k in range(n):
-        if not _lane_blocked(pb, k):
+        if not _lane_blocked(pb, L, k):
             p = slots[k]
             for c in range(3):
                 F[p, _E + c] += F[p, _C + c]
 
 
 @njit(cache=True, inline="always")
-def _cast_bounces(n, slots, F, I, scene, intersect8, pb, pbi, pptr, valid, vptr):
+def _cast_bounces(n, L, slots, F, I, scene, intersectk, pb, pbi, pptr, valid, vptr):
     """The first n lanes of the bounce packet (paths slots[:n]): the face each hits and where."""
-    _cast8(n, scene, intersect8, pptr, valid, vptr)
+    _cast_packet(n, L, scene, intersectk, pptr, valid, vptr)
     for k in range(n):
-        f = _lane_hit(pb, pbi, k)
+        f = _lane_hit(pb, pbi, L, k)
         if f >= 0:
             p = slots[k]
             I[p, _HIT] = f
-            F[p, _HU], F[p, _HV] = float(pb[_P_U + k]), float(pb[_P_V + k])
+            F[p, _HU], F[p, _HV] = float(pb[_F_U * L + k]), float(pb[_F_V * L + k])
 
 
 @njit(cache=True, inline="always")
-def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occluded8, b, bi, ptr, sb, sptr,
+def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersectk, occludedk, L, b, bi, ptr, sb, sptr,
                  bb, bbi, bptr, valid, vptr, slots):
     """_rays for the paths act[:live], their emitter samples' shadow rays and their bounces
-    each gathered eight at a time into a packet (full packets, the paths in order: at the first
+    each gathered L at a time into a packet (full packets, the paths in order: at the first
     vertex a point's paths, which share its origin), the punctual lights' rays one at a time.
     sb, bb: the shadow and the bounce packets (bbi the same words as uint32, sptr, bptr
-    their addresses); slots (16,) the paths in their lanes. Returns the shadow and the bounce
+    their addresses); slots (2L,) the paths in their lanes. Returns the shadow and the bounce
     rays cast."""
     cast = 0
     bounce = 0
@@ -1751,28 +1758,28 @@ def _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersect8, occ
         if I[p, _CAND]:
             reach = _reach(geo, F[p, _DE])
             if reach > 0:
-                _set_lane(sb, ns, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _W], F[p, _W + 1], F[p, _W + 2],
+                _set_lane(sb, L, ns, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _W], F[p, _W + 1], F[p, _W + 2],
                           reach)
                 slots[ns] = p
                 ns += 1
-                if ns == _LANES:
-                    _cast_shadows(ns, slots, F, scene, occluded8, sb, sptr, valid, vptr)
+                if ns == L:
+                    _cast_shadows(ns, L, slots, F, scene, occludedk, sb, sptr, valid, vptr)
                     cast += ns
                     ns = 0
         if I[p, _HIT] == -1:
-            _set_lane(bb, nb, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
-            _set_lane_hit(bbi, nb)
-            slots[_LANES + nb] = p
+            _set_lane(bb, L, nb, F[p, _O], F[p, _O + 1], F[p, _O + 2], F[p, _D], F[p, _D + 1], F[p, _D + 2], 4.0)
+            _set_lane_hit(bbi, L, nb)
+            slots[L + nb] = p
             nb += 1
-            if nb == _LANES:
-                _cast_bounces(nb, slots[_LANES:], F, I, scene, intersect8, bb, bbi, bptr, valid, vptr)
+            if nb == L:
+                _cast_bounces(nb, L, slots[L:], F, I, scene, intersectk, bb, bbi, bptr, valid, vptr)
                 bounce += nb
                 nb = 0
     if ns:
-        _cast_shadows(ns, slots, F, scene, occluded8, sb, sptr, valid, vptr)
+        _cast_shadows(ns, L, slots, F, scene, occludedk, sb, sptr, valid, vptr)
         cast += ns
     if nb:
-        _cast_bounces(nb, slots[_LANES:], F, I, scene, intersect8, bb, bbi, bptr, valid, vptr)
+        _cast_bounces(nb, L, slots[L:], F, I, scene, intersectk, bb, bbi, bptr, valid, vptr)
         bounce += nb
     return cast, bounce
 

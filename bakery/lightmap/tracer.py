@@ -3,7 +3,7 @@
 E(p) = integral over the hemisphere of L_in(p, w) cos(theta) dw, in the units of the lights
 (a point light of intensity I: I cos / s^2; an emitter of radiance L: the integral of L cos over
 the solid angle it covers). The paths are followed in compiled code that casts their rays
-through Embree's own C entry points, in 8-ray packets where the processor has them (kernels.py),
+through Embree's own C entry points, in packets of 16 or 8 rays where the processor has them (kernels.py),
 spread over the cores.
 
 At each vertex x (the texel's point first):
@@ -247,7 +247,7 @@ class Tracer:
             K.trace_paths(c(x, np.float64), c(n, np.float64), c(ng, np.float64), c(key, np.int64), xr, nr, rk, exact,
                           floor, j0, count, bounds, o.seed, ld, o.bounces, o.roulette, o.max_depth, self.geo,
                           self.shading, self.lights, self.em, self.sky, native.scene, native.intersect1,
-                          native.occluded1, native.intersect8, native.occluded8, native.packets, self.gather is not None,
+                          native.occluded1, native.intersectk, native.occludedk, native.lanes, self.gather is not None,
                           c(ge, np.float32), c(ok, np.uint8), c(guv, np.float64), c(near, np.float64), S, SQ, inside,
                           rays, numba.get_num_threads())
         self.rays += int(rays.sum())
