@@ -207,7 +207,7 @@ def ray_rate_table(scene, res, samples, n_runs):
     print("| Embree intersect, its C entry point in a compiled loop (random rays) | "
           f"{rates['native intersect'] / 1e6:.2f} |")
     print(f"| Embree occluded, the same | {rates['native occluded'] / 1e6:.2f} |")
-    k = rates["lanes"]
+    k = int(rates["lanes"])
     print(f"| Embree intersect, {k}-ray packets of the same random rays (rtcIntersect{k}) | "
           f"{rates['packet intersect'] / 1e6:.2f} |")
     print(f"| Embree occluded, the same (rtcOccluded{k}) | {rates['packet occluded'] / 1e6:.2f} |")
