@@ -12,8 +12,8 @@ prints the manual's tables (docs/).
 2. --denoise at equal time: the denoised bake at a quarter of the samples, against the plain one.
 3. The ray rate of the bakes against Embree's own on random rays in the same scene (both
    threads; through embreex and through Embree's C entry points, one ray at a time and in packets
-   as wide as the tracer's, 16 or 8 rays), measured just before and just after each bake, and between every kernel call of
-   the bakes (interleaved_rate).
+   as wide as the tracer's, 16 or 8 rays), measured just before and just after each bake, and
+   between every kernel call of the bakes (interleaved_rate).
 4. Bounces and roulette: bias and time of 0..5 bounces with and without roulette against the
    converged bake (why the default is 3 and roulette).
 5. A real scene: Keenan Crane's spot (its texture its albedo) on the Cornell box's floor: RMS

@@ -358,7 +358,8 @@ class NativeScene:
         def made(scene, owned=None):
             lanes = _lanes(lib, scene)
             names = ("rtcIntersect16", "rtcOccluded16") if lanes == 16 else ("rtcIntersect8", "rtcOccluded8")
-            entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in ("rtcIntersect1", "rtcOccluded1")]
+            single = ("rtcIntersect1", "rtcOccluded1")
+            entry = [proto(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in single]
             entry += [protok(ctypes.cast(getattr(lib, n), ctypes.c_void_p).value) for n in names]
             return cls(scene, *entry, lanes=lanes, owned=owned)
 

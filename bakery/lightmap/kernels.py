@@ -1291,8 +1291,8 @@ def _shadow(b, bi, ptr, scene, occluded1, geo, o0, o1, o2, d0, d1, d2, dist):
 def cast_rays(O, D, T, scene, intersect1, occluded1, intersectk, occludedk, occluded, lanes, out, workers):
     """Rays cast through Embree's own entry points, one worker per thread, as the tracer
     casts its own: one at a time (lanes 0), or in packets of `lanes` (8 or 16: the rays i ..
-    i + lanes - 1 of a run; intersectk and occludedk rtcIntersectK and rtcOccludedK). O, D (n, 3) float32 origins and directions in the scene's local frame, T (n,) float32
-    lengths; out (n,) int32 the triangle each hits (-1 none), or with occluded whether something
+    i + lanes - 1 of a run; intersectk and occludedk rtcIntersectK and rtcOccludedK). O, D (n, 3)
+    float32 origins and directions in the scene's local frame, T (n,) float32 lengths; out (n,) int32 the triangle each hits (-1 none), or with occluded whether something
     is in the way (1) or not (0). Embree's rate with nothing around each call but the rays'
     bytes: what samples/bench_lightmap.py measures the tracer's rays against."""
     n = len(O)
@@ -1513,8 +1513,8 @@ def _trace_task(lo, hi, X0, N0, NG0, key, XR, NR, RK, exact, floor, j0, count, s
         for q in range(live):
             _sample(act[q], q, F, I, geo, sh, em, BD)
         if lanes:
-            s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersectk, occludedk, L, b, bi, ptr,
-                                    sb, sptr, bb, bbi, bptr, valid, vptr, slots)
+            s_q, b_q = _rays_packed(act, live, F, I, geo, lights, scene, occluded1, intersectk, occludedk, L, b, bi,
+                                    ptr, sb, sptr, bb, bbi, bptr, valid, vptr, slots)
             shadow += s_q
             bounce += b_q
         else:
