@@ -135,8 +135,8 @@ def gathered(res, counts):
 
 def _random_rays(scene, n):
     """n random rays in the scene (origins in the box, directions uniform, 10 long) in the frame
-    of a tracer's own Embree scene: (the tracer, to close; its entry points for cast_rays; the
-    origins, directions, lengths; an output array)."""
+    of a tracer's own Embree scene: (the tracer, to close; its entry points for cast_rays and
+    its packets' width; the origins, directions, lengths; an output array)."""
     from bakery.lightmap.tracer import TraceOptions, Tracer
 
     tr = Tracer(scene, TraceOptions())
@@ -146,7 +146,7 @@ def _random_rays(scene, n):
     o = tr.caster.to_local(rng.uniform(0.05, 0.95, (n, 3))).astype(np.float32)
     d = rng.normal(size=(n, 3))
     d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
-    return tr, entry, o, d, np.full(n, 10.0, np.float32), np.empty(n, np.int32)
+    return tr, entry, nat.lanes, o, d, np.full(n, 10.0, np.float32), np.empty(n, np.int32)
 
 
 def ray_rate(scene):
@@ -160,10 +160,9 @@ def ray_rate(scene):
     from bakery.lightmap.kernels import cast_rays
 
     n = 2_000_000
-    tr, entry, o, d, t, out = _random_rays(scene, n)
+    tr, entry, k, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
-    k = tr.caster.native().lanes
-    rates = {"lanes": k}
+    rates = {}
     for name, fn in (("intersect", lambda: tr.caster.raw(o, d, t, output=False)),
                      ("intersect with hit data", lambda: tr.caster.raw(o, d, t)),
                      ("occluded", lambda: tr.caster.occluded_local(o, d, t * 0.3)),
@@ -176,7 +175,7 @@ def ray_rate(scene):
         fn()
         rates[name] = n / (time.perf_counter() - t0)
     tr.close()
-    return rates
+    return rates, k
 
 
 def ray_rate_table(scene, res, samples, n_runs):
@@ -186,9 +185,9 @@ def ray_rate_table(scene, res, samples, n_runs):
     # than the bake's compares the two at different speeds
     runs = []
     for _ in range(n_runs):
-        before = ray_rate(scene)
+        before, lanes = ray_rate(scene)
         r, _ = _bake(scene, res=res, samples=samples, bounces=4)
-        after = ray_rate(scene)
+        after, _ = ray_rate(scene)
         rates = {k: (before[k] + after[k]) / 2 for k in before}
         runs.append((r.report["rays_per_second"] / rates["native intersect"], r, rates))
     runs.sort(key=lambda x: x[0])
@@ -207,10 +206,9 @@ def ray_rate_table(scene, res, samples, n_runs):
     print("| Embree intersect, its C entry point in a compiled loop (random rays) | "
           f"{rates['native intersect'] / 1e6:.2f} |")
     print(f"| Embree occluded, the same | {rates['native occluded'] / 1e6:.2f} |")
-    k = int(rates["lanes"])
-    print(f"| Embree intersect, {k}-ray packets of the same random rays (rtcIntersect{k}) | "
+    print(f"| Embree intersect, {lanes}-ray packets of the same random rays (rtcIntersect{lanes}) | "
           f"{rates['packet intersect'] / 1e6:.2f} |")
-    print(f"| Embree occluded, the same (rtcOccluded{k}) | {rates['packet occluded'] / 1e6:.2f} |")
+    print(f"| Embree occluded, the same (rtcOccluded{lanes}) | {rates['packet occluded'] / 1e6:.2f} |")
     print(f"| Embree intersect through embreex's batch call | {rates['intersect'] / 1e6:.2f} |")
     print(f"| the same with u, v, tfar, Ng (what a bounce needs) | {rates['intersect with hit data'] / 1e6:.2f} |")
     print(f"| Embree occluded through embreex | {rates['occluded'] / 1e6:.2f} |")
@@ -221,7 +219,7 @@ def ray_rate_table(scene, res, samples, n_runs):
           f"{rate / rates['packet intersect'] * 100:.1f} % of its packets', "
           f"{rate / rates['intersect'] * 100:.1f} % of embreex's; {rate / native_mix * 100:.0f} % of the mix) |\n")
     print(f"Of Embree's intersect rate (C entry point) over the {len(runs)} bakes: "
-          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + f"; of its {k}-ray packets': "
+          + ", ".join(f"{x[0] * 100:.1f} %" for x in runs) + f"; of its {lanes}-ray packets': "
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['packet intersect'] * 100:.1f} %" for x in runs)
           + "; of embreex's: "
           + ", ".join(f"{x[1].report['rays_per_second'] / x[2]['intersect'] * 100:.1f} %" for x in runs) + "\n")
@@ -229,8 +227,8 @@ def ray_rate_table(scene, res, samples, n_runs):
 
 def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     """The tracer's rays against Embree's rate at the same moments: Embree's rates (300,000
-    random rays, one at a time and in packets as wide as the tracer's) measured before and after every kernel call
-    of the bakes (a million paths, about half a second each), each call's time weighted by the
+    random rays, one at a time and in packets as wide as the tracer's) measured before and after
+    every kernel call of the bakes (a million paths, about half a second each), each call's time weighted by the
     mean of the two (this machine's speed changes within seconds, by more than the bakes' own
     spread, and a measurement seconds away from the rays it is compared with is not theirs)."""
     import numba
@@ -239,9 +237,8 @@ def interleaved_rate(scene, res, samples, n_bakes, name="Cornell box"):
     from bakery.lightmap.tracer import Tracer
 
     n = 300_000
-    tr, entry, o, d, t, out = _random_rays(scene, n)
+    tr, entry, k, o, d, t, out = _random_rays(scene, n)
     w = numba.get_num_threads()
-    k = tr.caster.native().lanes
 
     def probe():
         rates = []

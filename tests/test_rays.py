@@ -49,9 +49,9 @@ def test_hit_distance_on_a_plane_is_exact():
 
 def test_native_scene_casts_what_embreex_casts_with_or_without_its_handle(monkeypatch):
     """The light-map tracer's entry points (kernels.cast_rays: one worker per thread, as the
-    tracer casts; rays one at a time and in packets of 16 and of 8), on embreex's own scene and on a
-    scene built beside it when embreex's layout is unknown: the same hits as embreex's batch
-    call, 5,003 rays (the last packet not full)."""
+    tracer casts; rays one at a time and in packets of 16 and of 8), on embreex's own scene and
+    on a scene built beside it when embreex's layout is unknown: the same hits as embreex's
+    batch call, 5,003 rays (the last packet not full)."""
     import ctypes
 
     import numba

@@ -340,10 +340,6 @@ class NativeScene:
     lanes: int = 0  # the packets' width the device traces natively (16, 8), 0 for none
     owned: tuple | None = None  # (device, scene) this object releases
 
-    @property
-    def packets(self) -> bool:
-        return self.lanes > 0
-
     @classmethod
     def of(cls, caster: "RayCaster") -> "NativeScene":
         import ctypes

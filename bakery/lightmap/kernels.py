@@ -1292,8 +1292,9 @@ def cast_rays(O, D, T, scene, intersect1, occluded1, intersectk, occludedk, occl
     """Rays cast through Embree's own entry points, one worker per thread, as the tracer
     casts its own: one at a time (lanes 0), or in packets of `lanes` (8 or 16: the rays i ..
     i + lanes - 1 of a run; intersectk and occludedk rtcIntersectK and rtcOccludedK). O, D (n, 3)
-    float32 origins and directions in the scene's local frame, T (n,) float32 lengths; out (n,) int32 the triangle each hits (-1 none), or with occluded whether something
-    is in the way (1) or not (0). Embree's rate with nothing around each call but the rays'
+    float32 origins and directions in the scene's local frame, T (n,) float32 lengths; out (n,)
+    int32 the triangle each hits (-1 none), or with occluded whether something is in the way
+    (1) or not (0). Embree's rate with nothing around each call but the rays'
     bytes: what samples/bench_lightmap.py measures the tracer's rays against."""
     n = len(O)
     counter = np.zeros(1, np.int64)

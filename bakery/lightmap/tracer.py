@@ -3,8 +3,8 @@
 E(p) = integral over the hemisphere of L_in(p, w) cos(theta) dw, in the units of the lights
 (a point light of intensity I: I cos / s^2; an emitter of radiance L: the integral of L cos over
 the solid angle it covers). The paths are followed in compiled code that casts their rays
-through Embree's own C entry points, in packets of 16 or 8 rays where the processor has them (kernels.py),
-spread over the cores.
+through Embree's own C entry points, in packets of 16 or 8 rays where the processor has them
+(kernels.py), spread over the cores.
 
 At each vertex x (the texel's point first):
 
